@@ -1,0 +1,45 @@
+"""SSL simulator on pymunk and the path-planning environment of the thesis.
+
+Importing ``sim`` registers ``SSLPathPlanning-v0`` with gymnasium. The physics
+modules (entities, field, geometry, robot, world, control, reward) import
+neither gymnasium, nor the study's rewards, nor stable-baselines3; only
+``sim.env`` sits on gymnasium, and it is loaded lazily by ``gym.make``.
+"""
+
+from gymnasium.envs.registration import register, registry
+
+from sim.control import ControlParams, Motion, go_to_point, to_robot_command
+from sim.entities import STOP, Ball, Command, Frame, Robot, Target
+from sim.field import FIELDS, Field, get_field
+from sim.reward import ReachPosition, RewardFunction, RewardResult
+from sim.robot import OmniDrive, RobotSpec, wheel_speeds
+from sim.world import World
+
+ENV_ID = "SSLPathPlanning-v0"
+
+if ENV_ID not in registry:
+    register(id=ENV_ID, entry_point="sim.env:SSLPathPlanningEnv")
+
+__all__ = [
+    "ENV_ID",
+    "FIELDS",
+    "STOP",
+    "Ball",
+    "Command",
+    "ControlParams",
+    "Field",
+    "Frame",
+    "Motion",
+    "OmniDrive",
+    "ReachPosition",
+    "RewardFunction",
+    "RewardResult",
+    "Robot",
+    "RobotSpec",
+    "Target",
+    "World",
+    "get_field",
+    "go_to_point",
+    "to_robot_command",
+    "wheel_speeds",
+]

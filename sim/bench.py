@@ -1,0 +1,109 @@
+"""Throughput of the one-robot environment and the robot's dynamics: ``python -m sim.bench``.
+
+Random actions (drawn up front from a seeded generator, so sampling is not
+timed), resets included, one process on one core. For reference it also times
+the bare physics (``World.step``) in the same run, so the environment's own
+overhead shows as a ratio. Prints the median of several repeats.
+
+First it prints the robot's measured dynamics from rest (peak acceleration,
+time to 90 % of 2.5 m/s by direction, angular tracking) beside rSim's figures.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import time
+
+import gymnasium as gym
+import numpy as np
+
+import sim
+from sim.entities import Ball, Command, Frame, Robot
+
+TARGET_STEPS_PER_S = 15_000  # issue 2: rSoccer's one-robot environment does about 4,300 here
+
+
+def env_steps_per_s(approach: str, steps: int, seed: int) -> float:
+    env = gym.make(sim.ENV_ID, approach=approach)
+    rng = np.random.default_rng(seed)
+    actions = rng.uniform(-1.0, 1.0, size=(steps, env.action_space.shape[0])).astype(np.float32)
+    env.reset(seed=seed)
+    start = time.perf_counter()
+    for action in actions:
+        _, _, terminated, truncated, _ = env.step(action)
+        if terminated or truncated:
+            env.reset()
+    elapsed = time.perf_counter() - start
+    env.close()
+    return steps / elapsed
+
+
+def world_steps_per_s(steps: int, seed: int) -> float:
+    world = sim.World(sim.get_field("hardware"))
+    rng = np.random.default_rng(seed)
+    commands = [Command(*row) for row in rng.uniform([-2.5, -2.5, -10], [2.5, 2.5, 10], (steps, 3))]
+    start_frame = Frame(0.0, Ball(1.0, 1.0), (Robot(0, False, 0.0, 0.0, 0.0),))
+    world.reset(start_frame)
+    start = time.perf_counter()
+    for index, command in enumerate(commands):
+        world.step((command,))
+        if index % 1200 == 1199:
+            world.reset(start_frame)
+    return steps / (time.perf_counter() - start)
+
+
+def dynamics_report() -> list[str]:
+    """The robot's dynamics from rest on an empty Division A field, beside rSim's."""
+    world = sim.World(sim.get_field("div_a"))
+    lines = []
+    for label, angle_deg, rsim_s in (("ahead", 0.0, 0.70), ("sideways", 90.0, 0.95), ("at 40 deg", 40.0, 1.0)):
+        world.reset(Frame(0.0, Ball(0.0, 4.0), (Robot(0, False, -5.0, -3.5, 0.0),)))
+        angle = np.radians(angle_deg)
+        command = Command(2.5 * float(np.cos(angle)), 2.5 * float(np.sin(angle)), 0.0)
+        previous_speed, peak, reached = 0.0, 0.0, float("nan")
+        for _ in range(80):
+            frame = world.step((command,))
+            speed = float(np.hypot(frame.blue[0].v_x, frame.blue[0].v_y))
+            peak = max(peak, (speed - previous_speed) / world.step_s)
+            previous_speed = speed
+            if speed >= 0.9 * 2.5 and reached != reached:
+                reached = frame.time_s
+        lines.append(
+            f"{label:<10} peak acceleration {peak:5.2f} m/s^2, 90 % of 2.5 m/s after {reached:.3f} s "
+            f"(rSim: {rsim_s:.2f} s; forward peak 3.45 m/s^2)"
+        )
+    world.reset(Frame(0.0, Ball(0.0, 4.0), (Robot(0, False, 0.0, 0.0, 0.0),)))
+    for _ in range(20):
+        frame = world.step((Command(0.0, 0.0, 10.0),))
+    lines.append(f"rotation   commanded 10 rad/s, measured {frame.blue[0].v_theta:.3f} rad/s after 0.5 s")
+    return lines
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m sim.bench", description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=30_000, help="steps per repeat (default 30000)")
+    parser.add_argument("--repeats", type=int, default=5, help="repeats; the median is reported (default 5)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the random actions")
+    args = parser.parse_args(argv)
+    if hasattr(os, "sched_setaffinity"):
+        os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})  # one core, as the target says
+    for line in dynamics_report():
+        print(line)
+    world = statistics.median(world_steps_per_s(args.steps, args.seed + r) for r in range(args.repeats))
+    print(f"physics only (World.step, 1 robot):        {world:10,.0f} steps/s")
+    for approach in ("control", "direct"):
+        rates = [env_steps_per_s(approach, args.steps, args.seed + r) for r in range(args.repeats)]
+        median = statistics.median(rates)
+        verdict = "meets" if median >= TARGET_STEPS_PER_S else "MISSES"
+        print(
+            f"gym.make SSLPathPlanning-v0 approach={approach:<8} {median:10,.0f} steps/s "
+            f"(min {min(rates):,.0f}, max {max(rates):,.0f}; {median / world:.2f} of physics only; "
+            f"{verdict} the {TARGET_STEPS_PER_S:,} target)"
+        )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

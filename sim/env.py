@@ -1,0 +1,372 @@
+"""The path-planning environment of the thesis (chapter 4) on our pymunk simulator."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any, Literal
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from sim.control import ControlParams, Motion, go_to_point, to_robot_command
+from sim.entities import Ball, Command, Frame, Robot, Target
+from sim.field import Field, get_field
+from sim.reward import ReachPosition, RewardFunction
+from sim.robot import RobotSpec
+from sim.world import BALL_RADIUS_M, World
+
+APPROACHES = ("control", "direct")
+TARGET_VELOCITY_MODES = ("zero", "random")
+OBSERVATION_CLIP = 1.2
+MAX_BALL_SPEED_M_S = 6.5  # SSL rules: the ball may not be kicked faster
+START_INSET_M = 0.2  # random starts and targets keep this far inside the field lines
+
+
+class SSLPathPlanningEnv(gym.Env):
+    """Drive one SSL robot to a target position, angle and velocity.
+
+    The task of the thesis "Exploring Reinforcement Learning in Path Planning
+    for Omnidirectional Robot Soccer" (chapter 4) on the project's own pymunk
+    simulator: an omnidirectional robot with four torque-limited omni wheels on
+    an SSL field, one ball and optionally other robots that stand still.
+
+    ## Action Space
+    ``Box(-1, 1)``; values outside are clipped, NaN or inf raise ``ValueError``.
+
+    * ``approach="control"`` (path planning for a given control): shape (5,),
+      an intermediate target <s_x, s_y, v_x, v_y, theta> handed to the off-field
+      control (thesis Algorithm 1, ``sim.control.go_to_point``). Positions scale
+      by the half field length and width (so the box covers the field),
+      velocities by ``max_velocity_m_s``, the angle by pi.
+    * ``approach="direct"`` (single component): shape (3,), the command
+      <v_x, v_y, omega> in the field frame, scaled by ``max_velocity_m_s`` and
+      ``max_angular_velocity_rad_s``; a linear speed above ``max_velocity_m_s``
+      is scaled back to it. It is rotated into the robot's frame before it
+      reaches the wheels.
+
+    ## Observation Space
+    ``Box(-1.2, 1.2, (17 + 7 * extra_robots,), float32)``, thesis chapter 4.1.
+    Every value is divided by its maximum and clipped to +-1.2:
+
+    | index | observation | divided by |
+    |---|---|---|
+    | 0, 1 | target position s_x, s_y | ``max_position_m`` (3.8 m on 6 x 4) |
+    | 2, 3 | target velocity v_x, v_y | ``max_velocity_m_s`` |
+    | 4, 5 | cos, sin of the target angle | 1 |
+    | 6, 7 | ball position | ``max_position_m`` |
+    | 8, 9 | ball velocity | 6.5 m/s (SSL kick limit) |
+    | 10, 11 | controlled robot position | ``max_position_m`` |
+    | 12, 13 | controlled robot velocity | ``max_velocity_m_s`` |
+    | 14 | controlled robot angular velocity, rad/s | ``max_angular_velocity_rad_s`` |
+    | 15, 16 | cos, sin of the controlled robot's angle | 1 |
+    | 17 + 7k ... | the same 7 values for the other robots, blue then yellow | |
+
+    ## Rewards
+    The environment receives its reward as an object (``sim.reward.RewardFunction``)
+    called with the previous frame, the current frame and the target; it returns
+    the reward, whether the episode terminates, and named terms. The study's
+    designs are in the ``rewards`` package; the default, ``ReachPosition``, is a
+    trivial sparse reward for the simulator's own tests.
+
+    ## Starting State
+    Drawn only from ``self.np_random``: the robot at rest at a uniform position
+    at least 0.2 m inside the field lines with a uniform heading; the target at
+    a uniform position at least ``min_separation_m`` from the robot, a uniform
+    angle, and a velocity of zero (``target_velocity="zero"``) or of uniform
+    direction and uniform magnitude up to ``max_velocity_m_s``
+    (``target_velocity="random"``); the ball at rest and the other robots at
+    rest, uniform, not overlapping. ``reset(options={"frame": Frame, "target":
+    Target})`` starts from an explicit frame and target instead (either may be
+    given alone).
+
+    ## Episode End
+    Terminated when the reward says so; truncated after ``max_episode_steps``
+    steps (1200 steps of 25 ms = 30 s).
+
+    ## Info
+    ``elapsed_ms`` (simulated time since reset), ``is_success`` (terminated by
+    the reward), ``reward_<term>`` for each reward term, ``command`` (the
+    robot-frame ``Command`` sent to the wheels) and ``control_target`` (the
+    control approach's intermediate ``Target``; None for ``direct``).
+
+    ## Arguments
+    * ``approach``: ``"control"`` or ``"direct"``.
+    * ``field``: ``"hardware"`` (6 x 4 m, default), ``"div_b"``, ``"div_a"``, or a ``Field``.
+    * ``reward``: the reward object; default ``ReachPosition()``.
+    * ``target_velocity``: ``"zero"`` or ``"random"``.
+    * ``n_blue``, ``n_yellow``: robots per team (the controlled robot is blue 0).
+    * ``ball_collides``: False makes the ball a ghost, for an obstacle-free field.
+    * ``robot_spec``, ``control_params``: physical and control constants.
+    * ``max_velocity_m_s`` (2.5), ``max_angular_velocity_rad_s`` (10): action and
+      observation scales.
+    * ``min_separation_m``: minimum start distance to a random target.
+    * ``max_episode_steps``: truncation limit.
+    * ``render_mode``: None or ``"rgb_array"``.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 40}
+
+    def __init__(
+        self,
+        approach: Literal["control", "direct"] = "control",
+        field: str | Field = "hardware",
+        reward: RewardFunction | None = None,
+        target_velocity: Literal["zero", "random"] = "zero",
+        n_blue: int = 1,
+        n_yellow: int = 0,
+        ball_collides: bool = True,
+        robot_spec: RobotSpec | None = None,
+        control_params: ControlParams | None = None,
+        max_velocity_m_s: float = 2.5,
+        max_angular_velocity_rad_s: float = 10.0,
+        min_separation_m: float = 0.5,
+        max_episode_steps: int = 1200,
+        render_mode: str | None = None,
+    ) -> None:
+        if approach not in APPROACHES:
+            raise ValueError(f"unknown approach {approach!r}; valid approaches: {', '.join(APPROACHES)}")
+        if target_velocity not in TARGET_VELOCITY_MODES:
+            raise ValueError(
+                f"unknown target_velocity {target_velocity!r}; valid modes: {', '.join(TARGET_VELOCITY_MODES)}"
+            )
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"unknown render_mode {render_mode!r}; valid: None, 'rgb_array'")
+        for label, value in (
+            ("max_velocity_m_s", max_velocity_m_s),
+            ("max_angular_velocity_rad_s", max_angular_velocity_rad_s),
+            ("min_separation_m", min_separation_m),
+        ):
+            if not (value > 0.0 and math.isfinite(value)):
+                raise ValueError(f"{label} must be positive and finite, got {value}")
+        if max_episode_steps < 1:
+            raise ValueError(f"max_episode_steps must be at least 1, got {max_episode_steps}")
+        self.approach = approach
+        self.field = field if isinstance(field, Field) else get_field(field)
+        self.reward_function: RewardFunction = reward if reward is not None else ReachPosition()
+        self.target_velocity = target_velocity
+        self.control_params = control_params or ControlParams()
+        self.max_velocity_m_s = float(max_velocity_m_s)
+        self.max_angular_velocity_rad_s = float(max_angular_velocity_rad_s)
+        self.min_separation_m = float(min_separation_m)
+        self.max_episode_steps = int(max_episode_steps)
+        self.render_mode = render_mode
+        self.world = World(
+            self.field, robot_spec, n_blue=n_blue, n_yellow=n_yellow, ball_collides=ball_collides
+        )
+        playable = 2 * (min(self.field.half_length_m, self.field.half_width_m) - START_INSET_M)
+        if self.min_separation_m >= playable:
+            raise ValueError(f"min_separation_m {min_separation_m} does not fit on field {self.field.name!r}")
+
+        n_robots = n_blue + n_yellow
+        self.observation_space = spaces.Box(
+            -OBSERVATION_CLIP, OBSERVATION_CLIP, shape=(10 + 7 * n_robots,), dtype=np.float32
+        )
+        action_size = 5 if approach == "control" else 3
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(action_size,), dtype=np.float32)
+
+        self._inv_position = 1.0 / self.field.max_position_m
+        self._inv_velocity = 1.0 / self.max_velocity_m_s
+        self._inv_angular = 1.0 / self.max_angular_velocity_rad_s
+        self._inv_ball_speed = 1.0 / MAX_BALL_SPEED_M_S
+        self._step_ms = round(self.world.step_s * 1000.0, 9)
+        self._frame: Frame | None = None
+        self._target: Target | None = None
+        self._steps = 0
+        self._trail: list[tuple[float, float]] = []
+        self._control_target: Target | None = None
+
+    # ------------------------------------------------------------------ reset
+    def reset(
+        self, *, seed: int | None = None, options: Mapping[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        super().reset(seed=seed)
+        options = dict(options or {})
+        unknown = set(options) - {"frame", "target"}
+        if unknown:
+            raise ValueError(f"unknown reset options {sorted(unknown)}; valid: 'frame', 'target'")
+        frame = options.get("frame")
+        target = options.get("target")
+        if frame is None:
+            frame = self._random_frame()
+        elif not isinstance(frame, Frame):
+            raise TypeError(f"reset option 'frame' must be a sim.Frame, got {type(frame).__name__}")
+        if target is None:
+            target = self._random_target(frame.blue[0])
+        elif not isinstance(target, Target):
+            raise TypeError(f"reset option 'target' must be a sim.Target, got {type(target).__name__}")
+        if not all(math.isfinite(v) for v in target):
+            raise ValueError(f"target has a NaN or inf value: {target}")
+        self._frame = self.world.reset(frame._replace(time_s=0.0))
+        self._target = target
+        self._steps = 0
+        self._control_target = None
+        self._trail = [(self._frame.blue[0].x, self._frame.blue[0].y)]
+        return self._observe(self._frame), {"elapsed_ms": 0.0}
+
+    def _uniform_point(self, inset_m: float) -> tuple[float, float]:
+        hx = self.field.half_length_m - inset_m
+        hy = self.field.half_width_m - inset_m
+        return float(self.np_random.uniform(-hx, hx)), float(self.np_random.uniform(-hy, hy))
+
+    def _random_frame(self) -> Frame:
+        radius = self.world.robot_spec.radius_m
+        placed: list[tuple[float, float, float]] = []  # x, y, keep-out radius
+
+        def free_point(clearance_m: float) -> tuple[float, float]:
+            for _ in range(1000):
+                x, y = self._uniform_point(START_INSET_M)
+                if all(math.hypot(x - px, y - py) > clearance_m + pr for px, py, pr in placed):
+                    return x, y
+            raise RuntimeError("could not place every body on the field without overlap")
+
+        robots = []
+        world = self.world
+        for index in range(world.n_blue + world.n_yellow):
+            x, y = free_point(radius + 0.05)
+            placed.append((x, y, radius))
+            theta = float(self.np_random.uniform(-math.pi, math.pi))
+            yellow = index >= world.n_blue
+            robots.append(Robot(index - world.n_blue if yellow else index, yellow, x, y, theta))
+        bx, by = free_point(BALL_RADIUS_M + 0.05)
+        return Frame(0.0, Ball(bx, by), tuple(robots[: world.n_blue]), tuple(robots[world.n_blue :]))
+
+    def _random_target(self, robot: Robot) -> Target:
+        for _ in range(1000):
+            x, y = self._uniform_point(START_INSET_M)
+            if math.hypot(x - robot.x, y - robot.y) >= self.min_separation_m:
+                break
+        else:  # pragma: no cover - prevented by the constructor's check
+            raise RuntimeError("could not place a target far enough from the robot")
+        theta = float(self.np_random.uniform(-math.pi, math.pi))
+        if self.target_velocity == "zero":
+            return Target(x, y, theta)
+        direction = float(self.np_random.uniform(-math.pi, math.pi))
+        speed = float(self.np_random.uniform(0.0, self.max_velocity_m_s))
+        return Target(x, y, theta, speed * math.cos(direction), speed * math.sin(direction))
+
+    # ------------------------------------------------------------------- step
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        if self._frame is None or self._target is None:
+            raise RuntimeError("call reset() before step()")
+        values = self._validated_action(action)
+        previous = self._frame
+        robot = previous.blue[0]
+        if self.approach == "direct":
+            command = self._direct_command(values, robot.theta)
+            control_target = None
+        else:
+            fld = self.field
+            control_target = Target(
+                values[0] * fld.half_length_m,
+                values[1] * fld.half_width_m,
+                values[4] * math.pi,
+                values[2] * self.max_velocity_m_s,
+                values[3] * self.max_velocity_m_s,
+            )
+            command = to_robot_command(go_to_point(robot, control_target, self.control_params), robot.theta)
+        frame = self.world.step((command,))
+        self._frame = frame
+        self._steps += 1
+        result = self.reward_function(previous, frame, self._target)
+        terminated = bool(result.terminated)
+        truncated = not terminated and self._steps >= self.max_episode_steps
+        info: dict[str, Any] = {
+            "elapsed_ms": self._steps * self._step_ms,
+            "is_success": terminated,
+            "command": command,
+            "control_target": control_target,
+        }
+        for name, value in result.terms.items():
+            info["reward_" + name] = value
+        if self.render_mode is not None:
+            self._trail.append((frame.blue[0].x, frame.blue[0].y))
+            self._control_target = control_target
+        return self._observe(frame), float(result.reward), terminated, truncated, info
+
+    def _validated_action(self, action: np.ndarray) -> list[float]:
+        array = np.asarray(action, dtype=np.float64)
+        if array.shape != self.action_space.shape:
+            raise ValueError(
+                f"action must have shape {self.action_space.shape} for approach {self.approach!r}, "
+                f"got {array.shape}"
+            )
+        values = array.tolist()
+        for v in values:
+            if not math.isfinite(v):
+                raise ValueError(f"action contains NaN or inf: {values}")
+        return [-1.0 if v < -1.0 else 1.0 if v > 1.0 else v for v in values]
+
+    def _direct_command(self, values: list[float], theta: float) -> Command:
+        v_x = values[0] * self.max_velocity_m_s
+        v_y = values[1] * self.max_velocity_m_s
+        speed = math.hypot(v_x, v_y)
+        if speed > self.max_velocity_m_s:
+            scale = self.max_velocity_m_s / speed
+            v_x *= scale
+            v_y *= scale
+        return to_robot_command(Motion(v_x, v_y, values[2] * self.max_angular_velocity_rad_s), theta)
+
+    # ------------------------------------------------------------ observation
+    def _observe(self, frame: Frame) -> np.ndarray:
+        target = self._target
+        assert target is not None
+        p, v, w = self._inv_position, self._inv_velocity, self._inv_angular
+        ball = frame.ball
+        values = [
+            target.x * p,
+            target.y * p,
+            target.v_x * v,
+            target.v_y * v,
+            math.cos(target.theta),
+            math.sin(target.theta),
+            ball.x * p,
+            ball.y * p,
+            ball.v_x * self._inv_ball_speed,
+            ball.v_y * self._inv_ball_speed,
+        ]
+        for robot in frame.blue + frame.yellow:
+            values += (
+                robot.x * p,
+                robot.y * p,
+                robot.v_x * v,
+                robot.v_y * v,
+                robot.v_theta * w,
+                math.cos(robot.theta),
+                math.sin(robot.theta),
+            )
+        observation = np.array(values, dtype=np.float32)
+        np.clip(observation, -OBSERVATION_CLIP, OBSERVATION_CLIP, out=observation)
+        return observation
+
+    # ---------------------------------------------------------------- access
+    @property
+    def frame(self) -> Frame:
+        """The current frame (after the last reset or step)."""
+        if self._frame is None:
+            raise RuntimeError("call reset() first")
+        return self._frame
+
+    @property
+    def target(self) -> Target:
+        """The episode's target."""
+        if self._target is None:
+            raise RuntimeError("call reset() first")
+        return self._target
+
+    def render(self) -> np.ndarray | None:
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array'")
+            return None
+        from sim.render import draw_frame
+
+        return draw_frame(
+            self.field,
+            self.frame,
+            self.target,
+            robot_radius_m=self.world.robot_spec.radius_m,
+            trail=self._trail,
+            control_target=self._control_target,
+        )
+

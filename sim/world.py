@@ -1,0 +1,245 @@
+"""The pymunk world: field walls, robots and ball, stepped in fixed substeps.
+
+Pure physics: it knows Frames and Commands, nothing of observations, rewards
+or training. Same start frame and same commands give bit-identical frames:
+``reset`` builds a fresh pymunk space, so no contact cache survives from an
+earlier episode.
+
+The space is built with pymunk's public API. The substep loop and the frame
+read-out call Chipmunk through pymunk's own cffi binding (as ``pymunk.batch``
+does): a pymunk property costs about 0.8 us against 0.2-0.4 us for the direct
+call, and the loop makes eight such calls per robot per substep. The loop uses
+no collision handlers or post-step callbacks, the only things pymunk's
+``Space.step`` adds around ``cpSpaceStep``. pymunk is pinned to 7.x for this.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import pymunk
+from pymunk._chipmunk_cffi import lib as _chipmunk
+
+from sim.entities import STOP, Ball, Command, Frame, Robot
+from sim.field import Field
+from sim.geometry import wrap_angle
+from sim.robot import OmniDrive, RobotSpec
+
+BALL_RADIUS_M = 0.0215  # rSim: ball radius
+BALL_MASS_KG = 0.043  # rSim: ball mass
+BALL_ROLLING_DECELERATION_M_S2 = 0.3  # carpet rolling friction, grSim's order of magnitude
+WALL_THICKNESS_M = 0.01
+ROBOT_ELASTICITY = 0.2  # robots are hard but lossy
+BALL_ELASTICITY = 0.6
+WALL_ELASTICITY = 0.5
+FRICTION = 0.3
+
+SUBSTEP_S = 0.005  # rSim physics step
+SUBSTEPS_PER_STEP = 5  # 5 x 5 ms = one 25 ms (40 Hz) environment step
+
+
+class World:
+    """A field with its walls and goals, ``n_blue`` + ``n_yellow`` robots and one ball.
+
+    ``ball_collides=False`` turns the ball into a ghost that nothing bumps into,
+    for the thesis's obstacle-free runs.
+    """
+
+    def __init__(
+        self,
+        field: Field,
+        robot_spec: RobotSpec | None = None,
+        n_blue: int = 1,
+        n_yellow: int = 0,
+        substep_s: float = SUBSTEP_S,
+        substeps_per_step: int = SUBSTEPS_PER_STEP,
+        ball_collides: bool = True,
+    ) -> None:
+        if n_blue < 1 or n_yellow < 0:
+            raise ValueError(f"need n_blue >= 1 and n_yellow >= 0, got {n_blue} and {n_yellow}")
+        if not substep_s > 0.0 or substeps_per_step < 1:
+            raise ValueError("substep_s must be positive and substeps_per_step at least 1")
+        self.field = field
+        self.robot_spec = robot_spec or RobotSpec()
+        self.n_blue = n_blue
+        self.n_yellow = n_yellow
+        self.substep_s = substep_s
+        self.substeps_per_step = substeps_per_step
+        self.ball_collides = ball_collides
+        self.drive = OmniDrive(self.robot_spec)
+        self.time_s = 0.0
+        self._space: pymunk.Space
+        self._robot_bodies: list[pymunk.Body] = []
+        self._ball_body: pymunk.Body
+        self._build_space()
+
+    @property
+    def step_s(self) -> float:
+        """Duration of one ``step`` call."""
+        return self.substep_s * self.substeps_per_step
+
+    def _build_space(self) -> None:
+        space = pymunk.Space()
+        space.gravity = (0.0, 0.0)  # seen from above; the carpet carries the weight
+        self._add_walls(space)
+        spec = self.robot_spec
+        self._robot_bodies = []
+        for _ in range(self.n_blue + self.n_yellow):
+            body = pymunk.Body(spec.mass_kg, spec.body_inertia_kg_m2)
+            shape = pymunk.Circle(body, spec.radius_m)
+            shape.elasticity = ROBOT_ELASTICITY
+            shape.friction = FRICTION
+            space.add(body, shape)
+            self._robot_bodies.append(body)
+        ball_inertia = pymunk.moment_for_circle(BALL_MASS_KG, 0.0, BALL_RADIUS_M)
+        self._ball_body = pymunk.Body(BALL_MASS_KG, ball_inertia)
+        ball_shape = pymunk.Circle(self._ball_body, BALL_RADIUS_M)
+        ball_shape.elasticity = BALL_ELASTICITY
+        ball_shape.friction = FRICTION
+        ball_shape.sensor = not self.ball_collides  # a sensor moves but touches nothing
+        space.add(self._ball_body, ball_shape)
+        self._space = space
+
+    def _add_walls(self, space: pymunk.Space) -> None:
+        fld = self.field
+        hx, hy = fld.wall_half_length_m, fld.wall_half_width_m
+        gx, gy, depth = fld.half_length_m, fld.goal_width_m / 2, fld.goal_depth_m
+        segments = [
+            ((-hx, -hy), (hx, -hy)),
+            ((hx, -hy), (hx, hy)),
+            ((hx, hy), (-hx, hy)),
+            ((-hx, hy), (-hx, -hy)),
+        ]
+        for side in (-1.0, 1.0):  # each goal: two side walls and a back wall
+            back = side * (gx + depth)
+            segments += [
+                ((side * gx, -gy), (back, -gy)),
+                ((side * gx, gy), (back, gy)),
+                ((back, -gy), (back, gy)),
+            ]
+        for a, b in segments:
+            wall = pymunk.Segment(space.static_body, a, b, WALL_THICKNESS_M / 2)
+            wall.elasticity = WALL_ELASTICITY
+            wall.friction = FRICTION
+            space.add(wall)
+
+    def reset(self, frame: Frame) -> Frame:
+        """Start afresh from ``frame``: a new space, bodies placed, time set to the frame's."""
+        if len(frame.blue) != self.n_blue or len(frame.yellow) != self.n_yellow:
+            raise ValueError(
+                f"frame has {len(frame.blue)} blue and {len(frame.yellow)} yellow robots; "
+                f"this world has {self.n_blue} and {self.n_yellow}"
+            )
+        limit_x = self.field.wall_half_length_m
+        limit_y = self.field.wall_half_width_m
+        bodies = [*frame.blue, *frame.yellow, frame.ball]
+        for body in bodies:
+            if not (abs(body.x) < limit_x and abs(body.y) < limit_y):
+                raise ValueError(f"{body!r} lies outside the field walls (|x| < {limit_x}, |y| < {limit_y})")
+        self._build_space()
+        for body, robot in zip(self._robot_bodies, (*frame.blue, *frame.yellow)):
+            body.position = (robot.x, robot.y)
+            body.angle = robot.theta
+            body.velocity = (robot.v_x, robot.v_y)
+            body.angular_velocity = robot.v_theta
+        self._ball_body.position = (frame.ball.x, frame.ball.y)
+        self._ball_body.velocity = (frame.ball.v_x, frame.ball.v_y)
+        self._space.reindex_shapes_for_body(self._ball_body)
+        for body in self._robot_bodies:
+            self._space.reindex_shapes_for_body(body)
+        self.time_s = frame.time_s
+        return self.frame()
+
+    def step(self, blue: Sequence[Command], yellow: Sequence[Command] = ()) -> Frame:
+        """Advance one step (``substeps_per_step`` substeps) under robot-frame commands.
+
+        Robots without a command (shorter sequences) are told to stand still.
+        Each command is first capped to the wheels' top speed.
+        """
+        if len(blue) > self.n_blue or len(yellow) > self.n_yellow:
+            raise ValueError(
+                f"got {len(blue)} blue and {len(yellow)} yellow commands for "
+                f"{self.n_blue} blue and {self.n_yellow} yellow robots"
+            )
+        limit = self.drive.limit_command
+        commands = [limit(c) for c in blue]
+        commands += [STOP] * (self.n_blue - len(blue))
+        commands += [limit(c) for c in yellow]
+        commands += [STOP] * (self.n_yellow - len(yellow))
+        pairs = [(body._body, command) for body, command in zip(self._robot_bodies, commands)]
+        acceleration = self.drive.acceleration
+        mass = self.robot_spec.mass_kg
+        inertia = self.robot_spec.body_inertia_kg_m2
+        dt = self.substep_s
+        space = self._space._space
+        ball = self._ball_body._body
+        get_velocity = _chipmunk.cpBodyGetVelocity
+        get_angle = _chipmunk.cpBodyGetAngle
+        get_angular_velocity = _chipmunk.cpBodyGetAngularVelocity
+        set_force = _chipmunk.cpBodySetForce
+        set_torque = _chipmunk.cpBodySetTorque
+        space_step = _chipmunk.cpSpaceStep
+        ball_speed_loss = BALL_ROLLING_DECELERATION_M_S2 * dt
+        # Rolling friction only while the ball moves; a ball set rolling by a
+        # contact in this step starts to slow down in the next one.
+        ball_velocity = get_velocity(ball)
+        ball_rolls = ball_velocity.x != 0.0 or ball_velocity.y != 0.0
+        cos, sin, hypot = math.cos, math.sin, math.hypot
+        for _ in range(self.substeps_per_step):
+            for body, command in pairs:
+                velocity = get_velocity(body)
+                vx_field, vy_field = velocity.x, velocity.y
+                theta = get_angle(body)
+                c, s = cos(theta), sin(theta)
+                a_x, a_y, alpha = acceleration(
+                    c * vx_field + s * vy_field,
+                    c * vy_field - s * vx_field,
+                    get_angular_velocity(body),
+                    command,
+                    dt,
+                )
+                set_force(body, (mass * (c * a_x - s * a_y), mass * (s * a_x + c * a_y)))
+                set_torque(body, inertia * alpha)
+            space_step(space, dt)
+            if ball_rolls:
+                ball_velocity = get_velocity(ball)
+                speed = hypot(ball_velocity.x, ball_velocity.y)
+                if speed > 0.0:
+                    keep = max(0.0, speed - ball_speed_loss) / speed
+                    _chipmunk.cpBodySetVelocity(ball, (ball_velocity.x * keep, ball_velocity.y * keep))
+        self.time_s += self.step_s
+        return self.frame()
+
+    def frame(self) -> Frame:
+        """The current snapshot of every body."""
+        get_position = _chipmunk.cpBodyGetPosition
+        get_velocity = _chipmunk.cpBodyGetVelocity
+        robots = []
+        n_blue = self.n_blue
+        for index, body in enumerate(self._robot_bodies):
+            pointer = body._body
+            position = get_position(pointer)
+            velocity = get_velocity(pointer)
+            yellow = index >= n_blue
+            robots.append(
+                Robot(
+                    index - n_blue if yellow else index,
+                    yellow,
+                    position.x,
+                    position.y,
+                    wrap_angle(_chipmunk.cpBodyGetAngle(pointer)),
+                    velocity.x,
+                    velocity.y,
+                    _chipmunk.cpBodyGetAngularVelocity(pointer),
+                )
+            )
+        ball = self._ball_body._body
+        position = get_position(ball)
+        velocity = get_velocity(ball)
+        return Frame(
+            self.time_s,
+            Ball(position.x, position.y, velocity.x, velocity.y),
+            tuple(robots[:n_blue]),
+            tuple(robots[n_blue:]),
+        )

@@ -1,0 +1,205 @@
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import sim
+from sim.entities import Ball, Frame, Robot, Target
+from sim.env import SSLPathPlanningEnv
+from sim.reward import RewardResult
+
+
+@pytest.mark.parametrize("approach", ["control", "direct"])
+def test_gymnasium_check_env_passes(approach):
+    env = gym.make(sim.ENV_ID, approach=approach)
+    check_env(env.unwrapped, skip_render_check=True)
+
+
+def test_gym_make_builds_the_requested_field_and_spaces():
+    env = gym.make(sim.ENV_ID, approach="direct", field="div_b", n_yellow=2)
+    assert env.unwrapped.field.name == "div_b"
+    assert env.action_space.shape == (3,)
+    assert env.observation_space.shape == (17 + 2 * 7,)
+    assert gym.make(sim.ENV_ID).action_space.shape == (5,)
+
+
+def rollout(seed, approach="control", steps=200):
+    env = SSLPathPlanningEnv(approach=approach, target_velocity="random", n_yellow=1)
+    observation, _ = env.reset(seed=seed)
+    env.action_space.seed(seed)
+    observations = [observation]
+    rewards = []
+    for _ in range(steps):
+        observation, reward, terminated, truncated, _ = env.step(env.action_space.sample())
+        observations.append(observation)
+        rewards.append(reward)
+        if terminated or truncated:
+            observations.append(env.reset()[0])
+    return np.array(observations), rewards
+
+
+@pytest.mark.parametrize("approach", ["control", "direct"])
+def test_same_seed_same_rollout_different_seed_differs(approach):
+    first, rewards_first = rollout(3, approach)
+    second, rewards_second = rollout(3, approach)
+    assert first.tobytes() == second.tobytes()
+    assert rewards_first == rewards_second
+    other, _ = rollout(4, approach)
+    assert first.tobytes() != other.tobytes()
+
+
+def test_observation_layout_and_normalisation_on_a_constructed_frame():
+    env = SSLPathPlanningEnv(approach="direct")
+    frame = Frame(
+        0.0,
+        Ball(0.38, -0.76, 3.25, 0.0),
+        (Robot(0, False, -3.04, 0.76, math.pi / 2, 2.5, -1.25, 5.0),),
+    )
+    target = Target(1.9, -0.95, math.pi, 1.25, 0.0)
+    observation, info = env.reset(options={"frame": frame, "target": target})
+    expected = [
+        0.5, -0.25, 0.5, 0.0, -1.0, 0.0,  # target: position / 3.8, velocity / 2.5, cos, sin
+        0.1, -0.2, 0.5, 0.0,  # ball: position / 3.8, velocity / 6.5
+        -0.8, 0.2, 1.0, -0.5, 0.5, 0.0, 1.0,  # robot: position, velocity, omega / 10, cos, sin
+    ]
+    assert observation.dtype == np.float32
+    assert observation == pytest.approx(np.array(expected, dtype=np.float32), abs=1e-6)
+    assert info == {"elapsed_ms": 0.0}
+
+
+def test_observation_clips_at_1_2_but_ten_rad_per_s_does_not_saturate():
+    env = SSLPathPlanningEnv(approach="direct")
+    spinning = Frame(0.0, Ball(1.0, 1.0), (Robot(0, False, 0.0, 0.0, 0.0, 0.0, 0.0, 10.0),))
+    observation, _ = env.reset(options={"frame": spinning, "target": Target(1.0, 0.0, 0.0)})
+    assert observation[14] == pytest.approx(1.0)
+    too_fast = spinning._replace(blue=(spinning.blue[0]._replace(v_theta=30.0),))
+    observation, _ = env.reset(options={"frame": too_fast, "target": Target(1.0, 0.0, 0.0)})
+    assert observation[14] == pytest.approx(1.2)
+
+
+def test_direct_action_is_field_frame_rotated_into_the_robot():
+    env = SSLPathPlanningEnv(approach="direct")
+    facing_up = Frame(0.0, Ball(1.0, 1.5), (Robot(0, False, 0.0, 0.0, math.pi / 2),))
+    env.reset(options={"frame": facing_up, "target": Target(2.0, 0.0, 0.0)})
+    for _ in range(40):
+        _, _, _, _, info = env.step(np.array([1.0, 0.0, 0.0], dtype=np.float32))
+    robot = env.frame.blue[0]
+    assert robot.v_x == pytest.approx(2.5, abs=0.01)  # moves along the field's +x
+    assert abs(robot.v_y) < 0.01
+    assert info["command"].v_y == pytest.approx(-2.5, abs=0.01)  # which is the robot's right
+
+
+def test_direct_linear_speed_is_capped_at_max_velocity():
+    env = SSLPathPlanningEnv(approach="direct")
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(np.array([1.0, 1.0, 0.0], dtype=np.float32))
+    assert math.hypot(info["command"].v_x, info["command"].v_y) == pytest.approx(2.5)
+
+
+def test_control_approach_drives_to_its_action_target():
+    env = SSLPathPlanningEnv(approach="control")
+    start = Frame(0.0, Ball(0.0, 1.5), (Robot(0, False, -2.0, 0.0, 0.0),))
+    env.reset(options={"frame": start, "target": Target(2.0, 0.0, 0.0)})
+    action = np.array([2.0 / 3.0, 0.0, 0.0, 0.0, 0.0], dtype=np.float32)  # x = 2 m of half length 3
+    for _ in range(200):
+        _, _, terminated, _, info = env.step(action)
+        if terminated:
+            break
+    assert terminated and info["is_success"]
+    assert info["control_target"] == pytest.approx(Target(2.0, 0.0, 0.0))
+    assert info["reward_reached"] == 1.0
+
+
+def test_out_of_range_actions_are_clipped():
+    env = SSLPathPlanningEnv(approach="direct")
+    env.reset(seed=1)
+    _, _, _, _, huge = env.step(np.array([0.0, 0.0, 50.0], dtype=np.float32))
+    env.reset(seed=1)
+    _, _, _, _, one = env.step(np.array([0.0, 0.0, 1.0], dtype=np.float32))
+    assert huge["command"] == one["command"]
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_nan_or_inf_action_raises_naming_the_action(bad):
+    env = SSLPathPlanningEnv(approach="direct")
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="action contains NaN or inf"):
+        env.step(np.array([0.0, bad, 0.0]))
+
+
+def test_wrong_action_shape_raises():
+    env = SSLPathPlanningEnv(approach="control")
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"shape \(5,\)"):
+        env.step(np.zeros(3))
+
+
+def test_unknown_approach_and_field_list_the_valid_ones():
+    with pytest.raises(ValueError, match="control, direct"):
+        SSLPathPlanningEnv(approach="hierarchical")
+    with pytest.raises(ValueError, match="div_a, div_b, hardware"):
+        gym.make(sim.ENV_ID, field="full")
+    with pytest.raises(ValueError, match="zero, random"):
+        SSLPathPlanningEnv(target_velocity="fast")
+
+
+def test_unknown_reset_option_is_rejected():
+    env = SSLPathPlanningEnv()
+    with pytest.raises(ValueError, match="unknown reset options"):
+        env.reset(options={"targte": Target(0, 0, 0)})
+
+
+def test_random_starts_respect_separation_and_target_velocity_mode():
+    env = SSLPathPlanningEnv(target_velocity="zero", min_separation_m=1.0)
+    moving = SSLPathPlanningEnv(target_velocity="random")
+    for seed in range(30):
+        env.reset(seed=seed)
+        robot, target = env.frame.blue[0], env.target
+        assert math.hypot(robot.x - target.x, robot.y - target.y) >= 1.0
+        assert (target.v_x, target.v_y) == (0.0, 0.0)
+        assert env.field.contains(target.x, target.y)
+        moving.reset(seed=seed)
+        assert math.hypot(moving.target.v_x, moving.target.v_y) <= 2.5
+    speeds = []
+    for seed in range(30):
+        moving.reset(seed=seed)
+        speeds.append(math.hypot(moving.target.v_x, moving.target.v_y))
+    assert max(speeds) > 0.5
+
+
+def test_truncates_after_max_episode_steps_and_reports_time():
+    env = SSLPathPlanningEnv(approach="direct", max_episode_steps=1200)
+    start = Frame(0.0, Ball(1.0, 1.5), (Robot(0, False, -2.0, 0.0, 0.0),))
+    env.reset(options={"frame": start, "target": Target(2.0, 0.0, 0.0)})
+    still = np.zeros(3, dtype=np.float32)
+    for step in range(1, 1201):
+        _, _, terminated, truncated, info = env.step(still)
+        assert not terminated
+        assert truncated == (step == 1200)
+    assert info["elapsed_ms"] == pytest.approx(30_000.0)
+
+
+def test_reward_object_is_called_with_previous_and_current_frame():
+    calls = []
+
+    def reward(previous, current, target):
+        calls.append((previous.time_s, current.time_s, target))
+        return RewardResult(-1.0, False, {"constant": -1.0})
+
+    env = SSLPathPlanningEnv(reward=reward)
+    env.reset(seed=0)
+    _, value, _, _, info = env.step(env.action_space.sample())
+    assert value == -1.0
+    assert info["reward_constant"] == -1.0
+    assert calls == [(0.0, pytest.approx(0.025), env.target)]
+
+
+def test_render_rgb_array_draws_the_field():
+    env = gym.make(sim.ENV_ID, render_mode="rgb_array")
+    env.reset(seed=0)
+    env.step(env.action_space.sample())
+    image = env.render()
+    assert image.shape == (460, 660, 3) and image.dtype == np.uint8
+    assert len(np.unique(image.reshape(-1, 3), axis=0)) > 4  # more than the bare grass
