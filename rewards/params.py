@@ -1,0 +1,82 @@
+"""The reward's weights, tolerances and normalisation bounds, validated."""
+
+from __future__ import annotations
+
+import difflib
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, fields
+from typing import Any
+
+
+class RewardParamsError(ValueError):
+    """A reward parameter is unknown, of the wrong type or out of range."""
+
+
+@dataclass(frozen=True)
+class RewardParams:
+    """Constants of the reward designs (thesis chapter 4.2.2 and Algorithm 3).
+
+    Tolerances default to the completion criteria of the diagonal runs
+    (reference section 6: 0.10 m, 7.5 degrees, 0.20 m/s), so that what the
+    agent is trained to reach is what the evaluation times. The thesis warns
+    that tolerances "completely change the convergence"; these are the later
+    public fork's distance and speed tolerances with the earlier version's
+    angle tolerance, the tightest set under which the off-field control alone
+    still completes the diagonal.
+
+    The thesis tuned K_DISTANCE, K_ANGLE and K_VELOCITY by search and did not
+    print them; all default to 1, which makes each term's largest possible
+    episode total about 1 and reproduces Algorithm 2 exactly.
+    """
+
+    max_position_m: float = 3.8
+    """MAX_POSITION: the field's position bound, max(W/2, L/2 + penalty depth); 3.8 m on 6 x 4."""
+    max_velocity_m_s: float = 2.5
+    """MAX_VELOCITY: the robot's top speed as the environment scales it."""
+    distance_tolerance_m: float = 0.10
+    """DISTANCE_TOLERANCE: the target position counts as reached within this distance."""
+    angle_tolerance_rad: float = math.radians(7.5)
+    """ANGLE_TOLERANCE: the target angle counts as reached within this error."""
+    velocity_tolerance_m_s: float = 0.20
+    """VELOCITY_TOLERANCE: the target velocity counts as reached within this error (vector norm)."""
+    k_distance: float = 1.0
+    """K_DISTANCE: weight of the distance progress."""
+    k_angle: float = 1.0
+    """K_ANGLE: weight of the angle correction."""
+    k_velocity: float = 1.0
+    """K_VELOCITY: weight of the velocity-error progress."""
+    terminal_velocity_penalty: float = 1.0
+    """Constant of ``velocity_terminal``: penalty per m/s of velocity error on the terminal step."""
+    angle_adjust_radius_m: float = 0.05
+    """a_ar of the off-field control: ``angle_adjust_radius`` rewards the angle only inside it."""
+
+    def __post_init__(self) -> None:
+        for spec in fields(self):
+            value = getattr(self, spec.name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise RewardParamsError(
+                    f"reward parameter {spec.name!r} must be a number, got {type(value).__name__} {value!r}"
+                )
+            if not math.isfinite(value):
+                raise RewardParamsError(f"reward parameter {spec.name!r} must be finite, got {value}")
+            if spec.name.startswith("k_") or spec.name == "terminal_velocity_penalty":
+                if value < 0:
+                    raise RewardParamsError(f"reward parameter {spec.name!r} must be >= 0, got {value}")
+            elif value <= 0:
+                raise RewardParamsError(f"reward parameter {spec.name!r} must be > 0, got {value}")
+        if self.angle_tolerance_rad >= math.pi:
+            raise RewardParamsError(
+                f"reward parameter 'angle_tolerance_rad' must be below pi, got {self.angle_tolerance_rad}"
+            )
+
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, Any]) -> RewardParams:
+        """Build from a mapping (a YAML section); unknown names fail with a suggestion."""
+        known = [spec.name for spec in fields(cls)]
+        for name in values:
+            if name not in known:
+                close = difflib.get_close_matches(str(name), known, n=1)
+                hint = f"; did you mean {close[0]!r}?" if close else f"; valid names: {', '.join(known)}"
+                raise RewardParamsError(f"unknown reward parameter {name!r}{hint}")
+        return cls(**dict(values))

@@ -1,0 +1,62 @@
+"""The reward variants by name, and binding one to its parameters for the environment."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from rewards import variants
+from rewards.params import RewardParams
+from sim.entities import Frame, Target
+from sim.reward import RewardResult
+
+RewardVariant = Callable[[Frame, Frame, Target, RewardParams], RewardResult]
+
+# Adding a design: write its function in rewards/variants.py and add one line here.
+VARIANTS: dict[str, RewardVariant] = {
+    "initial": variants.initial,
+    "angle_adjust_radius": variants.angle_adjust_radius,
+    "angle_none": variants.angle_none,
+    "angle_full_path": variants.angle_full_path,
+    "velocity_tolerance": variants.velocity_tolerance,
+    "velocity_reward": variants.velocity_reward,
+    "velocity_terminal": variants.velocity_terminal,
+    "final": variants.final,
+}
+
+
+class UnknownVariantError(ValueError):
+    """No reward variant has this name."""
+
+
+@dataclass(frozen=True)
+class Reward:
+    """A reward variant bound to its parameters: what ``SSLPathPlanningEnv(reward=...)`` takes."""
+
+    name: str
+    params: RewardParams
+    variant: RewardVariant
+
+    def __call__(self, previous: Frame, current: Frame, target: Target) -> RewardResult:
+        return self.variant(previous, current, target, self.params)
+
+
+def names() -> list[str]:
+    """The valid variant names, in the thesis's order."""
+    return list(VARIANTS)
+
+
+def get(name: str, params: RewardParams | Mapping[str, Any] | None = None) -> Reward:
+    """The variant ``name`` bound to ``params`` (a RewardParams, a mapping of overrides, or defaults)."""
+    try:
+        variant = VARIANTS[name]
+    except KeyError:
+        raise UnknownVariantError(
+            f"unknown reward variant {name!r}; valid variants: {', '.join(VARIANTS)}"
+        ) from None
+    if params is None:
+        params = RewardParams()
+    elif not isinstance(params, RewardParams):
+        params = RewardParams.from_mapping(params)
+    return Reward(name, params, variant)

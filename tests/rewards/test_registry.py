@@ -1,0 +1,101 @@
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import rewards
+from rewards.params import RewardParams, RewardParamsError
+from sim.entities import Ball, Frame, Robot, Target
+from sim.env import SSLPathPlanningEnv
+
+THESIS_NAMES = [
+    "initial",
+    "angle_adjust_radius",
+    "angle_none",
+    "angle_full_path",
+    "velocity_tolerance",
+    "velocity_reward",
+    "velocity_terminal",
+    "final",
+]
+
+
+def test_registry_lists_the_eight_thesis_variants_in_order():
+    assert rewards.names() == THESIS_NAMES
+
+
+def test_unknown_variant_lists_the_valid_names():
+    with pytest.raises(rewards.UnknownVariantError, match="valid variants: initial, angle_adjust_radius"):
+        rewards.get("finale")
+
+
+def test_misspelt_parameter_is_an_error_with_a_suggestion():
+    with pytest.raises(RewardParamsError, match="did you mean 'k_angle'"):
+        rewards.get("final", {"k_angel": 2.0})
+
+
+@pytest.mark.parametrize(
+    ("overrides", "message"),
+    [
+        ({"distance_tolerance_m": 0.0}, "must be > 0"),
+        ({"velocity_tolerance_m_s": -0.1}, "must be > 0"),
+        ({"k_velocity": -1.0}, "must be >= 0"),
+        ({"k_distance": "1"}, "must be a number"),
+        ({"k_distance": True}, "must be a number"),
+        ({"max_position_m": math.nan}, "must be finite"),
+        ({"angle_tolerance_rad": 4.0}, "below pi"),
+    ],
+)
+def test_bad_parameter_values_are_rejected(overrides, message):
+    with pytest.raises(RewardParamsError, match=message):
+        RewardParams.from_mapping(overrides)
+
+
+def test_get_accepts_params_object_mapping_or_defaults():
+    assert rewards.get("final").params == RewardParams()
+    assert rewards.get("final", {"k_angle": 0.5}).params.k_angle == 0.5
+    params = RewardParams(distance_tolerance_m=0.2)
+    assert rewards.get("initial", params).params is params
+
+
+finite = st.floats(-3.0, 3.0, allow_nan=False)
+
+
+@st.composite
+def frames(draw):
+    robot = Robot(0, False, draw(finite), draw(finite), draw(st.floats(-math.pi, math.pi)), draw(finite), draw(finite))
+    return Frame(0.0, Ball(0.0, 0.0), (robot,))
+
+
+@settings(max_examples=200, deadline=None)
+@given(previous=frames(), current=frames(), name=st.sampled_from(THESIS_NAMES))
+def test_every_variant_is_pure_and_its_terms_sum_to_the_total(previous, current, name):
+    target = Target(0.5, -0.5, 1.0, 0.3, 0.0)
+    reward = rewards.get(name)
+    first = reward(previous, current, target)
+    reward(current, previous, target)  # a call in between must not change anything
+    second = reward(previous, current, target)
+    assert first == second
+    assert set(first.terms) == {"distance", "angle", "velocity", "terminal"}
+    assert math.isfinite(first.reward)
+    assert sum(first.terms.values()) == pytest.approx(first.reward, abs=1e-12)
+
+
+@pytest.mark.parametrize("name", THESIS_NAMES)
+@pytest.mark.parametrize("approach", ["control", "direct"])
+def test_each_variant_plugs_into_the_environment(name, approach):
+    env = SSLPathPlanningEnv(approach=approach, reward=rewards.get(name))
+    env.reset(seed=0)
+    _, reward, terminated, _, info = env.step(env.action_space.sample())
+    assert not terminated
+    assert reward == pytest.approx(sum(info[f"reward_{t}"] for t in ("distance", "angle", "velocity", "terminal")))
+    # Started in the target state at rest, any design ends on the first step.
+    at_target = Frame(0.0, Ball(1.0, 1.0), (Robot(0, False, 0.5, 0.5, 0.2),))
+    env.reset(options={"frame": at_target, "target": Target(0.5, 0.5, 0.2)})
+    zero = np.zeros(env.action_space.shape, dtype=np.float32)
+    if approach == "control":  # the control's own target: stay put, keep the heading
+        zero = np.array([0.5 / 3.0, 0.5 / 2.0, 0.0, 0.0, 0.2 / math.pi], dtype=np.float32)
+    _, _, terminated, _, info = env.step(zero)
+    assert terminated and info["is_success"]
