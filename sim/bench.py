@@ -74,6 +74,13 @@ def dynamics_report() -> list[str]:
             f"{label:<10} peak acceleration {peak:5.2f} m/s^2, 90 % of 2.5 m/s after {reached:.3f} s "
             f"(rSim: {rsim_s:.2f} s; forward peak 3.45 m/s^2)"
         )
+    world.reset(Frame(0.0, Ball(0.0, 4.0), (Robot(0, False, -5.5, 0.0, 0.0),)))
+    for _ in range(80):  # 2 s flat out: the wheels' speed limit caps the speed
+        frame = world.step((Command(10.0, 0.0, 0.0),))
+    lines.append(
+        f"top speed  straight ahead {frame.blue[0].v_x:.3f} m/s "
+        f"(wheels at {world.robot_spec.motor_max_speed_rad_s} rad/s; the task caps commands at 2.5 m/s)"
+    )
     world.reset(Frame(0.0, Ball(0.0, 4.0), (Robot(0, False, 0.0, 0.0, 0.0),)))
     for _ in range(20):
         frame = world.step((Command(0.0, 0.0, 10.0),))
