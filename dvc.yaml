@@ -1,0 +1,154 @@
+# One stage per script verb; matrices read their lists from params.yaml's `matrix` section.
+# `dvc repro` runs everything; `dvc repro -s train@final-direct-0` reruns one stage;
+# `dvc repro tables plots` regenerates the outputs from evaluated runs.
+stages:
+  train:
+    matrix:
+      variant: ${matrix.variants}
+      approach: ${matrix.approaches}
+      seed: ${matrix.seeds}
+    cmd: >-
+      study train --variant ${item.variant} --approach ${item.approach} --target-velocity zero
+      --seed ${item.seed} --out results/runs/${item.variant}-${item.approach}-zero-${item.seed}
+    deps:
+      - sim
+      - rewards
+      - study/train.py
+      - study/config.py
+    params:
+      - profile
+      - profiles
+      - env
+      - control
+      - reward.distance_tolerance_m
+      - reward.angle_tolerance_rad
+      - reward.velocity_tolerance_m_s
+      - reward.weights.${item.variant}
+      - train
+    outs:
+      - results/runs/${item.variant}-${item.approach}-zero-${item.seed}/model.zip
+      - results/runs/${item.variant}-${item.approach}-zero-${item.seed}/config.yaml
+      - results/runs/${item.variant}-${item.approach}-zero-${item.seed}/curve.csv
+      - results/runs/${item.variant}-${item.approach}-zero-${item.seed}/checkpoints
+
+  train_moving:
+    matrix:
+      variant: ${matrix.moving_variants}
+      approach: ${matrix.approaches}
+      seed: ${matrix.moving_seeds}
+    cmd: >-
+      study train --variant ${item.variant} --approach ${item.approach} --target-velocity random
+      --seed ${item.seed} --out results/runs/${item.variant}-${item.approach}-random-${item.seed}
+    deps:
+      - sim
+      - rewards
+      - study/train.py
+      - study/config.py
+    params:
+      - profile
+      - profiles
+      - env
+      - control
+      - reward.distance_tolerance_m
+      - reward.angle_tolerance_rad
+      - reward.velocity_tolerance_m_s
+      - reward.weights.${item.variant}
+      - train
+    outs:
+      - results/runs/${item.variant}-${item.approach}-random-${item.seed}/model.zip
+      - results/runs/${item.variant}-${item.approach}-random-${item.seed}/config.yaml
+      - results/runs/${item.variant}-${item.approach}-random-${item.seed}/curve.csv
+      - results/runs/${item.variant}-${item.approach}-random-${item.seed}/checkpoints
+
+  evaluate:
+    matrix:
+      variant: ${matrix.variants}
+      approach: ${matrix.approaches}
+      seed: ${matrix.seeds}
+    cmd: >-
+      study evaluate --variant ${item.variant} --approach ${item.approach} --target-velocity zero
+      --seed ${item.seed} --run-dir results/runs/${item.variant}-${item.approach}-zero-${item.seed}
+    deps:
+      - results/runs/${item.variant}-${item.approach}-zero-${item.seed}/model.zip
+      - study/evaluate.py
+    params:
+      - profile
+      - profiles
+      - env
+      - control
+      - reward.distance_tolerance_m
+      - reward.angle_tolerance_rad
+      - reward.velocity_tolerance_m_s
+      - reward.weights.${item.variant}
+      - evaluate
+    outs:
+      - results/runs/${item.variant}-${item.approach}-zero-${item.seed}/eval.json
+      - results/runs/${item.variant}-${item.approach}-zero-${item.seed}/routes.npz
+
+  evaluate_moving:
+    matrix:
+      variant: ${matrix.moving_variants}
+      approach: ${matrix.approaches}
+      seed: ${matrix.moving_seeds}
+    cmd: >-
+      study evaluate --variant ${item.variant} --approach ${item.approach} --target-velocity random
+      --seed ${item.seed} --run-dir results/runs/${item.variant}-${item.approach}-random-${item.seed}
+    deps:
+      - results/runs/${item.variant}-${item.approach}-random-${item.seed}/model.zip
+      - study/evaluate.py
+    params:
+      - profile
+      - profiles
+      - env
+      - control
+      - reward.distance_tolerance_m
+      - reward.angle_tolerance_rad
+      - reward.velocity_tolerance_m_s
+      - reward.weights.${item.variant}
+      - evaluate
+    outs:
+      - results/runs/${item.variant}-${item.approach}-random-${item.seed}/eval.json
+      - results/runs/${item.variant}-${item.approach}-random-${item.seed}/routes.npz
+
+  baseline:
+    cmd: study baseline --out results/runs/baseline
+    deps:
+      - sim
+      - rewards
+      - study/evaluate.py
+      - study/config.py
+    params:
+      - profile
+      - profiles
+      - env
+      - control
+      - reward.distance_tolerance_m
+      - reward.angle_tolerance_rad
+      - reward.velocity_tolerance_m_s
+      - evaluate
+    outs:
+      - results/runs/baseline/eval.json
+      - results/runs/baseline/routes.npz
+
+  tables:
+    cmd: study tables --runs results/runs --out results/tables --metrics results/metrics.json
+    deps:
+      - results/runs
+      - study/tables.py
+      - study/stats.py
+      - study/thesis.py
+    outs:
+      - results/tables:
+          cache: false
+    metrics:
+      - results/metrics.json:
+          cache: false
+
+  plots:
+    cmd: study plots --runs results/runs --out results/plots
+    deps:
+      - results/runs
+      - study/plots.py
+    outs:
+      - results/plots:
+          cache: false

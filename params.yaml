@@ -1,0 +1,92 @@
+# The study's parameters. Sections are grouped by stage; `profiles` override them.
+# Switch profile without editing code: `study train ... --profile smoke`, or for DVC
+# `dvc exp run -S profile=thesis`. Every key is validated (study/config.py).
+profile: default
+
+env:
+  field: hardware            # hardware (6 x 4 m, the thesis's), div_b, div_a
+  max_episode_steps: 400     # training episodes: 10 s (the diagonal takes under 5 s)
+  min_separation_m: 0.5
+  ball_collides: false       # the thesis removed every obstacle
+  max_velocity_m_s: 2.5
+  max_angular_velocity_rad_s: 10.0
+
+control:                     # thesis Algorithm 1, RobôCIn's constants
+  max_velocity_m_s: 2.5
+  proportional_radius_m: 0.72
+  min_proportional_factor: 0.1
+  angle_adjust_radius_m: 0.05
+  angle_tolerance_rad: 0.1
+  angle_kp: 5.0
+
+reward:                      # MAX_POSITION, MAX_VELOCITY and a_ar derive from env and control
+  distance_tolerance_m: 0.10
+  angle_tolerance_rad: 0.1309  # 7.5 degrees
+  velocity_tolerance_m_s: 0.20
+  weights:                   # per variant, so changing one reruns only its stages
+    initial: {k_distance: 1.0}
+    angle_adjust_radius: {k_distance: 1.0, k_angle: 1.0}
+    angle_none: {k_distance: 1.0}
+    angle_full_path: {k_distance: 1.0, k_angle: 1.0}
+    velocity_tolerance: {k_distance: 1.0}
+    velocity_reward: {k_distance: 1.0, k_velocity: 1.0}
+    velocity_terminal: {k_distance: 1.0, terminal_velocity_penalty: 1.0}
+    final: {k_distance: 1.0, k_angle: 1.0, k_velocity: 1.0}
+
+train:                       # stable-baselines3 DDPG names
+  total_timesteps: 100000
+  learning_rate: 0.001
+  buffer_size: 200000
+  learning_starts: 2000
+  batch_size: 256
+  tau: 0.005
+  gamma: 0.99
+  train_freq: 4
+  gradient_steps: 2
+  net_arch: [64, 64]
+  action_noise_sigma: 0.2
+  torch_threads: 1
+  checkpoint_every: 20000
+
+evaluate:
+  max_episode_steps: 1200    # 30 s, the thesis's time limit
+  diagonal_runs: 10          # per situation: angle right from the start; opposite angle
+  random_targets: 50
+  position_noise_m: 0.002    # SSL-Vision-like observation noise
+  angle_noise_rad: 0.005
+  start_jitter_m: 0.02
+  start_jitter_rad: 0.02
+  seed: 1000000
+
+matrix:                      # dvc.yaml's stage matrices read these lists
+  variants: [initial, angle_adjust_radius, angle_none, angle_full_path,
+             velocity_tolerance, velocity_reward, velocity_terminal, final]
+  moving_variants: [velocity_tolerance, velocity_reward, velocity_terminal, final]
+  approaches: [control, direct]
+  seeds: [0, 1]              # stages with target velocity zero
+  moving_seeds: [0]          # stages with random target velocities (the thesis: they do not converge)
+
+profiles:
+  thesis:
+    env:
+      max_episode_steps: 1200
+    train:
+      total_timesteps: 2000000
+      net_arch: [400, 300]
+      train_freq: 1
+      gradient_steps: 1
+      checkpoint_every: 100000
+  smoke:
+    env:
+      max_episode_steps: 100
+    train:
+      total_timesteps: 300
+      learning_starts: 100
+      batch_size: 32
+      buffer_size: 1000
+      net_arch: [16, 16]
+      checkpoint_every: 200
+    evaluate:
+      max_episode_steps: 400
+      diagonal_runs: 2
+      random_targets: 3

@@ -1,0 +1,144 @@
+"""The ``study`` command: one subcommand per DVC stage verb. Thin: it parses and delegates.
+
+Every subcommand reads ``params.yaml`` from the working directory (as DVC
+stages do) unless ``--params`` says otherwise. Bad input (an unknown variant,
+a misspelt parameter, a missing file) prints one message and exits with 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from study import paths
+from study.config import ConfigError, load
+
+EXIT_BAD_INPUT = 2
+
+
+def _stage(args: argparse.Namespace):
+    from study.train import Stage
+
+    return Stage(args.variant, args.approach, args.target_velocity, args.seed)
+
+
+def _train(args: argparse.Namespace) -> int:
+    from study.train import train
+
+    config = load(args.params, args.profile)
+    stage = _stage(args)
+    out = args.out if args.out is not None else paths.RUNS / stage.name
+    summary = train(config, stage, out, progress_bar=not args.no_progress)
+    print(
+        f"{summary['stage']}: {summary['episodes']} episodes, success over the last 50: "
+        f"{summary['recent_success_rate']:.2f}; wrote {out}"
+    )
+    return 0
+
+
+def _print_summary(name: str, summary: dict) -> None:
+    for situation, runs in summary["diagonal"].items():
+        done = [r["time_ms"] for r in runs if r["completed"]]
+        mean = f"{sum(done) / len(done):.1f} ms" if done else "no run complete"
+        print(f"{name} diagonal {situation}: {len(done)}/{len(runs)} complete, mean {mean}")
+    random = summary["random_targets"]
+    if random["n"]:
+        print(f"{name} random targets: success {random['success_rate']:.2f} over {random['n']}")
+
+
+def _evaluate(args: argparse.Namespace) -> int:
+    from study.evaluate import evaluate_stage
+
+    config = load(args.params, args.profile)
+    stage = _stage(args)
+    run_dir = args.run_dir if args.run_dir is not None else paths.RUNS / stage.name
+    _print_summary(stage.name, evaluate_stage(config, stage, run_dir))
+    return 0
+
+
+def _baseline(args: argparse.Namespace) -> int:
+    from study.evaluate import evaluate_baseline
+
+    config = load(args.params, args.profile)
+    _print_summary("baseline (no RL)", evaluate_baseline(config, args.out))
+    return 0
+
+
+def _tables(args: argparse.Namespace) -> int:
+    from study.tables import write_tables
+
+    metrics = write_tables(args.runs, args.out, args.metrics)
+    print(f"wrote tables to {args.out} and {len(metrics)} metrics to {args.metrics}")
+    return 0
+
+
+def _plots(args: argparse.Namespace) -> int:
+    from study.plots import write_plots
+
+    written = write_plots(args.runs, args.out)
+    print(f"wrote {len(written)} figures to {args.out}")
+    return 0
+
+
+def _common(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--params", type=Path, default=Path("params.yaml"), help="params file (default params.yaml)")
+    parser.add_argument("--profile", default=None, help="override the params file's profile (default, thesis, smoke)")
+
+
+def _stage_flags(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--variant", required=True, help="reward variant, e.g. final")
+    parser.add_argument("--approach", required=True, help="control or direct")
+    parser.add_argument("--target-velocity", default="zero", help="zero (default) or random")
+    parser.add_argument("--seed", type=int, default=0, help="stage seed (default 0)")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="study", description="The reward-ablation study of the thesis.")
+    commands = parser.add_subparsers(dest="command", required=True)
+
+    train = commands.add_parser("train", help="train one stage with DDPG")
+    _stage_flags(train)
+    _common(train)
+    train.add_argument("--out", type=Path, default=None, help="run directory (default results/runs/<stage>)")
+    train.add_argument("--no-progress", action="store_true", help="no progress bar")
+    train.set_defaults(handler=_train)
+
+    evaluate = commands.add_parser("evaluate", help="evaluate one trained stage on the diagonal and random targets")
+    _stage_flags(evaluate)
+    _common(evaluate)
+    evaluate.add_argument("--run-dir", type=Path, default=None, help="run directory (default results/runs/<stage>)")
+    evaluate.set_defaults(handler=_evaluate)
+
+    baseline = commands.add_parser("baseline", help="the off-field control alone on the same runs (no RL)")
+    _common(baseline)
+    baseline.add_argument("--out", type=Path, default=paths.BASELINE, help=f"output directory (default {paths.BASELINE})")
+    baseline.set_defaults(handler=_baseline)
+
+    tables = commands.add_parser("tables", help="Tables 1-3, the ablation table and metrics.json")
+    tables.add_argument("--runs", type=Path, default=paths.RUNS, help=f"run directories (default {paths.RUNS})")
+    tables.add_argument("--out", type=Path, default=paths.TABLES, help=f"tables directory (default {paths.TABLES})")
+    tables.add_argument("--metrics", type=Path, default=paths.METRICS, help=f"metrics file (default {paths.METRICS})")
+    tables.set_defaults(handler=_tables)
+
+    plots = commands.add_parser("plots", help="learning curves, routes and heading figures as PNG")
+    plots.add_argument("--runs", type=Path, default=paths.RUNS, help=f"run directories (default {paths.RUNS})")
+    plots.add_argument("--out", type=Path, default=paths.PLOTS, help=f"figures directory (default {paths.PLOTS})")
+    plots.set_defaults(handler=_plots)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.handler(args)
+    except (ConfigError, FileNotFoundError) as error:
+        print(f"study {args.command}: {error}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except ValueError as error:  # damaged inputs: a corrupt model, a broken eval.json
+        print(f"study {args.command}: {error}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,214 @@
+"""``study evaluate`` and ``study baseline``: diagonal runs and random targets for one policy.
+
+The diagonal runs are reference section 6's: hardware field, start near
+(-2.9, -1.9), target (2.9, 1.9) at angle 0 with zero velocity; situation
+``right_angle`` starts at heading 0, ``opposite_angle`` at pi. Run i is seeded
+(``evaluate.seed`` + i): its start is jittered a little and the policy sees
+SSL-Vision-like noise on positions and headings, so runs differ as the
+thesis's do. A run is complete when the final reward's tolerances all hold
+(distance, heading, speed); its time is the simulated milliseconds until then.
+A run that reaches the time limit is reported as a timeout, never dropped.
+
+Random targets: ``evaluate.random_targets`` episodes from seeded random starts
+with the stage's own reward and target-velocity mode; success is the stage's
+own termination before the time limit.
+
+Writes ``eval.json`` (every run) and ``routes.npz`` (x, y, theta per step of
+every diagonal run) into the run directory, atomically.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import io
+import json
+import math
+import os
+import tempfile
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+import rewards
+from sim.entities import Ball, Frame, Robot, Target
+from sim.env import SSLPathPlanningEnv
+from study.config import StudyConfig
+from study.train import Stage, make_env, write_atomically
+
+Policy = Callable[[np.ndarray, SSLPathPlanningEnv], np.ndarray]
+
+DIAGONAL_START = (-2.9, -1.9)  # (-L/2 + 0.1, -W/2 + 0.1) on the 6 x 4 m field
+DIAGONAL_TARGET = Target(2.9, 1.9, 0.0)
+SITUATIONS = {"right_angle": 0.0, "opposite_angle": math.pi}
+OBSERVED_ROBOT_POSITION = (10, 11)
+OBSERVED_BALL_POSITION = (6, 7)
+OBSERVED_ROBOT_HEADING = (15, 16)
+
+
+def model_policy(model_path: Path) -> Policy:
+    """The trained model's deterministic action."""
+    from stable_baselines3 import DDPG
+
+    if not model_path.is_file():
+        raise FileNotFoundError(f"{model_path} not found; run `study train` for this stage first")
+    try:
+        model = DDPG.load(model_path, device="cpu")
+    except Exception as error:  # SB3 raises several kinds for a damaged zip
+        raise ValueError(f"{model_path} is not a loadable stable-baselines3 model: {error}") from None
+
+    def act(observation: np.ndarray, env: SSLPathPlanningEnv) -> np.ndarray:
+        action, _ = model.predict(observation, deterministic=True)
+        return action
+
+    return act
+
+
+def no_rl_policy(observation: np.ndarray, env: SSLPathPlanningEnv) -> np.ndarray:
+    """The thesis's "without RL": the off-field control handed the real target itself."""
+    target, field = env.target, env.field
+    return np.array(
+        [
+            target.x / field.half_length_m,
+            target.y / field.half_width_m,
+            target.v_x / env.max_velocity_m_s,
+            target.v_y / env.max_velocity_m_s,
+            target.theta / math.pi,
+        ],
+        dtype=np.float32,
+    )
+
+
+@dataclass
+class ObservationNoise:
+    """SSL-Vision-like noise on the observed positions and headings."""
+
+    position_m: float
+    angle_rad: float
+    max_position_m: float
+    rng: np.random.Generator
+
+    def __call__(self, observation: np.ndarray) -> np.ndarray:
+        noisy = observation.copy()
+        for index in (*OBSERVED_ROBOT_POSITION, *OBSERVED_BALL_POSITION):
+            noisy[index] += self.rng.normal(0.0, self.position_m) / self.max_position_m
+        cos_i, sin_i = OBSERVED_ROBOT_HEADING
+        turn = self.rng.normal(0.0, self.angle_rad)
+        c, s = math.cos(turn), math.sin(turn)
+        noisy[cos_i], noisy[sin_i] = c * observation[cos_i] - s * observation[sin_i], s * observation[cos_i] + c * observation[sin_i]
+        return np.clip(noisy, -1.2, 1.2).astype(np.float32)
+
+
+def run_episode(
+    env: SSLPathPlanningEnv,
+    policy: Policy,
+    noise: ObservationNoise | None,
+    reset_kwargs: dict[str, Any],
+) -> tuple[dict[str, Any], np.ndarray]:
+    """One episode; returns its record and its route (x, y, theta per step, start included)."""
+    observation, _ = env.reset(**reset_kwargs)
+    robot = env.frame.blue[0]
+    route = [(robot.x, robot.y, robot.theta)]
+    path_m = 0.0
+    while True:
+        seen = noise(observation) if noise is not None else observation
+        observation, _, terminated, truncated, info = env.step(policy(seen, env))
+        robot = env.frame.blue[0]
+        path_m += math.hypot(robot.x - route[-1][0], robot.y - route[-1][1])
+        route.append((robot.x, robot.y, robot.theta))
+        if terminated or truncated:
+            break
+    record = {
+        "completed": bool(terminated),
+        "time_ms": round(info["elapsed_ms"], 3) if terminated else None,
+        "timeout": not terminated,
+        "steps": len(route) - 1,
+        "path_length_m": round(path_m, 4),
+    }
+    return record, np.array(route, dtype=np.float64)
+
+
+def diagonal_runs(config: StudyConfig, env: SSLPathPlanningEnv, policy: Policy) -> tuple[dict, dict]:
+    evaluate = config.evaluate
+    results: dict[str, list] = {}
+    routes: dict[str, np.ndarray] = {}
+    for situation, start_theta in SITUATIONS.items():
+        results[situation] = []
+        for run in range(evaluate.diagonal_runs):
+            seed = evaluate.seed + run
+            rng = np.random.default_rng([seed, int(start_theta > 0)])
+            jitter = evaluate.start_jitter_m
+            start = Robot(
+                0,
+                False,
+                DIAGONAL_START[0] + float(rng.uniform(-jitter, jitter)),
+                DIAGONAL_START[1] + float(rng.uniform(-jitter, jitter)),
+                start_theta + float(rng.uniform(-evaluate.start_jitter_rad, evaluate.start_jitter_rad)),
+            )
+            noise = ObservationNoise(
+                evaluate.position_noise_m, evaluate.angle_noise_rad, env.field.max_position_m, rng
+            )
+            frame = Frame(0.0, Ball(0.0, 1.5), (start,))
+            record, route = run_episode(env, policy, noise, {"seed": seed, "options": {"frame": frame, "target": DIAGONAL_TARGET}})
+            results[situation].append({"run": run, "seed": seed, **record})
+            routes[f"{situation}_{run}"] = route
+    return results, routes
+
+
+def random_target_runs(config: StudyConfig, env: SSLPathPlanningEnv, policy: Policy) -> dict[str, Any]:
+    evaluate = config.evaluate
+    runs = []
+    for index in range(evaluate.random_targets):
+        seed = evaluate.seed + 10_000 + index
+        noise = ObservationNoise(
+            evaluate.position_noise_m, evaluate.angle_noise_rad, env.field.max_position_m, np.random.default_rng(seed)
+        )
+        record, _ = run_episode(env, policy, noise, {"seed": seed})
+        runs.append({"run": index, "seed": seed, **record})
+    times = [r["time_ms"] for r in runs if r["completed"]]
+    return {
+        "n": len(runs),
+        "success_rate": (len(times) / len(runs)) if runs else None,
+        "mean_time_ms": float(np.mean(times)) if times else None,
+        "runs": runs,
+    }
+
+
+def _save_npz_atomically(path: Path, arrays: dict[str, np.ndarray]) -> None:
+    buffer = io.BytesIO()
+    np.savez_compressed(buffer, **arrays)
+    with tempfile.NamedTemporaryFile(dir=path.parent, prefix=f".{path.name}.", delete=False) as handle:
+        handle.write(buffer.getvalue())
+    os.chmod(handle.name, 0o644)
+    os.replace(handle.name, path)
+
+
+def evaluate_policy(config: StudyConfig, stage: Stage, policy: Policy, out_dir: Path, label: dict[str, Any]) -> dict[str, Any]:
+    """Diagonal and random-target runs of ``policy``; writes eval.json and routes.npz."""
+    limit = config.evaluate.max_episode_steps
+    diagonal_env = make_env(config, dataclasses.replace(stage, target_velocity="zero"), limit)
+    diagonal_env.reward_function = rewards.get("final", config.reward_params("final"))  # completion criterion
+    diagonal, routes = diagonal_runs(config, diagonal_env, policy)
+    random = random_target_runs(config, make_env(config, stage, limit), policy)
+    summary = {"stage": label, "diagonal": diagonal, "random_targets": random}
+    out_dir.mkdir(parents=True, exist_ok=True)
+    _save_npz_atomically(out_dir / "routes.npz", routes)
+    write_atomically(out_dir / "eval.json", json.dumps(summary, indent=1) + "\n")
+    return summary
+
+
+def evaluate_stage(config: StudyConfig, stage: Stage, run_dir: Path) -> dict[str, Any]:
+    """``study evaluate``: the trained model of ``stage`` in ``run_dir``."""
+    policy = model_policy(run_dir / "model.zip")
+    label = {**vars(stage), "name": stage.name, "policy": "ddpg"}
+    return evaluate_policy(config, stage, policy, run_dir, label)
+
+
+def evaluate_baseline(config: StudyConfig, out_dir: Path) -> dict[str, Any]:
+    """``study baseline``: the off-field control alone on the same runs (final reward's criteria)."""
+    stage = Stage("final", "control", "zero", 0)
+    label = {"variant": "final", "approach": "control", "target_velocity": "zero", "seed": None,
+             "name": "baseline", "policy": "no_rl"}
+    return evaluate_policy(config, stage, no_rl_policy, out_dir, label)

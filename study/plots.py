@@ -1,0 +1,150 @@
+"""``study plots``: the thesis's figures as PNG files, headless (matplotlib's Agg).
+
+* ``learning_<variant>.png``: mean line and standard-deviation shade over seeds
+  of episode steps and total reward against timesteps, one line per approach
+  (thesis figures 16 and 18);
+* ``routes_table1.png`` to ``routes_table3.png``: the first diagonal run of each
+  column over a drawing of the field, in the thesis's colours: direct control
+  (no RL) red, the control approach magenta, single component yellow
+  (figures 15, 20, 21);
+* ``heading_near_target.png``: heading error against distance to the target on
+  the last metre of the diagonal, for the angle variants (figure 17).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+import warnings
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.patches import Circle, Rectangle  # noqa: E402
+
+from sim.field import Field, get_field  # noqa: E402
+from study.evaluate import DIAGONAL_TARGET  # noqa: E402
+from study.tables import TABLES, _baseline, _pick, load_runs  # noqa: E402
+
+COLORS = {"no_rl": "red", "control": "magenta", "direct": "gold"}
+LABELS = {"no_rl": "direct control (no RL)", "control": "path planning for a given control", "direct": "single component"}
+GRID_POINTS = 60
+
+
+def _save(figure: plt.Figure, path: Path) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.NamedTemporaryFile(dir=path.parent, prefix=f".{path.name}.", suffix=".png", delete=False) as handle:
+        figure.savefig(handle, format="png", dpi=110, bbox_inches="tight", metadata={"Software": None})
+    plt.close(figure)
+    os.chmod(handle.name, 0o644)
+    os.replace(handle.name, path)
+
+
+def _binned(curve: dict[str, list], key: str, grid: np.ndarray) -> np.ndarray:
+    """The curve's mean value per timestep bin (NaN where a bin has no episode)."""
+    timesteps = np.asarray(curve["timestep"])
+    values = np.asarray(curve[key], dtype=float)
+    index = np.searchsorted(grid, timesteps, side="left").clip(0, len(grid) - 1)
+    sums = np.bincount(index, weights=values, minlength=len(grid))
+    counts = np.bincount(index, minlength=len(grid))
+    with np.errstate(invalid="ignore"):
+        return np.where(counts > 0, sums / np.maximum(counts, 1), np.nan)
+
+
+def learning_curves(runs: list[dict[str, Any]], out_dir: Path) -> list[Path]:
+    written = []
+    variants = sorted({r["stage"]["variant"] for r in runs if r["stage"]["policy"] == "ddpg" and "curve" in r})
+    for variant in variants:
+        figure, axes = plt.subplots(1, 2, figsize=(11, 4))
+        for approach in ("control", "direct"):
+            members = [m for m in _pick(runs, variant, approach) if "curve" in m and m["curve"]["timestep"]]
+            if not members:
+                continue
+            last = max(m["curve"]["timestep"][-1] for m in members)
+            grid = np.linspace(last / GRID_POINTS, last, GRID_POINTS)
+            for axis, key, title in ((axes[0], "steps", "episode steps"), (axes[1], "total_reward", "total reward")):
+                stacked = np.vstack([_binned(m["curve"], key, grid) for m in members])
+                with warnings.catch_warnings():  # a bin no seed reached is NaN, not an error
+                    warnings.simplefilter("ignore", RuntimeWarning)
+                    mean, std = np.nanmean(stacked, axis=0), np.nanstd(stacked, axis=0)
+                axis.plot(grid, mean, color=COLORS[approach], label=f"{approach} ({len(members)} seeds)")
+                axis.fill_between(grid, mean - std, mean + std, color=COLORS[approach], alpha=0.25)
+                axis.set_title(title)
+                axis.set_xlabel("timesteps")
+        axes[0].legend()
+        figure.suptitle(f"Learning curves: {variant}, target velocity zero (mean and std over seeds)")
+        path = out_dir / f"learning_{variant}.png"
+        _save(figure, path)
+        written.append(path)
+    return written
+
+
+def draw_field(axis: plt.Axes, field: Field) -> None:
+    axis.set_facecolor("#1e6e2d")
+    hl, hw = field.half_length_m, field.half_width_m
+    axis.add_patch(Rectangle((-hl, -hw), field.length_m, field.width_m, fill=False, color="white"))
+    axis.plot([0, 0], [-hw, hw], color="white", lw=1)
+    axis.add_patch(Circle((0, 0), 0.5, fill=False, color="white"))
+    for side in (-1, 1):
+        x = side * hl if side < 0 else hl - field.penalty_depth_m
+        axis.add_patch(Rectangle((x, -field.penalty_width_m / 2), field.penalty_depth_m, field.penalty_width_m,
+                                 fill=False, color="white"))
+    axis.set_xlim(-field.wall_half_length_m, field.wall_half_length_m)
+    axis.set_ylim(-field.wall_half_width_m, field.wall_half_width_m)
+    axis.set_aspect("equal")
+
+
+def route_figures(runs: list[dict[str, Any]], out_dir: Path) -> list[Path]:
+    field = get_field("hardware")
+    written = []
+    for name, (title, variant, situation, columns, _, _) in TABLES.items():
+        figure, axis = plt.subplots(figsize=(8, 5.6))
+        draw_field(axis, field)
+        for column in columns:
+            chosen = _baseline(runs) if column == "no_rl" else _pick(runs, variant, column)
+            if not chosen:
+                continue
+            routes = np.load(Path(chosen[0]["dir"]) / "routes.npz")
+            route = routes[f"{situation}_0"]
+            axis.plot(route[:, 0], route[:, 1], color=COLORS[column], lw=2, label=LABELS[column])
+        axis.plot(DIAGONAL_TARGET.x, DIAGONAL_TARGET.y, "o", color="orange", ms=10)
+        axis.arrow(DIAGONAL_TARGET.x, DIAGONAL_TARGET.y, 0.25 * math.cos(DIAGONAL_TARGET.theta),
+                   0.25 * math.sin(DIAGONAL_TARGET.theta), color="red", width=0.02)
+        axis.legend(loc="lower right", fontsize=8)
+        axis.set_title(f"Routes, {title.split(': ', 1)[1]} (run 1)")
+        path = out_dir / f"routes_{name}.png"
+        _save(figure, path)
+        written.append(path)
+    return written
+
+
+def heading_figure(runs: list[dict[str, Any]], out_dir: Path) -> Path:
+    figure, axis = plt.subplots(figsize=(7, 4.5))
+    for variant, style in (("angle_adjust_radius", ":"), ("angle_none", "--"), ("angle_full_path", "-"), ("final", "-.")):
+        for approach in ("control", "direct"):
+            chosen = _pick(runs, variant, approach)
+            if not chosen:
+                continue
+            route = np.load(Path(chosen[0]["dir"]) / "routes.npz")["right_angle_0"]
+            distance = np.hypot(DIAGONAL_TARGET.x - route[:, 0], DIAGONAL_TARGET.y - route[:, 1])
+            error = np.degrees(np.abs(np.angle(np.exp(1j * (route[:, 2] - DIAGONAL_TARGET.theta)))))
+            near = distance <= 1.0
+            axis.plot(distance[near], error[near], style, color=COLORS[approach], label=f"{variant}, {approach}")
+    axis.invert_xaxis()
+    axis.set_xlabel("distance to target (m)")
+    axis.set_ylabel("heading error (degrees)")
+    axis.set_title("Heading near the target, diagonal run 1, angle right from the start")
+    axis.legend(fontsize=7)
+    path = out_dir / "heading_near_target.png"
+    _save(figure, path)
+    return path
+
+
+def write_plots(runs_dir: Path, out_dir: Path) -> list[Path]:
+    runs = load_runs(runs_dir)
+    return [*learning_curves(runs, out_dir), *route_figures(runs, out_dir), heading_figure(runs, out_dir)]

@@ -1,0 +1,181 @@
+"""``study train``: stable-baselines3 DDPG on SSLPathPlanning-v0 for one stage.
+
+A stage is (reward variant, approach, target-velocity mode, seed). It writes,
+each file atomically, into its run directory:
+
+* ``model.zip``: the trained DDPG model (SB3's format);
+* ``config.yaml``: the resolved config and the stage's identity;
+* ``curve.csv``: one row per finished episode: timestep, steps, total reward, success;
+* ``checkpoints/``: the model every ``train.checkpoint_every`` steps.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import os
+import random
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import torch
+import yaml
+from stable_baselines3 import DDPG
+from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback
+from stable_baselines3.common.noise import NormalActionNoise
+
+import rewards
+import sim
+from sim.control import ControlParams
+from sim.env import SSLPathPlanningEnv
+from study.config import StudyConfig, check_approach, check_target_velocity, check_variant
+
+
+@dataclass(frozen=True)
+class Stage:
+    """The identity of one training stage."""
+
+    variant: str
+    """Reward variant name (rewards.names())."""
+    approach: str
+    """control or direct."""
+    target_velocity: str
+    """zero or random."""
+    seed: int
+    """Seed of the environment, the networks and the exploration noise."""
+
+    def __post_init__(self) -> None:
+        check_variant(self.variant)
+        check_approach(self.approach)
+        check_target_velocity(self.target_velocity)
+
+    @property
+    def name(self) -> str:
+        return f"{self.variant}-{self.approach}-{self.target_velocity}-{self.seed}"
+
+
+def seed_everything(seed: int, torch_threads: int) -> None:
+    """The one seeding function: Python, numpy's legacy global, torch; and torch's thread count."""
+    random.seed(seed)
+    np.random.seed(seed)  # noqa: NPY002 - third-party code may still draw from it
+    torch.manual_seed(seed)
+    torch.set_num_threads(torch_threads)
+
+
+def make_env(
+    config: StudyConfig, stage: Stage, max_episode_steps: int | None = None, render_mode: str | None = None
+) -> SSLPathPlanningEnv:
+    """The stage's environment, wired from the config: reward, control and field.
+
+    ``max_episode_steps`` defaults to the training limit ``env.max_episode_steps``.
+    """
+    env_config = config.env
+    return SSLPathPlanningEnv(
+        approach=stage.approach,
+        field=sim.get_field(env_config.field),
+        reward=rewards.get(stage.variant, config.reward_params(stage.variant)),
+        target_velocity=stage.target_velocity,
+        ball_collides=env_config.ball_collides,
+        control_params=ControlParams(**vars(config.control)),
+        max_velocity_m_s=env_config.max_velocity_m_s,
+        max_angular_velocity_rad_s=env_config.max_angular_velocity_rad_s,
+        min_separation_m=env_config.min_separation_m,
+        max_episode_steps=max_episode_steps or env_config.max_episode_steps,
+        render_mode=render_mode,
+    )
+
+
+class LearningCurve(BaseCallback):
+    """Records every finished episode: timestep, steps, total reward, success."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.rows: list[tuple[int, int, float, int]] = []
+        self._episode_reward = 0.0
+        self._episode_steps = 0
+
+    def _on_step(self) -> bool:
+        self._episode_reward += float(self.locals["rewards"][0])
+        self._episode_steps += 1
+        if self.locals["dones"][0]:
+            info = self.locals["infos"][0]
+            self.rows.append(
+                (self.num_timesteps, self._episode_steps, self._episode_reward, int(bool(info.get("is_success"))))
+            )
+            self._episode_reward = 0.0
+            self._episode_steps = 0
+        return True
+
+    def csv_text(self) -> str:
+        buffer = io.StringIO()
+        writer = csv.writer(buffer, lineterminator="\n")
+        writer.writerow(["timestep", "steps", "total_reward", "success"])
+        for timestep, steps, total, success in self.rows:
+            writer.writerow([timestep, steps, f"{total:.6f}", success])
+        return buffer.getvalue()
+
+
+def write_atomically(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` through a temporary file and a rename."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.NamedTemporaryFile("w", dir=path.parent, prefix=f".{path.name}.", delete=False) as handle:
+        handle.write(text)
+    os.chmod(handle.name, 0o644)  # mkstemp's 0600 is for secrets; these are results
+    os.replace(handle.name, path)
+
+
+def build_model(config: StudyConfig, env: gym.Env, seed: int) -> DDPG:
+    train = config.train
+    size = env.action_space.shape[0]
+    noise = NormalActionNoise(np.zeros(size), np.full(size, train.action_noise_sigma))
+    return DDPG(
+        "MlpPolicy",
+        env,
+        learning_rate=train.learning_rate,
+        buffer_size=train.buffer_size,
+        learning_starts=train.learning_starts,
+        batch_size=train.batch_size,
+        tau=train.tau,
+        gamma=train.gamma,
+        train_freq=(train.train_freq, "step"),
+        gradient_steps=train.gradient_steps,
+        action_noise=noise,
+        policy_kwargs={"net_arch": list(train.net_arch)},
+        seed=seed,
+        device="cpu",
+        verbose=0,
+    )
+
+
+def train(config: StudyConfig, stage: Stage, out_dir: Path, progress_bar: bool = True) -> dict[str, Any]:
+    """Train one stage and write its outputs into ``out_dir``; returns a short summary."""
+    seed_everything(stage.seed, config.train.torch_threads)
+    env = make_env(config, stage)
+    model = build_model(config, env, stage.seed)
+    curve = LearningCurve()
+    checkpoints = CheckpointCallback(
+        save_freq=config.train.checkpoint_every, save_path=str(out_dir / "checkpoints"), name_prefix="model"
+    )
+    model.learn(
+        total_timesteps=config.train.total_timesteps,
+        callback=CallbackList([curve, checkpoints]),
+        progress_bar=progress_bar,
+    )
+    out_dir.mkdir(parents=True, exist_ok=True)
+    with tempfile.NamedTemporaryFile(dir=out_dir, prefix=".model.", suffix=".zip", delete=False) as handle:
+        temporary = Path(handle.name)
+    model.save(temporary)
+    os.replace(temporary, out_dir / "model.zip")
+    resolved = {"stage": vars(stage) | {"name": stage.name}, "config": config.to_dict()}
+    write_atomically(out_dir / "config.yaml", yaml.safe_dump(resolved, sort_keys=False))
+    write_atomically(out_dir / "curve.csv", curve.csv_text())
+    successes = [row[3] for row in curve.rows[-50:]]
+    return {
+        "stage": stage.name,
+        "episodes": len(curve.rows),
+        "recent_success_rate": float(np.mean(successes)) if successes else 0.0,
+    }

@@ -1,0 +1,68 @@
+from pathlib import Path
+
+import pytest
+
+from study.config import ConfigError, load, resolve
+
+PARAMS = Path(__file__).resolve().parents[2] / "params.yaml"
+
+
+def test_repository_params_resolve_for_every_profile():
+    default = load(PARAMS)
+    assert default.profile == "default"
+    thesis = load(PARAMS, "thesis")
+    assert thesis.train.total_timesteps == 2_000_000
+    smoke = load(PARAMS, "smoke")
+    assert smoke.train.total_timesteps < 1000
+    assert smoke.env.field == default.env.field  # untouched sections keep the defaults
+
+
+def test_reward_params_derive_bounds_and_take_the_variants_own_weights():
+    config = resolve(
+        {
+            "env": {"field": "div_a"},
+            "control": {"angle_adjust_radius_m": 0.08},
+            "reward": {"weights": {"final": {"k_angle": 0.5}}},
+        }
+    )
+    params = config.reward_params("final")
+    assert params.max_position_m == pytest.approx(7.8)  # max(4.5, 6 + 1.8)
+    assert params.angle_adjust_radius_m == 0.08
+    assert params.k_angle == 0.5
+    assert config.reward_params("angle_full_path").k_angle == 1.0
+    with pytest.raises(ConfigError, match="unknown key reward.max_position_m"):
+        resolve({"reward": {"max_position_m": 5.0}})
+
+
+@pytest.mark.parametrize(
+    ("raw", "message"),
+    [
+        ({"trian": {}}, "unknown section 'trian'; did you mean 'train'"),
+        ({"train": {"total_timestep": 5}}, r"unknown key train.total_timestep; did you mean 'total_timesteps'"),
+        ({"reward": {"weights": {"final": {"k_angel": 1.0}}}}, "did you mean 'k_angle'"),
+        ({"reward": {"weights": {"finale": {}}}}, "did you mean 'final'"),
+        ({"matrix": {"variants": ["inital"]}}, "did you mean 'initial'"),
+        ({"matrix": {"seeds": [0, 0]}}, "distinct"),
+        ({"train": {"batch_size": "big"}}, "train.batch_size must be an integer"),
+        ({"train": {"learning_rate": "fast"}}, "train.learning_rate must be a number"),
+        ({"env": {"ball_collides": "no"}}, "env.ball_collides must be true or false"),
+        ({"train": {"net_arch": 64}}, "train.net_arch must be a list"),
+        ({"train": {"total_timesteps": 0}}, "train.total_timesteps must be > 0"),
+        ({"reward": {"distance_tolerance_m": -0.1}}, "must be > 0"),
+        ({"env": {"field": "moon"}}, "valid fields: div_a, div_b, hardware"),
+        ({"profile": "quick"}, "unknown profile 'quick'; valid profiles: default"),
+        ({"profiles": {"fast": {"trian": {}}}, "profile": "fast"}, "unknown section profiles.fast.trian"),
+    ],
+)
+def test_bad_params_give_one_clear_message(raw, message):
+    with pytest.raises(ConfigError, match=message):
+        resolve(raw)
+
+
+def test_missing_and_malformed_files(tmp_path):
+    with pytest.raises(ConfigError, match="not found"):
+        load(tmp_path / "params.yaml")
+    broken = tmp_path / "broken.yaml"
+    broken.write_text("train: [unclosed\n")
+    with pytest.raises(ConfigError, match="not valid YAML"):
+        load(broken)

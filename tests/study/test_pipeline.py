@@ -1,0 +1,126 @@
+"""The study end to end on the smoke profile: train, evaluate, baseline, tables, plots."""
+
+import csv
+import json
+import shutil
+from pathlib import Path
+
+import pytest
+import yaml
+
+from study.cli import main
+
+ROOT = Path(__file__).resolve().parents[2]
+TABLE_STAGES = [("angle_full_path", "control"), ("angle_full_path", "direct"), ("final", "control"), ("final", "direct")]
+
+
+@pytest.fixture(scope="module")
+def workdir(tmp_path_factory):
+    work = tmp_path_factory.mktemp("study")
+    shutil.copy(ROOT / "params.yaml", work / "params.yaml")
+    params = ["--params", str(work / "params.yaml"), "--profile", "smoke"]
+    runs = work / "runs"
+    for variant, approach in TABLE_STAGES:
+        stage = ["--variant", variant, "--approach", approach, "--seed", "0"]
+        run_dir = runs / f"{variant}-{approach}-zero-0"
+        assert main(["train", *stage, *params, "--out", str(run_dir), "--no-progress"]) == 0
+        assert main(["evaluate", *stage, *params, "--run-dir", str(run_dir)]) == 0
+    assert main(["baseline", *params, "--out", str(runs / "baseline")]) == 0
+    assert main(["tables", "--runs", str(runs), "--out", str(work / "tables"), "--metrics", str(work / "metrics.json")]) == 0
+    assert main(["plots", "--runs", str(runs), "--out", str(work / "plots")]) == 0
+    return work
+
+
+def test_train_writes_model_resolved_config_curve_and_checkpoints(workdir):
+    run = workdir / "runs" / "final-direct-zero-0"
+    assert (run / "model.zip").stat().st_size > 0
+    assert list((run / "checkpoints").glob("model_*_steps.zip"))
+    saved = yaml.safe_load((run / "config.yaml").read_text())
+    assert saved["stage"] == {"variant": "final", "approach": "direct", "target_velocity": "zero", "seed": 0,
+                              "name": "final-direct-zero-0"}
+    assert saved["config"]["profile"] == "smoke"
+    assert saved["config"]["train"]["total_timesteps"] == 300
+    with (run / "curve.csv").open() as handle:
+        rows = list(csv.DictReader(handle))
+    assert rows and list(rows[0]) == ["timestep", "steps", "total_reward", "success"]
+    assert int(rows[-1]["timestep"]) <= 300
+
+
+def test_same_seed_trains_the_same_curve(workdir, tmp_path):
+    params = ["--params", str(workdir / "params.yaml"), "--profile", "smoke"]
+    stage = ["--variant", "final", "--approach", "direct", "--seed", "0"]
+    assert main(["train", *stage, *params, "--out", str(tmp_path / "again"), "--no-progress"]) == 0
+    original = (workdir / "runs" / "final-direct-zero-0" / "curve.csv").read_bytes()
+    assert (tmp_path / "again" / "curve.csv").read_bytes() == original
+
+
+def test_baseline_reproduces_the_thesis_no_rl_times_within_5_percent(workdir):
+    summary = json.loads((workdir / "runs" / "baseline" / "eval.json").read_text())
+    for situation, thesis_ms in (("right_angle", 4454.6), ("opposite_angle", 4553.7)):
+        runs = summary["diagonal"][situation]
+        assert all(r["completed"] for r in runs)
+        mean = sum(r["time_ms"] for r in runs) / len(runs)
+        assert mean == pytest.approx(thesis_ms, rel=0.05)
+        assert all(r["path_length_m"] > 6.5 for r in runs)  # the diagonal is 6.93 m
+
+
+def test_evaluation_reports_timeouts_instead_of_dropping_runs(workdir):
+    summary = json.loads((workdir / "runs" / "final-direct-zero-0" / "eval.json").read_text())
+    runs = summary["diagonal"]["right_angle"]
+    assert len(runs) == 2  # the smoke profile's diagonal_runs
+    for run in runs:
+        assert run["timeout"] == (run["time_ms"] is None)
+
+
+def test_tables_have_the_thesis_layout(workdir):
+    table2 = (workdir / "tables" / "table2.md").read_text().splitlines()
+    assert table2[0].startswith("# Table 2")
+    assert "Without RL (ms)" in table2[2] and "thesis With aid of control (ms)" in table2[2]
+    body = [line for line in table2 if line.startswith("| ")][1:]
+    assert [row.split(" | ")[0] for row in body] == ["| 1", "| 2", "| mean", "| mean, all seeds"]
+    assert "4454.6" in body[2]  # the thesis's mean beside ours
+    for name in ("table1", "table2", "table3", "ablation"):
+        assert (workdir / "tables" / f"{name}.csv").is_file()
+    ablation = (workdir / "tables" / "ablation.md").read_text()
+    assert "| final | direct | zero | 1 |" in ablation
+    metrics = json.loads((workdir / "metrics.json").read_text())
+    assert metrics["table2_no_rl_mean_ms"] > 4000
+
+
+def test_plots_are_png_files(workdir):
+    names = sorted(p.name for p in (workdir / "plots").glob("*.png"))
+    assert "routes_table2.png" in names and "learning_final.png" in names and "heading_near_target.png" in names
+    for name in names:
+        assert (workdir / "plots" / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["train", "--variant", "finale", "--approach", "direct", "--profile", "smoke"], "valid: initial"),
+        (["train", "--variant", "final", "--approach", "hierarchical", "--profile", "smoke"], "valid: control, direct"),
+        (["train", "--variant", "final", "--approach", "direct", "--profile", "quick"], "unknown profile 'quick'"),
+        (["evaluate", "--variant", "final", "--approach", "direct", "--run-dir", "nowhere"], "nowhere/model.zip not found"),
+        (["tables", "--runs", "nowhere"], "nowhere not found"),
+    ],
+)
+def test_bad_input_exits_2_with_one_clear_message(argv, message, capsys, monkeypatch):
+    monkeypatch.chdir(ROOT)
+    assert main(argv) == 2
+    assert message in capsys.readouterr().err
+
+
+def test_misspelt_parameter_exits_2(tmp_path, capsys):
+    (tmp_path / "params.yaml").write_text("train:\n  total_timestep: 10\n")
+    argv = ["train", "--variant", "final", "--approach", "direct", "--params", str(tmp_path / "params.yaml")]
+    assert main(argv) == 2
+    assert "did you mean 'total_timesteps'" in capsys.readouterr().err
+    assert not (tmp_path / "results").exists()
+
+
+def test_corrupt_model_is_named(tmp_path, capsys):
+    (tmp_path / "model.zip").write_bytes(b"not a zip")
+    argv = ["evaluate", "--variant", "final", "--approach", "direct", "--profile", "smoke",
+            "--params", str(ROOT / "params.yaml"), "--run-dir", str(tmp_path)]
+    assert main(argv) == 2
+    assert "model.zip is not a loadable stable-baselines3 model" in capsys.readouterr().err
