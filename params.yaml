@@ -23,35 +23,39 @@ reward:                      # MAX_POSITION, MAX_VELOCITY and a_ar derive from e
   distance_tolerance_m: 0.10
   angle_tolerance_rad: 0.1309  # 7.5 degrees
   velocity_tolerance_m_s: 0.20
-  weights:                   # per variant, so changing one reruns only its stages
-    initial: {k_distance: 1.0}
-    angle_adjust_radius: {k_distance: 1.0, k_angle: 1.0}
-    angle_none: {k_distance: 1.0}
-    angle_full_path: {k_distance: 1.0, k_angle: 1.0}
-    velocity_tolerance: {k_distance: 1.0}
-    velocity_reward: {k_distance: 1.0, k_velocity: 1.0}
-    velocity_terminal: {k_distance: 1.0, terminal_velocity_penalty: 1.0}
-    final: {k_distance: 1.0, k_angle: 1.0, k_velocity: 1.0}
+  # Per variant, so changing one reruns only its stages. The thesis tuned its K by search and
+  # did not print them; 20 trained faster than 1 in short probes (DDPG learns slowly from
+  # rewards of 0.01 a step). The terminal penalty of 8 per m/s makes arriving at full speed
+  # cost as much as the whole trip's distance reward.
+  weights:
+    initial: {k_distance: 20.0}
+    angle_adjust_radius: {k_distance: 20.0, k_angle: 20.0}
+    angle_none: {k_distance: 20.0}
+    angle_full_path: {k_distance: 20.0, k_angle: 20.0}
+    velocity_tolerance: {k_distance: 20.0}
+    velocity_reward: {k_distance: 20.0, k_velocity: 20.0}
+    velocity_terminal: {k_distance: 20.0, terminal_velocity_penalty: 8.0}
+    final: {k_distance: 20.0, k_angle: 20.0, k_velocity: 20.0}
 
-train:                       # stable-baselines3 DDPG names
-  total_timesteps: 100000
+train:                       # stable-baselines3 DDPG names; sized for about an hour in all
+  total_timesteps: 60000
   learning_rate: 0.001
   buffer_size: 200000
   learning_starts: 2000
   batch_size: 256
   tau: 0.005
-  gamma: 0.99
-  train_freq: 4
+  gamma: 0.98
+  train_freq: 4              # one update round of 2 gradient steps every 4 env steps
   gradient_steps: 2
   net_arch: [64, 64]
-  action_noise_sigma: 0.2
-  torch_threads: 1
+  action_noise_sigma: 0.05
+  torch_threads: 1           # one per core: `study repro --jobs 2` runs two stages at once
   checkpoint_every: 20000
 
 evaluate:
   max_episode_steps: 1200    # 30 s, the thesis's time limit
   diagonal_runs: 10          # per situation: angle right from the start; opposite angle
-  random_targets: 50
+  random_targets: 30
   position_noise_m: 0.002    # SSL-Vision-like observation noise
   angle_noise_rad: 0.005
   start_jitter_m: 0.02
@@ -70,11 +74,13 @@ profiles:
   thesis:
     env:
       max_episode_steps: 1200
-    train:
+    train:                   # 2 million steps with SB3's DDPG defaults, as the thesis
       total_timesteps: 2000000
       net_arch: [400, 300]
       train_freq: 1
       gradient_steps: 1
+      gamma: 0.99
+      action_noise_sigma: 0.1
       checkpoint_every: 100000
   smoke:
     env:

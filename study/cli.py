@@ -8,6 +8,7 @@ a misspelt parameter, a missing file) prints one message and exits with 2.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -81,6 +82,12 @@ def _plots(args: argparse.Namespace) -> int:
     return 0
 
 
+def _repro(args: argparse.Namespace) -> int:
+    from study.repro import main as repro
+
+    return repro(args.jobs)
+
+
 def _common(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--params", type=Path, default=Path("params.yaml"), help="params file (default params.yaml)")
     parser.add_argument("--profile", default=None, help="override the params file's profile (default, thesis, smoke)")
@@ -125,6 +132,10 @@ def build_parser() -> argparse.ArgumentParser:
     plots.add_argument("--runs", type=Path, default=paths.RUNS, help=f"run directories (default {paths.RUNS})")
     plots.add_argument("--out", type=Path, default=paths.PLOTS, help=f"figures directory (default {paths.PLOTS})")
     plots.set_defaults(handler=_plots)
+
+    repro = commands.add_parser("repro", help="dvc repro with independent stages in parallel")
+    repro.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="parallel stage chains (default: cores)")
+    repro.set_defaults(handler=_repro)
     return parser
 
 
