@@ -38,15 +38,15 @@ reward:                      # MAX_POSITION, MAX_VELOCITY and a_ar derive from e
     final: {k_distance: 20.0, k_angle: 20.0, k_velocity: 20.0}
 
 train:                       # stable-baselines3 DDPG names; sized for about an hour in all
-  total_timesteps: 60000
+  total_timesteps: 80000
   learning_rate: 0.001
   buffer_size: 200000
   learning_starts: 2000
   batch_size: 256
   tau: 0.005
   gamma: 0.98
-  train_freq: 4              # one update round of 2 gradient steps every 4 env steps
-  gradient_steps: 2
+  train_freq: 4              # one gradient step every 4 env steps: in short probes this
+  gradient_steps: 1          # reached higher success sooner in wall time than 2 or 4
   net_arch: [64, 64]
   action_noise_sigma: 0.05
   torch_threads: 1           # one per core: `study repro --jobs 2` runs two stages at once

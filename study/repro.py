@@ -59,7 +59,9 @@ def main(jobs: int) -> int:
     if jobs < 1:
         print("study repro: --jobs must be at least 1", file=sys.stderr)
         return 2
-    env = {**os.environ, "DVC_NO_ANALYTICS": "1"}
+    # The stages call `study`: find it beside this interpreter even in a venv that is not activated.
+    scripts = str(Path(sys.executable).parent)
+    env = {**os.environ, "DVC_NO_ANALYTICS": "1", "PATH": scripts + os.pathsep + os.environ.get("PATH", "")}
     work = chains(stage_names())
     failed = []
     with ThreadPoolExecutor(max_workers=jobs) as pool, tqdm(total=len(work), desc="train+evaluate stages", unit="stage") as bar:
