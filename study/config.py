@@ -25,6 +25,7 @@ import yaml
 
 import rewards
 from rewards.params import RewardParams, RewardParamsError
+from sim.control import ControlParams
 from sim.env import APPROACHES, TARGET_VELOCITY_MODES
 from sim.field import FIELDS
 
@@ -49,24 +50,6 @@ class EnvConfig:
     """Action and observation scale for linear velocity."""
     max_angular_velocity_rad_s: float = 10.0
     """Action and observation scale for angular velocity."""
-
-
-@dataclass(frozen=True)
-class ControlConfig:
-    """Constants of the off-field control (thesis Algorithm 1), RobôCIn's by default."""
-
-    max_velocity_m_s: float = 2.5
-    """v_max."""
-    proportional_radius_m: float = 0.72
-    """v_pr."""
-    min_proportional_factor: float = 0.1
-    """v_plb."""
-    angle_adjust_radius_m: float = 0.05
-    """a_ar."""
-    angle_tolerance_rad: float = 0.1
-    """a_eps."""
-    angle_kp: float = 5.0
-    """ANGLE_KP."""
 
 
 WEIGHT_NAMES = ("k_distance", "k_angle", "k_velocity", "terminal_velocity_penalty")
@@ -165,7 +148,7 @@ class StudyConfig:
     profile: str = "default"
     """The profile whose overrides were applied."""
     env: EnvConfig = field(default_factory=EnvConfig)
-    control: ControlConfig = field(default_factory=ControlConfig)
+    control: ControlParams = field(default_factory=ControlParams)
     reward: RewardConfig = field(default_factory=RewardConfig)
     train: TrainConfig = field(default_factory=TrainConfig)
     evaluate: EvaluateConfig = field(default_factory=EvaluateConfig)
@@ -191,7 +174,7 @@ class StudyConfig:
 
 SECTIONS: dict[str, type] = {
     "env": EnvConfig,
-    "control": ControlConfig,
+    "control": ControlParams,  # thesis Algorithm 1's constants, validated by sim.control
     "reward": RewardConfig,
     "train": TrainConfig,
     "evaluate": EvaluateConfig,

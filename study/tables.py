@@ -114,7 +114,8 @@ def comparison_table(
     for column in columns:
         values = [t for run in per_column[column] for t in _times(run, situation)]
         seeds = len(per_column[column])
-        all_seeds += [f"{_mean_text(values)} [{seeds} seed{'s' if seeds != 1 else ''}]", ""]
+        count = "no training" if column == "no_rl" else f"{seeds} seed{'s' if seeds != 1 else ''}"
+        all_seeds += [f"{_mean_text(values)} [{count}]", ""]
     rows.append(all_seeds)
     return header, rows
 

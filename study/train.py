@@ -30,7 +30,6 @@ from stable_baselines3.common.noise import NormalActionNoise
 
 import rewards
 import sim
-from sim.control import ControlParams
 from sim.env import SSLPathPlanningEnv
 from study.config import StudyConfig, check_approach, check_target_velocity, check_variant
 
@@ -80,7 +79,7 @@ def make_env(
         reward=rewards.get(stage.variant, config.reward_params(stage.variant)),
         target_velocity=stage.target_velocity,
         ball_collides=env_config.ball_collides,
-        control_params=ControlParams(**vars(config.control)),
+        control_params=config.control,
         max_velocity_m_s=env_config.max_velocity_m_s,
         max_angular_velocity_rad_s=env_config.max_angular_velocity_rad_s,
         min_separation_m=env_config.min_separation_m,

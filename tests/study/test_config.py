@@ -50,6 +50,8 @@ def test_reward_params_derive_bounds_and_take_the_variants_own_weights():
         ({"train": {"total_timesteps": 0}}, "train.total_timesteps must be > 0"),
         ({"reward": {"distance_tolerance_m": -0.1}}, "must be > 0"),
         ({"env": {"field": "moon"}}, "valid fields: div_a, div_b, hardware"),
+        ({"control": {"angle_kp": 0.0}}, "angle_kp must be positive"),
+        ({"control": {"angle_kp": "fast"}}, "control.angle_kp must be a number"),
         ({"profile": "quick"}, "unknown profile 'quick'; valid profiles: default"),
         ({"profiles": {"fast": {"trian": {}}}, "profile": "fast"}, "unknown section profiles.fast.trian"),
     ],
