@@ -26,6 +26,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.patches import Circle, Rectangle  # noqa: E402
+from matplotlib.ticker import FuncFormatter  # noqa: E402
 
 from sim.field import Field, get_field  # noqa: E402
 from study.evaluate import DIAGONAL_TARGET  # noqa: E402
@@ -76,6 +77,7 @@ def learning_curves(runs: list[dict[str, Any]], out_dir: Path) -> list[Path]:
                 axis.fill_between(grid, mean - std, mean + std, color=COLORS[approach], alpha=0.25)
                 axis.set_title(title)
                 axis.set_xlabel("timesteps")
+                axis.xaxis.set_major_formatter(FuncFormatter(lambda x, _: f"{x / 1000:g}k"))
         axes[0].legend()
         figure.suptitle(f"Learning curves: {variant}, target velocity zero (mean and std over seeds)")
         path = out_dir / f"learning_{variant}.png"
