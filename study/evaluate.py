@@ -23,8 +23,6 @@ import dataclasses
 import io
 import json
 import math
-import os
-import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -35,8 +33,9 @@ import numpy as np
 import rewards
 from sim.entities import Ball, Frame, Robot, Target
 from sim.env import SSLPathPlanningEnv
+from study import atomic
 from study.config import StudyConfig
-from study.train import Stage, make_env, write_atomically
+from study.train import Stage, make_env
 
 Policy = Callable[[np.ndarray, SSLPathPlanningEnv], np.ndarray]
 
@@ -176,15 +175,6 @@ def random_target_runs(config: StudyConfig, env: SSLPathPlanningEnv, policy: Pol
     }
 
 
-def _save_npz_atomically(path: Path, arrays: dict[str, np.ndarray]) -> None:
-    buffer = io.BytesIO()
-    np.savez_compressed(buffer, **arrays)
-    with tempfile.NamedTemporaryFile(dir=path.parent, prefix=f".{path.name}.", delete=False) as handle:
-        handle.write(buffer.getvalue())
-    os.chmod(handle.name, 0o644)
-    os.replace(handle.name, path)
-
-
 def evaluate_policy(config: StudyConfig, stage: Stage, policy: Policy, out_dir: Path, label: dict[str, Any]) -> dict[str, Any]:
     """Diagonal and random-target runs of ``policy``; writes eval.json and routes.npz."""
     limit = config.evaluate.max_episode_steps
@@ -193,9 +183,10 @@ def evaluate_policy(config: StudyConfig, stage: Stage, policy: Policy, out_dir: 
     diagonal, routes = diagonal_runs(config, diagonal_env, policy)
     random = random_target_runs(config, make_env(config, stage, limit), policy)
     summary = {"stage": label, "diagonal": diagonal, "random_targets": random}
-    out_dir.mkdir(parents=True, exist_ok=True)
-    _save_npz_atomically(out_dir / "routes.npz", routes)
-    write_atomically(out_dir / "eval.json", json.dumps(summary, indent=1) + "\n")
+    buffer = io.BytesIO()
+    np.savez_compressed(buffer, **routes)
+    atomic.write_bytes(out_dir / "routes.npz", buffer.getvalue())
+    atomic.write_text(out_dir / "eval.json", json.dumps(summary, indent=1) + "\n")
     return summary
 
 

@@ -14,8 +14,6 @@
 from __future__ import annotations
 
 import math
-import os
-import tempfile
 import warnings
 from pathlib import Path
 from typing import Any
@@ -29,6 +27,7 @@ from matplotlib.patches import Circle, Rectangle  # noqa: E402
 from matplotlib.ticker import FuncFormatter  # noqa: E402
 
 from sim.field import Field, get_field  # noqa: E402
+from study import atomic  # noqa: E402
 from study.evaluate import DIAGONAL_TARGET  # noqa: E402
 from study.tables import TABLES, _baseline, _pick, load_runs  # noqa: E402
 
@@ -38,12 +37,9 @@ GRID_POINTS = 60
 
 
 def _save(figure: plt.Figure, path: Path) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.NamedTemporaryFile(dir=path.parent, prefix=f".{path.name}.", suffix=".png", delete=False) as handle:
-        figure.savefig(handle, format="png", dpi=110, bbox_inches="tight", metadata={"Software": None})
+    with atomic.replacing(path) as temporary:
+        figure.savefig(temporary, format="png", dpi=110, bbox_inches="tight", metadata={"Software": None})
     plt.close(figure)
-    os.chmod(handle.name, 0o644)
-    os.replace(handle.name, path)
 
 
 def _binned(curve: dict[str, list], key: str, grid: np.ndarray) -> np.ndarray:

@@ -18,7 +18,7 @@ from typing import Any
 
 from study import thesis
 from study.stats import mean_and_interval, steps_to_converge
-from study.train import write_atomically
+from study.atomic import write_text
 
 COLUMN_TITLES = {"no_rl": "Without RL (ms)", "control": "With aid of control (ms)", "direct": "Without aid of control (ms)"}
 
@@ -211,6 +211,6 @@ def write_tables(runs_dir: Path, out_dir: Path, metrics_path: Path) -> dict[str,
         key = f"{record['variant']}_{record['approach']}_{record['target_velocity']}"
         metrics[f"success_rate_{key}"] = record["success_rate"]
     for filename, text in outputs.items():
-        write_atomically(out_dir / filename, text)
-    write_atomically(metrics_path, json.dumps(metrics, indent=1, sort_keys=True) + "\n")
+        write_text(out_dir / filename, text)
+    write_text(metrics_path, json.dumps(metrics, indent=1, sort_keys=True) + "\n")
     return metrics

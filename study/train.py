@@ -13,9 +13,7 @@ from __future__ import annotations
 
 import csv
 import io
-import os
 import random
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -31,6 +29,7 @@ from stable_baselines3.common.noise import NormalActionNoise
 import rewards
 import sim
 from sim.env import SSLPathPlanningEnv
+from study import atomic
 from study.config import StudyConfig, check_approach, check_target_velocity, check_variant
 
 
@@ -118,15 +117,6 @@ class LearningCurve(BaseCallback):
         return buffer.getvalue()
 
 
-def write_atomically(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file and a rename."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.NamedTemporaryFile("w", dir=path.parent, prefix=f".{path.name}.", delete=False) as handle:
-        handle.write(text)
-    os.chmod(handle.name, 0o644)  # mkstemp's 0600 is for secrets; these are results
-    os.replace(handle.name, path)
-
-
 def build_model(config: StudyConfig, env: gym.Env, seed: int) -> DDPG:
     train = config.train
     size = env.action_space.shape[0]
@@ -164,14 +154,11 @@ def train(config: StudyConfig, stage: Stage, out_dir: Path, progress_bar: bool =
         callback=CallbackList([curve, checkpoints]),
         progress_bar=progress_bar,
     )
-    out_dir.mkdir(parents=True, exist_ok=True)
-    with tempfile.NamedTemporaryFile(dir=out_dir, prefix=".model.", suffix=".zip", delete=False) as handle:
-        temporary = Path(handle.name)
-    model.save(temporary)
-    os.replace(temporary, out_dir / "model.zip")
+    with atomic.replacing(out_dir / "model.zip") as temporary:
+        model.save(temporary)
     resolved = {"stage": vars(stage) | {"name": stage.name}, "config": config.to_dict()}
-    write_atomically(out_dir / "config.yaml", yaml.safe_dump(resolved, sort_keys=False))
-    write_atomically(out_dir / "curve.csv", curve.csv_text())
+    atomic.write_text(out_dir / "config.yaml", yaml.safe_dump(resolved, sort_keys=False))
+    atomic.write_text(out_dir / "curve.csv", curve.csv_text())
     successes = [row[3] for row in curve.rows[-50:]]
     return {
         "stage": stage.name,
