@@ -71,6 +71,7 @@ stages:
     deps:
       - results/runs/${item.variant}-${item.approach}-zero-${item.seed}/model.zip
       - study/evaluate.py
+      - study/logs.py
     params:
       - profile
       - profiles
@@ -83,7 +84,7 @@ stages:
       - evaluate
     outs:
       - results/runs/${item.variant}-${item.approach}-zero-${item.seed}/eval.json
-      - results/runs/${item.variant}-${item.approach}-zero-${item.seed}/routes.npz
+      - results/runs/${item.variant}-${item.approach}-zero-${item.seed}/runs.mcap
 
   evaluate_moving:
     matrix:
@@ -96,6 +97,7 @@ stages:
     deps:
       - results/runs/${item.variant}-${item.approach}-random-${item.seed}/model.zip
       - study/evaluate.py
+      - study/logs.py
     params:
       - profile
       - profiles
@@ -108,7 +110,7 @@ stages:
       - evaluate
     outs:
       - results/runs/${item.variant}-${item.approach}-random-${item.seed}/eval.json
-      - results/runs/${item.variant}-${item.approach}-random-${item.seed}/routes.npz
+      - results/runs/${item.variant}-${item.approach}-random-${item.seed}/runs.mcap
 
   baseline:
     cmd: study baseline --out results/runs/baseline
@@ -116,6 +118,7 @@ stages:
       - sim
       - rewards
       - study/evaluate.py
+      - study/logs.py
       - study/config.py
     params:
       - profile
@@ -128,7 +131,31 @@ stages:
       - evaluate
     outs:
       - results/runs/baseline/eval.json
-      - results/runs/baseline/routes.npz
+      - results/runs/baseline/runs.mcap
+
+  bangbang:                  # the time-optimal follower; random targets with zero or random velocity
+    matrix:
+      target_velocity: [zero, random]
+    cmd: study bangbang --target-velocity ${item.target_velocity} --out results/runs/bangbang-${item.target_velocity}
+    deps:
+      - sim                    # sim/bangbang.py, sim/follow.py, sim/limits.py and the physics they drive
+      - rewards
+      - study/bound.py
+      - study/evaluate.py
+      - study/logs.py
+      - study/config.py
+    params:
+      - profile
+      - profiles
+      - env
+      - control
+      - reward.distance_tolerance_m
+      - reward.angle_tolerance_rad
+      - reward.velocity_tolerance_m_s
+      - evaluate
+    outs:
+      - results/runs/bangbang-${item.target_velocity}/eval.json
+      - results/runs/bangbang-${item.target_velocity}/runs.mcap
 
   tables:
     cmd: study tables --runs results/runs --out results/tables --metrics results/metrics.json
@@ -149,6 +176,7 @@ stages:
     deps:
       - results/runs
       - study/plots.py
+      - study/logs.py
     outs:
       - results/plots:
           cache: false

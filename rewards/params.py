@@ -48,6 +48,13 @@ class RewardParams:
     """K_VELOCITY: weight of the velocity-error progress."""
     terminal_velocity_penalty: float = 1.0
     """Constant of ``velocity_terminal``: penalty per m/s of velocity error on the terminal step."""
+    success_bonus: float = 0.0
+    """Paid on top of the design's own reward on the step that reaches the terminal state.
+
+    Not in the thesis (0 reproduces it). Progress rewards make the last few
+    centimetres into the tolerance worth almost nothing (Algorithm 2 pays 0
+    there), so a short training budget learns to stop just outside it; a bonus
+    makes arriving worth the trip."""
     angle_adjust_radius_m: float = 0.05
     """a_ar of the off-field control: ``angle_adjust_radius`` rewards the angle only inside it."""
 
@@ -60,7 +67,7 @@ class RewardParams:
                 )
             if not math.isfinite(value):
                 raise RewardParamsError(f"reward parameter {spec.name!r} must be finite, got {value}")
-            if spec.name.startswith("k_") or spec.name == "terminal_velocity_penalty":
+            if spec.name.startswith("k_") or spec.name in ("terminal_velocity_penalty", "success_bonus"):
                 if value < 0:
                     raise RewardParamsError(f"reward parameter {spec.name!r} must be >= 0, got {value}")
             elif value <= 0:

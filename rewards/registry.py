@@ -32,14 +32,24 @@ class UnknownVariantError(ValueError):
 
 @dataclass(frozen=True)
 class Reward:
-    """A reward variant bound to its parameters: what ``SSLPathPlanningEnv(reward=...)`` takes."""
+    """A reward variant bound to its parameters: what ``SSLPathPlanningEnv(reward=...)`` takes.
+
+    ``params.success_bonus`` (0 by default, as in the thesis) is added to the
+    ``terminal`` term of the step that ends the episode, the same for every design.
+    """
 
     name: str
     params: RewardParams
     variant: RewardVariant
 
     def __call__(self, previous: Frame, current: Frame, target: Target) -> RewardResult:
-        return self.variant(previous, current, target, self.params)
+        result = self.variant(previous, current, target, self.params)
+        bonus = self.params.success_bonus
+        if bonus and result.terminated:
+            terms = dict(result.terms)
+            terms["terminal"] = terms.get("terminal", 0.0) + bonus
+            return RewardResult(result.reward + bonus, True, terms)
+        return result
 
 
 def names() -> list[str]:

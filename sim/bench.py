@@ -12,6 +12,7 @@ time to 90 % of 2.5 m/s by direction, angular tracking) beside rSim's figures.
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import statistics
 import time
@@ -68,7 +69,7 @@ def dynamics_report() -> list[str]:
             speed = float(np.hypot(frame.blue[0].v_x, frame.blue[0].v_y))
             peak = max(peak, (speed - previous_speed) / world.step_s)
             previous_speed = speed
-            if speed >= 0.9 * 2.5 and reached != reached:
+            if speed >= 0.9 * 2.5 and math.isnan(reached):
                 reached = frame.time_s
         lines.append(
             f"{label:<10} peak acceleration {peak:5.2f} m/s^2, 90 % of 2.5 m/s after {reached:.3f} s "

@@ -81,9 +81,19 @@ class SSLPathPlanningEnv(gym.Env):
     Target})`` starts from an explicit frame and target instead (either may be
     given alone).
 
+    ## Action Repeat
+    With ``action_repeat=n`` each action is held for n control ticks of 25 ms:
+    the control approach's intermediate target goes to Algorithm 1 at every
+    tick (a planner at 40/n Hz above a 40 Hz controller), the direct approach's
+    command is resent. The reward is summed over the ticks, termination is
+    checked after every tick (so no pass through the tolerance is missed), and
+    the episode's time stays exact in ``info["elapsed_ms"]``. n = 1 is the
+    thesis's environment.
+
     ## Episode End
     Terminated when the reward says so; truncated after ``max_episode_steps``
-    steps (1200 steps of 25 ms = 30 s).
+    control ticks of 25 ms (1200 = 30 s), whatever the action repeat, so the
+    time limit is the same simulated time.
 
     ## Info
     ``elapsed_ms`` (simulated time since reset), ``is_success`` (terminated by
@@ -102,7 +112,8 @@ class SSLPathPlanningEnv(gym.Env):
     * ``max_velocity_m_s`` (2.5), ``max_angular_velocity_rad_s`` (10): action and
       observation scales.
     * ``min_separation_m``: minimum start distance to a random target.
-    * ``max_episode_steps``: truncation limit.
+    * ``max_episode_steps``: truncation limit in 25 ms control ticks.
+    * ``action_repeat``: control ticks per action (1, the thesis's, by default).
     * ``render_mode``: None or ``"rgb_array"``.
     """
 
@@ -124,6 +135,7 @@ class SSLPathPlanningEnv(gym.Env):
         min_separation_m: float = 0.5,
         max_episode_steps: int = 1200,
         render_mode: str | None = None,
+        action_repeat: int = 1,
     ) -> None:
         if approach not in APPROACHES:
             raise ValueError(f"unknown approach {approach!r}; valid approaches: {', '.join(APPROACHES)}")
@@ -142,6 +154,9 @@ class SSLPathPlanningEnv(gym.Env):
                 raise ValueError(f"{label} must be positive and finite, got {value}")
         if max_episode_steps < 1:
             raise ValueError(f"max_episode_steps must be at least 1, got {max_episode_steps}")
+        if isinstance(action_repeat, bool) or not isinstance(action_repeat, int) or action_repeat < 1:
+            raise ValueError(f"action_repeat must be an integer >= 1, got {action_repeat!r}")
+        self.action_repeat = action_repeat
         self.approach = approach
         self.field = field if isinstance(field, Field) else get_field(field)
         self.reward_function: RewardFunction = reward if reward is not None else ReachPosition()
@@ -251,12 +266,8 @@ class SSLPathPlanningEnv(gym.Env):
         if self._frame is None or self._target is None:
             raise RuntimeError("call reset() before step()")
         values = self._validated_action(action)
-        previous = self._frame
-        robot = previous.blue[0]
-        if self.approach == "direct":
-            command = self._direct_command(values, robot.theta)
-            control_target = None
-        else:
+        control_target = None
+        if self.approach == "control":
             fld = self.field
             control_target = Target(
                 values[0] * fld.half_length_m,
@@ -265,25 +276,40 @@ class SSLPathPlanningEnv(gym.Env):
                 values[2] * self.max_velocity_m_s,
                 values[3] * self.max_velocity_m_s,
             )
-            command = to_robot_command(go_to_point(robot, control_target, self.control_params), robot.theta)
-        frame = self.world.step((command,))
-        self._frame = frame
-        self._steps += 1
-        result = self.reward_function(previous, frame, self._target)
-        terminated = bool(result.terminated)
-        truncated = not terminated and self._steps >= self.max_episode_steps
+        total = 0.0
+        terms: dict[str, float] = {}
+        terminated = truncated = False
+        for _ in range(self.action_repeat):
+            previous = self._frame
+            robot = previous.blue[0]
+            if control_target is None:
+                command = self._direct_command(values, robot.theta)
+            else:
+                command = to_robot_command(go_to_point(robot, control_target, self.control_params), robot.theta)
+            frame = self.world.step((command,))
+            self._frame = frame
+            self._steps += 1
+            result = self.reward_function(previous, frame, self._target)
+            total += result.reward
+            for name, value in result.terms.items():
+                terms[name] = terms.get(name, 0.0) + value
+            if self.render_mode is not None:
+                self._trail.append((frame.blue[0].x, frame.blue[0].y))
+            terminated = bool(result.terminated)
+            truncated = not terminated and self._steps >= self.max_episode_steps
+            if terminated or truncated:
+                break
         info: dict[str, Any] = {
             "elapsed_ms": self._steps * self._step_ms,
             "is_success": terminated,
             "command": command,
             "control_target": control_target,
         }
-        for name, value in result.terms.items():
+        for name, value in terms.items():
             info["reward_" + name] = value
         if self.render_mode is not None:
-            self._trail.append((frame.blue[0].x, frame.blue[0].y))
             self._control_target = control_target
-        return self._observe(frame), float(result.reward), terminated, truncated, info
+        return self._observe(frame), float(total), terminated, truncated, info
 
     def _validated_action(self, action: np.ndarray) -> list[float]:
         array = np.asarray(action, dtype=np.float64)
@@ -296,7 +322,7 @@ class SSLPathPlanningEnv(gym.Env):
         for v in values:
             if not math.isfinite(v):
                 raise ValueError(f"action contains NaN or inf: {values}")
-        return [-1.0 if v < -1.0 else 1.0 if v > 1.0 else v for v in values]
+        return [-1.0 if v < -1.0 else min(v, 1.0) for v in values]
 
     def _direct_command(self, values: list[float], theta: float) -> Command:
         v_x = values[0] * self.max_velocity_m_s

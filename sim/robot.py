@@ -143,8 +143,7 @@ class OmniDrive:
         fastest = 0.0
         for jx, jy, jw in self._speed_rows:
             speed = abs(jx * cx + jy * cy + jw * cw)
-            if speed > fastest:
-                fastest = speed
+            fastest = max(fastest, speed)
         limit = self.spec.motor_max_speed_rad_s
         if fastest <= limit:
             return command
@@ -170,8 +169,7 @@ class OmniDrive:
         busiest = 0.0
         for tx, ty, tw in self._torque_rows:
             torque = abs(tx * a_x + ty * a_y + tw * alpha)
-            if torque > busiest:
-                busiest = torque
+            busiest = max(busiest, torque)
         limit = self.spec.motor_torque_limit_n_m
         if busiest > limit:
             scale = limit / busiest

@@ -32,8 +32,8 @@ def _train(args: argparse.Namespace) -> int:
     out = args.out if args.out is not None else paths.RUNS / stage.name
     summary = train(config, stage, out, progress_bar=not args.no_progress)
     print(
-        f"{summary['stage']}: {summary['episodes']} episodes, success over the last 50: "
-        f"{summary['recent_success_rate']:.2f}; wrote {out}"
+        f"{summary['stage']}: {summary['timesteps']} steps, {summary['episodes']} episodes; best evaluated "
+        f"success {summary['best_success_rate']:.2f} at step {summary['best_timestep']}; wrote {out}"
     )
     return 0
 
@@ -66,6 +66,16 @@ def _baseline(args: argparse.Namespace) -> int:
     return 0
 
 
+def _bangbang(args: argparse.Namespace) -> int:
+    from study.evaluate import evaluate_bangbang
+
+    config = load(args.params, args.profile)
+    out = args.out if args.out is not None else paths.BANGBANG[args.target_velocity]
+    _print_summary(f"bang-bang ({args.target_velocity} target velocity)",
+                   evaluate_bangbang(config, out, args.target_velocity))
+    return 0
+
+
 def _tables(args: argparse.Namespace) -> int:
     from study.tables import write_tables
 
@@ -79,6 +89,14 @@ def _plots(args: argparse.Namespace) -> int:
 
     written = write_plots(args.runs, args.out)
     print(f"wrote {len(written)} figures to {args.out}")
+    return 0
+
+
+def _replay(args: argparse.Namespace) -> int:
+    from study.replay import replay
+
+    for line in replay(args.file, args.run, args.png, args.gif):
+        print(line)
     return 0
 
 
@@ -122,6 +140,16 @@ def build_parser() -> argparse.ArgumentParser:
     baseline.add_argument("--out", type=Path, default=paths.BASELINE, help=f"output directory (default {paths.BASELINE})")
     baseline.set_defaults(handler=_baseline)
 
+    bangbang = commands.add_parser(
+        "bangbang", help="the time-optimal bang-bang follower on the same runs (direct approach, no RL)"
+    )
+    _common(bangbang)
+    bangbang.add_argument("--target-velocity", choices=("zero", "random"), default="zero",
+                          help="random targets' velocity: zero (default) or random")
+    bangbang.add_argument("--out", type=Path, default=None,
+                          help="output directory (default results/runs/bangbang-<target velocity>)")
+    bangbang.set_defaults(handler=_bangbang)
+
     tables = commands.add_parser("tables", help="Tables 1-3, the ablation table and metrics.json")
     tables.add_argument("--runs", type=Path, default=paths.RUNS, help=f"run directories (default {paths.RUNS})")
     tables.add_argument("--out", type=Path, default=paths.TABLES, help=f"tables directory (default {paths.TABLES})")
@@ -132,6 +160,13 @@ def build_parser() -> argparse.ArgumentParser:
     plots.add_argument("--runs", type=Path, default=paths.RUNS, help=f"run directories (default {paths.RUNS})")
     plots.add_argument("--out", type=Path, default=paths.PLOTS, help=f"figures directory (default {paths.PLOTS})")
     plots.set_defaults(handler=_plots)
+
+    replay = commands.add_parser("replay", help="summarise a trajectory log (runs.mcap); draw one run to PNG or GIF")
+    replay.add_argument("file", type=Path, help="a runs.mcap, e.g. results/runs/baseline/runs.mcap")
+    replay.add_argument("--run", default=None, help="run to draw, e.g. diagonal/right_angle/0 (default: the first)")
+    replay.add_argument("--png", type=Path, default=None, help="draw the run's path and last step to this PNG")
+    replay.add_argument("--gif", type=Path, default=None, help="animate the run into this GIF")
+    replay.set_defaults(handler=_replay)
 
     repro = commands.add_parser("repro", help="dvc repro with independent stages in parallel")
     repro.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="parallel stage chains (default: cores)")
@@ -146,7 +181,7 @@ def main(argv: list[str] | None = None) -> int:
     except (ConfigError, FileNotFoundError) as error:
         print(f"study {args.command}: {error}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    except ValueError as error:  # damaged inputs: a corrupt model, a broken eval.json
+    except ValueError as error:  # damaged inputs: a corrupt model, a broken eval.json, a truncated runs.mcap
         print(f"study {args.command}: {error}", file=sys.stderr)
         return EXIT_BAD_INPUT
 

@@ -41,7 +41,7 @@ class EnvConfig:
     field: str = "hardware"
     """Field name: hardware (6 x 4 m), div_b or div_a."""
     max_episode_steps: int = 1200
-    """Truncation limit of a training episode in 25 ms steps (1200 = 30 s, the thesis's)."""
+    """Truncation limit of a training episode in 25 ms control ticks (1200 = 30 s, the thesis's)."""
     min_separation_m: float = 0.5
     """Minimum start distance between the robot and a random target."""
     ball_collides: bool = False
@@ -50,9 +50,11 @@ class EnvConfig:
     """Action and observation scale for linear velocity."""
     max_angular_velocity_rad_s: float = 10.0
     """Action and observation scale for angular velocity."""
+    action_repeat: int = 1
+    """Control ticks of 25 ms per learned action (1 is the thesis's 40 Hz planner)."""
 
 
-WEIGHT_NAMES = ("k_distance", "k_angle", "k_velocity", "terminal_velocity_penalty")
+WEIGHT_NAMES = ("k_distance", "k_angle", "k_velocity", "terminal_velocity_penalty", "success_bonus")
 
 
 @dataclass(frozen=True)
@@ -66,7 +68,7 @@ class RewardConfig:
     velocity_tolerance_m_s: float = 0.20
     """VELOCITY_TOLERANCE."""
     weights: dict[str, dict[str, float]] = field(default_factory=dict)
-    """Per variant: k_distance, k_angle, k_velocity, terminal_velocity_penalty (missing ones are 1)."""
+    """Per variant: k_distance, k_angle, k_velocity, terminal_velocity_penalty (missing ones are 1), success_bonus (0)."""
 
 
 @dataclass(frozen=True)
@@ -139,6 +141,12 @@ class TrainConfig:
     """torch intra-op threads per stage (one per core when stages run in parallel)."""
     checkpoint_every: int = 20_000
     """Steps between checkpoints."""
+    eval_every: int = 5_000
+    """Steps between evaluations of the deterministic policy on fixed random targets."""
+    eval_targets: int = 30
+    """Fixed random targets per periodic evaluation (study/solve.py)."""
+    stop_at_success: float | None = None
+    """Stop the stage once a periodic evaluation reaches this success rate (null: never)."""
 
 
 @dataclass(frozen=True)
@@ -292,7 +300,7 @@ def resolve(raw: Mapping[str, Any], profile: str | None = None) -> StudyConfig:
             raise ConfigError(f"evaluate.{key} must be >= 0, got {getattr(evaluate, key)}")
     train: TrainConfig = built["train"]
     for key in ("total_timesteps", "buffer_size", "batch_size", "train_freq", "gradient_steps",
-                "torch_threads", "checkpoint_every"):
+                "torch_threads", "checkpoint_every", "eval_every", "eval_targets"):
         if getattr(train, key) <= 0:
             raise ConfigError(f"train.{key} must be > 0, got {getattr(train, key)}")
     if not 0.0 < train.learning_rate < 1.0:
@@ -303,6 +311,10 @@ def resolve(raw: Mapping[str, Any], profile: str | None = None) -> StudyConfig:
         raise ConfigError("train.learning_starts and train.action_noise_sigma must be >= 0")
     if not train.net_arch or any(size <= 0 for size in train.net_arch):
         raise ConfigError(f"train.net_arch must be a non-empty list of positive sizes, got {train.net_arch}")
+    if train.stop_at_success is not None and not 0.0 < train.stop_at_success <= 1.0:
+        raise ConfigError(f"train.stop_at_success must lie in (0, 1] or be null, got {train.stop_at_success}")
+    if env.action_repeat <= 0:
+        raise ConfigError(f"env.action_repeat must be >= 1, got {env.action_repeat}")
     if env.max_episode_steps <= 0:
         raise ConfigError(f"env.max_episode_steps must be > 0, got {env.max_episode_steps}")
     return StudyConfig(profile=chosen, **built)

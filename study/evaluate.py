@@ -13,14 +13,14 @@ Random targets: ``evaluate.random_targets`` episodes from seeded random starts
 with the stage's own reward and target-velocity mode; success is the stage's
 own termination before the time limit.
 
-Writes ``eval.json`` (every run) and ``routes.npz`` (x, y, theta per step of
-every diagonal run) into the run directory, atomically.
+Writes ``eval.json`` (every run) and ``runs.mcap`` (every run step by step:
+pose, velocity, command, control target, target, reward terms; see
+``study.logs``) into the run directory, atomically.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import io
 import json
 import math
 from collections.abc import Callable
@@ -33,7 +33,8 @@ import numpy as np
 import rewards
 from sim.entities import Ball, Frame, Robot, Target
 from sim.env import SSLPathPlanningEnv
-from study import atomic
+from study import atomic, logs
+from study.bound import bangbang_policy, bound_ms, diagonal_limits
 from study.config import StudyConfig
 from study.train import Stage, make_env
 
@@ -105,34 +106,38 @@ def run_episode(
     policy: Policy,
     noise: ObservationNoise | None,
     reset_kwargs: dict[str, Any],
-) -> tuple[dict[str, Any], np.ndarray]:
-    """One episode; returns its record and its route (x, y, theta per step, start included)."""
+) -> tuple[dict[str, Any], logs.EpisodeLog]:
+    """One episode; returns its record and its log (the start, then robot, command, reward per step)."""
     observation, _ = env.reset(**reset_kwargs)
-    robot = env.frame.blue[0]
-    route = [(robot.x, robot.y, robot.theta)]
+    previous = env.frame.blue[0]
+    episode = logs.EpisodeLog(env.target, previous)
     path_m = 0.0
     while True:
         seen = noise(observation) if noise is not None else observation
         observation, _, terminated, truncated, info = env.step(policy(seen, env))
         robot = env.frame.blue[0]
-        path_m += math.hypot(robot.x - route[-1][0], robot.y - route[-1][1])
-        route.append((robot.x, robot.y, robot.theta))
+        path_m += math.hypot(robot.x - previous.x, robot.y - previous.y)
+        episode.record(robot, info)
+        previous = robot
         if terminated or truncated:
             break
     record = {
         "completed": bool(terminated),
         "time_ms": round(info["elapsed_ms"], 3) if terminated else None,
         "timeout": not terminated,
-        "steps": len(route) - 1,
+        "steps": episode.steps,
         "path_length_m": round(path_m, 4),
     }
-    return record, np.array(route, dtype=np.float64)
+    return record, episode
 
 
-def diagonal_runs(config: StudyConfig, env: SSLPathPlanningEnv, policy: Policy) -> tuple[dict, dict]:
+def diagonal_runs(
+    config: StudyConfig, env: SSLPathPlanningEnv, policy: Policy, log: logs.LogWriter | None = None
+) -> dict[str, list]:
+    """Both situations' runs; each is written to ``log`` (as ``diagonal/<situation>/<run>``) if given."""
     evaluate = config.evaluate
+    limits = diagonal_limits(env)  # measured once (cached) on the simulator
     results: dict[str, list] = {}
-    routes: dict[str, np.ndarray] = {}
     for situation, start_theta in SITUATIONS.items():
         results[situation] = []
         for run in range(evaluate.diagonal_runs):
@@ -150,22 +155,33 @@ def diagonal_runs(config: StudyConfig, env: SSLPathPlanningEnv, policy: Policy) 
                 evaluate.position_noise_m, evaluate.angle_noise_rad, env.field.max_position_m, rng
             )
             frame = Frame(0.0, Ball(0.0, 1.5), (start,))
-            record, route = run_episode(env, policy, noise, {"seed": seed, "options": {"frame": frame, "target": DIAGONAL_TARGET}})
-            results[situation].append({"run": run, "seed": seed, **record})
-            routes[f"{situation}_{run}"] = route
-    return results, routes
+            record, episode = run_episode(env, policy, noise, {"seed": seed, "options": {"frame": frame, "target": DIAGONAL_TARGET}})
+            results[situation].append({"run": run, "seed": seed, **record,
+                                       "bound_ms": bound_ms(start, DIAGONAL_TARGET, limits)})
+            if log is not None:
+                log.add_run(f"diagonal/{situation}/{run}", episode, {"kind": "diagonal", "situation": situation,
+                                                                     "run": run, "episode_seed": seed, **record})
+    return results
 
 
-def random_target_runs(config: StudyConfig, env: SSLPathPlanningEnv, policy: Policy) -> dict[str, Any]:
+def random_target_runs(
+    config: StudyConfig, env: SSLPathPlanningEnv, policy: Policy, log: logs.LogWriter | None = None
+) -> dict[str, Any]:
+    """The random-target runs; each is written to ``log`` (as ``random/<index>``) if given."""
     evaluate = config.evaluate
+    limits = diagonal_limits(env)
     runs = []
     for index in range(evaluate.random_targets):
         seed = evaluate.seed + 10_000 + index
+        env.reset(seed=seed)  # the episode's start and target, for its bound; run_episode resets alike
+        run_bound_ms = bound_ms(env.frame.blue[0], env.target, limits)
         noise = ObservationNoise(
             evaluate.position_noise_m, evaluate.angle_noise_rad, env.field.max_position_m, np.random.default_rng(seed)
         )
-        record, _ = run_episode(env, policy, noise, {"seed": seed})
-        runs.append({"run": index, "seed": seed, **record})
+        record, episode = run_episode(env, policy, noise, {"seed": seed})
+        runs.append({"run": index, "seed": seed, **record, "bound_ms": run_bound_ms})
+        if log is not None:
+            log.add_run(f"random/{index}", episode, {"kind": "random", "run": index, "episode_seed": seed, **record})
     times = [r["time_ms"] for r in runs if r["completed"]]
     return {
         "n": len(runs),
@@ -175,17 +191,42 @@ def random_target_runs(config: StudyConfig, env: SSLPathPlanningEnv, policy: Pol
     }
 
 
-def evaluate_policy(config: StudyConfig, stage: Stage, policy: Policy, out_dir: Path, label: dict[str, Any]) -> dict[str, Any]:
-    """Diagonal and random-target runs of ``policy``; writes eval.json and routes.npz."""
+def log_identity(config: StudyConfig, label: dict[str, Any]) -> dict[str, Any]:
+    """What every run in a stage's runs.mcap carries: the stage label, the params hash, the git revision."""
+    return {**{("stage" if k == "name" else k): v for k, v in label.items()},
+            "profile": config.profile, "params_sha256": logs.params_hash(config.to_dict()),
+            "git_revision": logs.git_revision()}
+
+
+def evaluate_policy(
+    config: StudyConfig,
+    stage: Stage,
+    policy: Policy,
+    out_dir: Path,
+    label: dict[str, Any],
+    write_log: bool = True,
+    action_repeat: int | None = None,
+) -> dict[str, Any]:
+    """Diagonal and random-target runs of ``policy``; writes eval.json and (unless not asked) runs.mcap.
+
+    ``action_repeat`` defaults to the trained agents' ``env.action_repeat``; the
+    baselines pass 1, as controllers at the control's own 40 Hz.
+    """
     limit = config.evaluate.max_episode_steps
-    diagonal_env = make_env(config, dataclasses.replace(stage, target_velocity="zero"), limit)
+    diagonal_env = make_env(config, dataclasses.replace(stage, target_velocity="zero"), limit, action_repeat=action_repeat)
     diagonal_env.reward_function = rewards.get("final", config.reward_params("final"))  # completion criterion
-    diagonal, routes = diagonal_runs(config, diagonal_env, policy)
-    random = random_target_runs(config, make_env(config, stage, limit), policy)
+    random_env = make_env(config, stage, limit, action_repeat=action_repeat)
+    if write_log:
+        with (
+            atomic.replacing(out_dir / "runs.mcap") as temporary,
+            logs.LogWriter(temporary, log_identity(config, label), diagonal_env.field) as log,
+        ):
+            diagonal = diagonal_runs(config, diagonal_env, policy, log)
+            random = random_target_runs(config, random_env, policy, log)
+    else:
+        diagonal = diagonal_runs(config, diagonal_env, policy)
+        random = random_target_runs(config, random_env, policy)
     summary = {"stage": label, "diagonal": diagonal, "random_targets": random}
-    buffer = io.BytesIO()
-    np.savez_compressed(buffer, **routes)
-    atomic.write_bytes(out_dir / "routes.npz", buffer.getvalue())
     atomic.write_text(out_dir / "eval.json", json.dumps(summary, indent=1) + "\n")
     return summary
 
@@ -202,4 +243,17 @@ def evaluate_baseline(config: StudyConfig, out_dir: Path) -> dict[str, Any]:
     stage = Stage("final", "control", "zero", 0)
     label = {"variant": "final", "approach": "control", "target_velocity": "zero", "seed": None,
              "name": "baseline", "policy": "no_rl"}
-    return evaluate_policy(config, stage, no_rl_policy, out_dir, label)
+    return evaluate_policy(config, stage, no_rl_policy, out_dir, label, action_repeat=1)
+
+
+def evaluate_bangbang(config: StudyConfig, out_dir: Path, target_velocity: str = "zero") -> dict[str, Any]:
+    """``study bangbang``: the bang-bang follower (study.bound) on the same runs, direct approach.
+
+    ``target_velocity`` picks the random targets' mode: "random" shows that,
+    unlike the learned planners, it also arrives at non-zero target velocities.
+    The diagonal runs are the same in both (target velocity zero).
+    """
+    stage = Stage("final", "direct", target_velocity, 0)
+    label = {"variant": "final", "approach": "direct", "target_velocity": target_velocity, "seed": None,
+             "name": f"bangbang-{target_velocity}", "policy": "bangbang"}
+    return evaluate_policy(config, stage, bangbang_policy, out_dir, label, action_repeat=1)

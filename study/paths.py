@@ -8,3 +8,5 @@ TABLES = RESULTS / "tables"
 PLOTS = RESULTS / "plots"
 METRICS = RESULTS / "metrics.json"
 BASELINE = RUNS / "baseline"
+BANGBANG = {mode: RUNS / f"bangbang-{mode}" for mode in ("zero", "random")}
+"""The bang-bang follower's run directories, by random-target velocity mode."""

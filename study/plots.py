@@ -9,6 +9,9 @@
   (figures 15, 20, 21);
 * ``heading_near_target.png``: heading error against distance to the target on
   the last metre of the diagonal, for the angle variants (figure 17).
+
+The routes and headings are read from each run directory's ``runs.mcap``
+(``study.logs``): no model is loaded and no episode is rerun.
 """
 
 from __future__ import annotations
@@ -21,15 +24,15 @@ from typing import Any
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.patches import Circle, Rectangle  # noqa: E402
-from matplotlib.ticker import FuncFormatter  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.patches import Circle, Rectangle
+from matplotlib.ticker import FuncFormatter
 
-from sim.field import Field, get_field  # noqa: E402
-from study import atomic  # noqa: E402
-from study.evaluate import DIAGONAL_TARGET  # noqa: E402
-from study.tables import TABLES, _baseline, _pick, load_runs  # noqa: E402
+from sim.field import Field, get_field
+from study import atomic, logs
+from study.evaluate import DIAGONAL_TARGET
+from study.tables import TABLES, _baseline, _pick, load_runs
 
 COLORS = {"no_rl": "red", "control": "magenta", "direct": "gold"}
 LABELS = {"no_rl": "direct control (no RL)", "control": "path planning for a given control", "direct": "single component"}
@@ -97,6 +100,12 @@ def draw_field(axis: plt.Axes, field: Field) -> None:
     axis.set_aspect("equal")
 
 
+def _first_run(run: dict[str, Any], situation: str) -> logs.RunTrace:
+    """The first diagonal run of ``situation``, read from the run directory's trajectory log."""
+    name = f"diagonal/{situation}/0"
+    return logs.read_log(Path(run["dir"]) / "runs.mcap", runs=[name]).traces[name]
+
+
 def route_figures(runs: list[dict[str, Any]], out_dir: Path) -> list[Path]:
     field = get_field("hardware")
     written = []
@@ -107,9 +116,8 @@ def route_figures(runs: list[dict[str, Any]], out_dir: Path) -> list[Path]:
             chosen = _baseline(runs) if column == "no_rl" else _pick(runs, variant, column)
             if not chosen:
                 continue
-            routes = np.load(Path(chosen[0]["dir"]) / "routes.npz")
-            route = routes[f"{situation}_0"]
-            axis.plot(route[:, 0], route[:, 1], color=COLORS[column], lw=2, label=LABELS[column])
+            route = _first_run(chosen[0], situation)
+            axis.plot(route.x, route.y, color=COLORS[column], lw=2, label=LABELS[column])
         axis.plot(DIAGONAL_TARGET.x, DIAGONAL_TARGET.y, "o", color="orange", ms=10)
         axis.arrow(DIAGONAL_TARGET.x, DIAGONAL_TARGET.y, 0.25 * math.cos(DIAGONAL_TARGET.theta),
                    0.25 * math.sin(DIAGONAL_TARGET.theta), color="red", width=0.02)
@@ -128,9 +136,9 @@ def heading_figure(runs: list[dict[str, Any]], out_dir: Path) -> Path:
             chosen = _pick(runs, variant, approach)
             if not chosen:
                 continue
-            route = np.load(Path(chosen[0]["dir"]) / "routes.npz")["right_angle_0"]
-            distance = np.hypot(DIAGONAL_TARGET.x - route[:, 0], DIAGONAL_TARGET.y - route[:, 1])
-            error = np.degrees(np.abs(np.angle(np.exp(1j * (route[:, 2] - DIAGONAL_TARGET.theta)))))
+            route = _first_run(chosen[0], "right_angle")
+            distance = np.hypot(DIAGONAL_TARGET.x - route.x, DIAGONAL_TARGET.y - route.y)
+            error = np.degrees(np.abs(np.angle(np.exp(1j * (route.theta - DIAGONAL_TARGET.theta)))))
             near = distance <= 1.0
             axis.plot(distance[near], error[near], style, color=COLORS[approach], label=f"{variant}, {approach}")
     axis.invert_xaxis()

@@ -5,6 +5,13 @@ Reads every run directory under ``--runs`` (``eval.json``, ``curve.csv``,
 Tables 1 to 3 show the runs of the lowest seed, as the thesis shows one
 trained model per column, with the mean over all seeds beneath; the ablation
 table aggregates every stage over its seeds.
+
+The physical limit (issue 7): every completion time is followed by its ratio to
+its run's bang-bang bound (``bound_ms`` in eval.json, see ``study.bound``), and
+Tables 1 to 3 gain the bound and the bang-bang follower's column (``study
+bangbang``), which the thesis does not have. The bound is to the target's exact
+point while a run completes within 0.10 m of it, so ratios slightly below 1 are
+possible for a planner at the limit.
 """
 
 from __future__ import annotations
@@ -17,10 +24,16 @@ from pathlib import Path
 from typing import Any
 
 from study import thesis
-from study.stats import mean_and_interval, steps_to_converge
 from study.atomic import write_text
+from study.stats import mean_and_interval, steps_to_converge
 
-COLUMN_TITLES = {"no_rl": "Without RL (ms)", "control": "With aid of control (ms)", "direct": "Without aid of control (ms)"}
+COLUMN_TITLES = {"no_rl": "Without RL (ms)", "control": "With aid of control (ms)", "direct": "Without aid of control (ms)",
+                 "bangbang": "Bang-bang (ms)"}
+BOUND_TITLE = "bound (ms)"
+RATIO_NOTE = ("Each time is followed by its ratio to the run's bang-bang bound (x bound): the time-optimal "
+              "time from the run's start to the target under the limits measured on the simulator "
+              "along the diagonal, to the exact point (a run completes within 0.10 m, so a ratio just "
+              "below 1 is possible). The thesis has no bang-bang column.")
 
 
 class MissingResultsError(FileNotFoundError):
@@ -69,93 +82,177 @@ def _baseline(runs: list[dict[str, Any]]) -> list[dict]:
     return [r for r in runs if r["stage"]["policy"] == "no_rl"]
 
 
-def _fmt(value: float | None) -> str:
-    return "timeout" if value is None else f"{value:.0f}"
+def _bangbang(runs: list[dict[str, Any]], target_velocity: str = "zero") -> list[dict]:
+    return [r for r in runs if r["stage"]["policy"] == "bangbang" and r["stage"]["target_velocity"] == target_velocity]
 
 
-def _mean_text(values: list[float | None]) -> str:
+def _column_runs(runs: list[dict[str, Any]], variant: str, column: str) -> list[dict]:
+    if column == "no_rl":
+        return _baseline(runs)
+    if column == "bangbang":
+        return _bangbang(runs)
+    return _pick(runs, variant, column)
+
+
+def _ratios(run: dict[str, Any], situation: str) -> list[float | None]:
+    """Each run's time over its bound; None for a timeout or an eval.json from before the bound."""
+    return [r["time_ms"] / r["bound_ms"] if r["time_ms"] is not None and r.get("bound_ms") else None
+            for r in run["diagonal"][situation]]
+
+
+def _bounds(run: dict[str, Any], situation: str) -> list[float | None]:
+    return [r.get("bound_ms") for r in run["diagonal"][situation]]
+
+
+def _first_bounds(candidates: list[dict[str, Any]], situation: str) -> list[float | None]:
+    """The bounds of the first run that has them (eval.json files from before the bound have none)."""
+    for run in candidates:
+        bounds = _bounds(run, situation)
+        if all(b is not None for b in bounds):
+            return bounds
+    return _bounds(candidates[0], situation)
+
+
+def _ratio_text(ratios: list[float | None]) -> str:
+    done = [r for r in ratios if r is not None]
+    return f" ({sum(done) / len(done):.2f}x)" if done else ""
+
+
+def _fmt(value: float | None, ratio: float | None = None) -> str:
+    if value is None:
+        return "timeout"
+    return f"{value:.0f}" + ("" if ratio is None else f" ({ratio:.2f}x)")
+
+
+def _mean_text(values: list[float | None], ratios: list[float | None] | None = None) -> str:
     done = [v for v in values if v is not None]
     if not done:
         return "all timed out"
-    text = f"{sum(done) / len(done):.1f}"
+    text = f"{sum(done) / len(done):.1f}" + _ratio_text(ratios or [])
     return text if len(done) == len(values) else f"{text} ({len(done)}/{len(values)} complete)"
+
+
+def _mean_ratio(ratios: list[float | None]) -> float | None:
+    done = [r for r in ratios if r is not None]
+    return round(sum(done) / len(done), 4) if done else None
 
 
 def comparison_table(
     runs: list[dict[str, Any]], variant: str, situation: str, columns: list[str],
     thesis_runs: dict[str, list[int]], thesis_means: dict[str, float],
 ) -> tuple[list[str], list[list[str]]]:
-    """Rows of a thesis-layout table: one per run, a mean row, the thesis's means and our all-seed means."""
+    """Rows of a thesis-layout table: one per run, a mean row, the thesis's means and our all-seed means.
+
+    A column without a thesis counterpart (``bangbang``) gets no thesis column;
+    the ``bound (ms)`` column is the runs' bound (the same start and target for
+    every policy, so it is read from the first column whose runs carry it).
+    """
     per_column: dict[str, list[dict]] = {}
     for column in columns:
-        per_column[column] = _baseline(runs) if column == "no_rl" else _pick(runs, variant, column)
+        per_column[column] = _column_runs(runs, variant, column)
         if not per_column[column]:
+            missing = {"no_rl": "no baseline run; run `study baseline`",
+                       "bangbang": "no bang-bang run; run `study bangbang`"}
             raise MissingResultsError(
-                f"no evaluated run for {variant}/{column}; run its train and evaluate stages"
-                if column != "no_rl" else "no baseline run; run `study baseline`"
+                missing.get(column, f"no evaluated run for {variant}/{column}; run its train and evaluate stages")
             )
     first = {c: _times(per_column[c][0], situation) for c in columns}
+    ratios = {c: _ratios(per_column[c][0], situation) for c in columns}
+    bounds = _first_bounds([per_column[c][0] for c in columns], situation)
     n_runs = len(next(iter(first.values())))
-    header = ["run"]
+    header = ["run", BOUND_TITLE]
     for column in columns:
-        header += [f"{COLUMN_TITLES[column]}", f"thesis {COLUMN_TITLES[column]}"]
+        header.append(COLUMN_TITLES[column])
+        if column in thesis_runs:
+            header.append(f"thesis {COLUMN_TITLES[column]}")
     rows = []
     for i in range(n_runs):
-        row = [str(i + 1)]
+        row = [str(i + 1), "" if bounds[i] is None else f"{bounds[i]:.0f}"]
         for column in columns:
-            thesis_value = thesis_runs[column][i] if i < len(thesis_runs[column]) else None
-            row += [_fmt(first[column][i]), "" if thesis_value is None else str(thesis_value)]
+            row.append(_fmt(first[column][i], ratios[column][i]))
+            if column in thesis_runs:
+                thesis_value = thesis_runs[column][i] if i < len(thesis_runs[column]) else None
+                row.append("" if thesis_value is None else str(thesis_value))
         rows.append(row)
-    mean_row = ["mean"]
+    known_bounds = [b for b in bounds if b is not None]
+    mean_row = ["mean", f"{sum(known_bounds) / len(known_bounds):.1f}" if known_bounds else ""]
     for column in columns:
-        mean_row += [_mean_text(first[column]), f"{thesis_means[column]:.1f}"]
+        mean_row.append(_mean_text(first[column], ratios[column]))
+        if column in thesis_runs:
+            mean_row.append(f"{thesis_means[column]:.1f}")
     rows.append(mean_row)
-    all_seeds = ["mean, all seeds"]
+    all_seeds = ["mean, all seeds", ""]
     for column in columns:
         values = [t for run in per_column[column] for t in _times(run, situation)]
+        all_ratios = [r for run in per_column[column] for r in _ratios(run, situation)]
         seeds = len(per_column[column])
-        count = "no training" if column == "no_rl" else f"{seeds} seed{'s' if seeds != 1 else ''}"
-        all_seeds += [f"{_mean_text(values)} [{count}]", ""]
+        count = "no training" if column in ("no_rl", "bangbang") else f"{seeds} seed{'s' if seeds != 1 else ''}"
+        all_seeds.append(f"{_mean_text(values, all_ratios)} [{count}]")
+        if column in thesis_runs:
+            all_seeds.append("")
     rows.append(all_seeds)
     return header, rows
 
 
+def _ablation_row(label: tuple[str, str, str], members: list[dict[str, Any]], trained: bool) -> tuple[list[str], dict]:
+    variant, approach, mode = label
+    successes = [m["random_targets"]["success_rate"] for m in members]
+    converge = [
+        steps_to_converge(m["curve"]["timestep"], m["curve"]["success"]) if "curve" in m else None
+        for m in members
+    ]
+    mean_times, mean_ratios, complete, total = [], [], 0, 0
+    for m in members:
+        times = _times(m, "right_angle")
+        done = [t for t in times if t is not None]
+        complete += len(done)
+        total += len(times)
+        mean_times.append(sum(done) / len(done) if done else None)
+        mean_ratios.append(_mean_ratio(_ratios(m, "right_angle")))
+    s_mean, s_low, s_high = mean_and_interval(successes)
+    t_mean, t_low, t_high = mean_and_interval(mean_times)
+    r_mean, r_low, r_high = mean_and_interval(mean_ratios)
+    reached = [c for c in converge if c is not None]
+    if trained:
+        converge_text = (f"{sum(reached) / len(reached):.0f}" if reached else "not reached") + (
+            f" ({len(reached)}/{len(members)} seeds)" if reached and len(reached) < len(members) else "")
+    else:
+        converge_text = "no training"
+    row = [
+        variant, approach, mode, str(len(members)) if trained else "no training",
+        _interval(s_mean, s_low, s_high, "{:.2f}"),
+        converge_text,
+        _interval(t_mean, t_low, t_high, "{:.0f}"),
+        _interval(r_mean, r_low, r_high, "{:.2f}x"),
+        f"{complete}/{total}",
+    ]
+    record = {"variant": variant, "approach": approach, "target_velocity": mode,
+              "seeds": len(members), "success_rate": s_mean,
+              "steps_to_converge": converge, "diagonal_mean_ms": t_mean, "diagonal_mean_ratio_to_bound": r_mean}
+    return row, record
+
+
 def ablation_table(runs: list[dict[str, Any]]) -> tuple[list[str], list[list[str]], list[dict[str, Any]]]:
+    """Every trained stage over its seeds, then the bang-bang follower's rows (zero and random target velocity)."""
     groups: dict[tuple[str, str, str], list[dict]] = defaultdict(list)
     for run in runs:
         stage = run["stage"]
         if stage["policy"] == "ddpg":
             groups[(stage["variant"], stage["approach"], stage["target_velocity"])].append(run)
     header = ["variant", "approach", "target velocity", "seeds", "success rate (95% CI)",
-              "steps to converge", "diagonal time ms (95% CI)", "diagonal complete"]
+              "steps to converge", "diagonal time ms (95% CI)", "diagonal time / bound (95% CI)",
+              "diagonal complete"]
     rows, records = [], []
-    for (variant, approach, mode), members in sorted(groups.items()):
-        successes = [m["random_targets"]["success_rate"] for m in members]
-        converge = [
-            steps_to_converge(m["curve"]["timestep"], m["curve"]["success"]) if "curve" in m else None
-            for m in members
-        ]
-        mean_times, complete, total = [], 0, 0
-        for m in members:
-            times = _times(m, "right_angle")
-            done = [t for t in times if t is not None]
-            complete += len(done)
-            total += len(times)
-            mean_times.append(sum(done) / len(done) if done else None)
-        s_mean, s_low, s_high = mean_and_interval(successes)
-        t_mean, t_low, t_high = mean_and_interval(mean_times)
-        reached = [c for c in converge if c is not None]
-        rows.append([
-            variant, approach, mode, str(len(members)),
-            _interval(s_mean, s_low, s_high, "{:.2f}"),
-            (f"{sum(reached) / len(reached):.0f}" if reached else "not reached")
-            + (f" ({len(reached)}/{len(members)} seeds)" if reached and len(reached) < len(members) else ""),
-            _interval(t_mean, t_low, t_high, "{:.0f}"),
-            f"{complete}/{total}",
-        ])
-        records.append({"variant": variant, "approach": approach, "target_velocity": mode,
-                        "seeds": len(members), "success_rate": s_mean,
-                        "steps_to_converge": converge, "diagonal_mean_ms": t_mean})
+    for label, members in sorted(groups.items()):
+        row, record = _ablation_row(label, members, trained=True)
+        rows.append(row)
+        records.append(record)
+    for mode in ("zero", "random"):
+        members = _bangbang(runs, mode)
+        if members:
+            row, record = _ablation_row(("bang-bang", "direct", mode), members, trained=False)
+            rows.append(row)
+            records.append({**record, "variant": "bangbang"})
     return header, rows, records
 
 
@@ -167,9 +264,11 @@ def _interval(mean: float | None, low: float | None, high: float | None, fmt: st
     return f"{fmt.format(mean)} ({fmt.format(low)} to {fmt.format(high)})"
 
 
-def markdown(title: str, header: list[str], rows: list[list[str]]) -> str:
+def markdown(title: str, header: list[str], rows: list[list[str]], note: str | None = None) -> str:
     lines = [f"# {title}", "", "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     lines += ["| " + " | ".join(row) + " |" for row in rows]
+    if note:  # after the table, so the header stays where the thesis layout has it
+        lines += ["", note]
     return "\n".join(lines) + "\n"
 
 
@@ -183,11 +282,12 @@ def csv_text(header: list[str], rows: list[list[str]]) -> str:
 
 TABLES = {
     "table1": ("Table 1: angle_full_path, control vs direct, angle right from the start",
-               "angle_full_path", "right_angle", ["control", "direct"], thesis.TABLE1, thesis.TABLE1_MEANS),
+               "angle_full_path", "right_angle", ["control", "direct", "bangbang"], thesis.TABLE1, thesis.TABLE1_MEANS),
     "table2": ("Table 2: final reward, angle right from the start",
-               "final", "right_angle", ["no_rl", "control", "direct"], thesis.TABLE2, thesis.TABLE2_MEANS),
+               "final", "right_angle", ["no_rl", "control", "direct", "bangbang"], thesis.TABLE2, thesis.TABLE2_MEANS),
     "table3": ("Table 3: final reward, starting with the opposite angle",
-               "final", "opposite_angle", ["no_rl", "control", "direct"], thesis.TABLE3, thesis.TABLE3_MEANS),
+               "final", "opposite_angle", ["no_rl", "control", "direct", "bangbang"], thesis.TABLE3,
+               thesis.TABLE3_MEANS),
 }
 
 
@@ -198,18 +298,24 @@ def write_tables(runs_dir: Path, out_dir: Path, metrics_path: Path) -> dict[str,
     metrics: dict[str, Any] = {}
     for name, (title, variant, situation, columns, thesis_runs, thesis_means) in TABLES.items():
         header, rows = comparison_table(runs, variant, situation, columns, thesis_runs, thesis_means)
-        outputs[f"{name}.md"] = markdown(title, header, rows)
+        outputs[f"{name}.md"] = markdown(title, header, rows, RATIO_NOTE)
         outputs[f"{name}.csv"] = csv_text(header, rows)
         for column in columns:
-            chosen = _baseline(runs) if column == "no_rl" else _pick(runs, variant, column)
+            chosen = _column_runs(runs, variant, column)
             values = [t for run in chosen for t in _times(run, situation) if t is not None]
             metrics[f"{name}_{column}_mean_ms"] = round(sum(values) / len(values), 1) if values else None
+            ratios = [r for run in chosen for r in _ratios(run, situation)]
+            metrics[f"{name}_{column}_mean_ratio_to_bound"] = _mean_ratio(ratios)
+        firsts = [_column_runs(runs, variant, column)[0] for column in columns]
+        bounds = [b for b in _first_bounds(firsts, situation) if b is not None]
+        metrics[f"{name}_bound_mean_ms"] = round(sum(bounds) / len(bounds), 1) if bounds else None
     header, rows, records = ablation_table(runs)
     outputs["ablation.md"] = markdown("Ablation: every stage over its seeds", header, rows)
     outputs["ablation.csv"] = csv_text(header, rows)
     for record in records:
         key = f"{record['variant']}_{record['approach']}_{record['target_velocity']}"
         metrics[f"success_rate_{key}"] = record["success_rate"]
+        metrics[f"diagonal_ratio_to_bound_{key}"] = record["diagonal_mean_ratio_to_bound"]
     for filename, text in outputs.items():
         write_text(out_dir / filename, text)
     write_text(metrics_path, json.dumps(metrics, indent=1, sort_keys=True) + "\n")

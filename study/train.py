@@ -6,7 +6,15 @@ each file atomically, into its run directory:
 * ``model.zip``: the trained DDPG model (SB3's format);
 * ``config.yaml``: the resolved config and the stage's identity;
 * ``curve.csv``: one row per finished episode: timestep, steps, total reward, success;
+* ``evals.csv``: the periodic evaluations on fixed random targets (study/solve.py):
+  timestep, success rate, mean completion time;
 * ``checkpoints/``: the model every ``train.checkpoint_every`` steps.
+
+``model.zip`` holds the policy of the best periodic evaluation (the earliest
+among equals), as SB3's ``EvalCallback`` keeps ``best_model``: DDPG's success
+swings between evaluations, and the study compares what each design can
+reach. Training stops early once an evaluation reaches
+``train.stop_at_success``.
 """
 
 from __future__ import annotations
@@ -31,6 +39,7 @@ import sim
 from sim.env import SSLPathPlanningEnv
 from study import atomic
 from study.config import StudyConfig, check_approach, check_target_velocity, check_variant
+from study.solve import PeriodicEvaluation
 
 
 @dataclass(frozen=True)
@@ -59,17 +68,23 @@ class Stage:
 def seed_everything(seed: int, torch_threads: int) -> None:
     """The one seeding function: Python, numpy's legacy global, torch; and torch's thread count."""
     random.seed(seed)
-    np.random.seed(seed)  # noqa: NPY002 - third-party code may still draw from it
+    np.random.seed(seed)
     torch.manual_seed(seed)
     torch.set_num_threads(torch_threads)
 
 
 def make_env(
-    config: StudyConfig, stage: Stage, max_episode_steps: int | None = None, render_mode: str | None = None
+    config: StudyConfig,
+    stage: Stage,
+    max_episode_steps: int | None = None,
+    render_mode: str | None = None,
+    action_repeat: int | None = None,
 ) -> SSLPathPlanningEnv:
     """The stage's environment, wired from the config: reward, control and field.
 
-    ``max_episode_steps`` defaults to the training limit ``env.max_episode_steps``.
+    ``max_episode_steps`` defaults to the training limit ``env.max_episode_steps``,
+    ``action_repeat`` to ``env.action_repeat`` (the baselines pass 1: they are
+    controllers at the control's own 40 Hz).
     """
     env_config = config.env
     return SSLPathPlanningEnv(
@@ -84,6 +99,7 @@ def make_env(
         min_separation_m=env_config.min_separation_m,
         max_episode_steps=max_episode_steps or env_config.max_episode_steps,
         render_mode=render_mode,
+        action_repeat=action_repeat or env_config.action_repeat,
     )
 
 
@@ -149,19 +165,31 @@ def train(config: StudyConfig, stage: Stage, out_dir: Path, progress_bar: bool =
     checkpoints = CheckpointCallback(
         save_freq=config.train.checkpoint_every, save_path=str(out_dir / "checkpoints"), name_prefix="model"
     )
+    evaluations = PeriodicEvaluation(
+        make_env(config, stage, config.evaluate.max_episode_steps),
+        config.train.eval_every,
+        config.train.eval_targets,
+        config.train.stop_at_success,
+    )
     model.learn(
         total_timesteps=config.train.total_timesteps,
-        callback=CallbackList([curve, checkpoints]),
+        callback=CallbackList([curve, checkpoints, evaluations]),
         progress_bar=progress_bar,
     )
+    if not evaluations.records or evaluations.records[-1].timestep != model.num_timesteps:
+        evaluations.evaluate()  # the final policy is a candidate too
+    model.policy.load_state_dict(evaluations.best_state)
     with atomic.replacing(out_dir / "model.zip") as temporary:
         model.save(temporary)
     resolved = {"stage": vars(stage) | {"name": stage.name}, "config": config.to_dict()}
     atomic.write_text(out_dir / "config.yaml", yaml.safe_dump(resolved, sort_keys=False))
     atomic.write_text(out_dir / "curve.csv", curve.csv_text())
-    successes = [row[3] for row in curve.rows[-50:]]
+    atomic.write_text(out_dir / "evals.csv", evaluations.csv_text())
     return {
         "stage": stage.name,
         "episodes": len(curve.rows),
-        "recent_success_rate": float(np.mean(successes)) if successes else 0.0,
+        "timesteps": model.num_timesteps,
+        "best_success_rate": evaluations.best_success,
+        "best_timestep": evaluations.best_timestep,
+        "evaluations": evaluations.records,
     }

@@ -99,3 +99,21 @@ def test_each_variant_plugs_into_the_environment(name, approach):
         zero = np.array([0.5 / 3.0, 0.5 / 2.0, 0.0, 0.0, 0.2 / math.pi], dtype=np.float32)
     _, _, terminated, _, info = env.step(zero)
     assert terminated and info["is_success"]
+
+
+def test_success_bonus_is_added_to_the_terminal_term_of_the_ending_step_only():
+    target = Target(1.0, 0.0, 0.0)
+    far = Frame(0.0, Ball(0.0, 1.0), (Robot(0, False, 0.0, 0.0, 0.0),))
+    near = Frame(0.025, Ball(0.0, 1.0), (Robot(0, False, 0.5, 0.0, 0.0),))
+    there = Frame(0.05, Ball(0.0, 1.0), (Robot(0, False, 0.95, 0.0, 0.0),))
+    plain, bonus = rewards.get("initial"), rewards.get("initial", {"success_bonus": 5.0})
+    assert bonus(far, near, target) == plain(far, near, target)
+    ended = bonus(near, there, target)
+    assert ended.terminated and ended.reward == pytest.approx(plain(near, there, target).reward + 5.0)
+    assert ended.terms["terminal"] == pytest.approx(5.0)
+    assert sum(ended.terms.values()) == pytest.approx(ended.reward)
+
+
+def test_success_bonus_must_not_be_negative():
+    with pytest.raises(RewardParamsError, match="success_bonus"):
+        rewards.get("final", {"success_bonus": -1.0})

@@ -203,3 +203,50 @@ def test_render_rgb_array_draws_the_field():
     image = env.render()
     assert image.shape == (460, 660, 3) and image.dtype == np.uint8
     assert len(np.unique(image.reshape(-1, 3), axis=0)) > 4  # more than the bare grass
+
+
+def test_action_repeat_holds_the_action_and_keeps_time_exact():
+    start = Frame(0.0, Ball(1.0, 1.5), (Robot(0, False, -2.0, 0.0, 0.0),))
+    target = Target(2.0, 0.0, 0.0)
+    single = SSLPathPlanningEnv(approach="direct", max_episode_steps=40)
+    repeated = SSLPathPlanningEnv(approach="direct", max_episode_steps=40, action_repeat=4)
+    action = np.array([1.0, 0.0, 0.0], dtype=np.float32)
+    single.reset(options={"frame": start, "target": target})
+    repeated.reset(options={"frame": start, "target": target})
+    total = 0.0
+    for _ in range(4):
+        _, reward, *_ = single.step(action)
+        total += reward
+    _, reward, _, _, info = repeated.step(action)
+    assert info["elapsed_ms"] == pytest.approx(100.0)
+    assert repeated.frame == single.frame
+    assert reward == pytest.approx(total)
+    steps = 1
+    while True:  # the time limit counts 25 ms ticks, so 40 ticks are 10 actions of 4
+        *_, terminated, truncated, info = repeated.step(np.zeros(3, dtype=np.float32))
+        steps += 1
+        if terminated or truncated:
+            break
+    assert truncated and steps == 10 and info["elapsed_ms"] == pytest.approx(1000.0)
+
+
+def test_action_repeat_stops_at_the_tick_that_terminates():
+    start = Frame(0.0, Ball(1.0, 1.5), (Robot(0, False, 0.0, 0.0, 0.0),))
+    finish_ms = {}
+    for repeat in (1, 8):
+        env = SSLPathPlanningEnv(approach="direct", action_repeat=repeat)
+        env.reset(options={"frame": start, "target": Target(0.55, 0.0, 0.0)})
+        while True:
+            _, _, terminated, truncated, info = env.step(np.array([0.5, 0.0, 0.0], dtype=np.float32))
+            if terminated or truncated:
+                break
+        assert terminated
+        finish_ms[repeat] = info["elapsed_ms"]
+    assert finish_ms[8] == finish_ms[1]
+    assert finish_ms[1] % 200.0 != 0.0  # so the check above could have failed
+
+
+@pytest.mark.parametrize("repeat", [0, -1, 1.5, True])
+def test_action_repeat_must_be_a_positive_integer(repeat):
+    with pytest.raises(ValueError, match="action_repeat"):
+        SSLPathPlanningEnv(action_repeat=repeat)

@@ -1,4 +1,4 @@
-"""The study end to end on the smoke profile: train, evaluate, baseline, tables, plots."""
+"""The study end to end on the smoke profile: train, evaluate (eval.json, runs.mcap), baseline, tables, plots."""
 
 import csv
 import json
@@ -26,6 +26,8 @@ def workdir(tmp_path_factory):
         assert main(["train", *stage, *params, "--out", str(run_dir), "--no-progress"]) == 0
         assert main(["evaluate", *stage, *params, "--run-dir", str(run_dir)]) == 0
     assert main(["baseline", *params, "--out", str(runs / "baseline")]) == 0
+    for mode in ("zero", "random"):
+        assert main(["bangbang", *params, "--target-velocity", mode, "--out", str(runs / f"bangbang-{mode}")]) == 0
     assert main(["tables", "--runs", str(runs), "--out", str(work / "tables"), "--metrics", str(work / "metrics.json")]) == 0
     assert main(["plots", "--runs", str(runs), "--out", str(work / "plots")]) == 0
     return work
@@ -87,11 +89,57 @@ def test_tables_have_the_thesis_layout(workdir):
     assert metrics["table2_no_rl_mean_ms"] > 4000
 
 
+def test_every_run_carries_its_bound_and_the_tables_show_ratios_to_it(workdir):
+    summary = json.loads((workdir / "runs" / "baseline" / "eval.json").read_text())
+    for run in [*summary["diagonal"]["right_angle"], *summary["random_targets"]["runs"]]:
+        assert 1000.0 < run["bound_ms"] < 6000.0
+    table2 = (workdir / "tables" / "table2.md").read_text().splitlines()
+    header = next(line for line in table2 if line.startswith("| run"))
+    assert "| bound (ms) |" in header and header.rstrip().endswith("| Bang-bang (ms) |")
+    body = [line for line in table2 if line.startswith("| ")][1:]
+    cells = body[0].split(" | ")
+    assert cells[2].endswith("x)") and "(1." in cells[2]  # the no-RL time and its ratio, e.g. "4525 (1.18x)"
+    assert "x)" in cells[-1]  # the bang-bang time and its ratio
+    ablation = (workdir / "tables" / "ablation.md").read_text()
+    assert "diagonal time / bound" in ablation
+    assert "| bang-bang | direct | zero |" in ablation and "| bang-bang | direct | random |" in ablation
+    metrics = json.loads((workdir / "metrics.json").read_text())
+    assert metrics["table2_bound_mean_ms"] < metrics["table2_no_rl_mean_ms"]
+    assert metrics["table2_bangbang_mean_ms"] < metrics["table2_no_rl_mean_ms"]
+    assert 0.9 < metrics["table2_bangbang_mean_ratio_to_bound"] < metrics["table2_no_rl_mean_ratio_to_bound"]
+    assert metrics["success_rate_bangbang_direct_random"] is not None
+
+
+def test_bangbang_reaches_non_zero_target_velocities(workdir):
+    summary = json.loads((workdir / "runs" / "bangbang-random" / "eval.json").read_text())
+    assert summary["stage"]["policy"] == "bangbang" and summary["stage"]["target_velocity"] == "random"
+    assert summary["random_targets"]["success_rate"] > 0.5
+
+
 def test_plots_are_png_files(workdir):
     names = sorted(p.name for p in (workdir / "plots").glob("*.png"))
     assert "routes_table2.png" in names and "learning_final.png" in names and "heading_near_target.png" in names
     for name in names:
         assert (workdir / "plots" / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_evaluation_writes_a_trajectory_log_per_stage(workdir):
+    for run in [*(f"{v}-{a}-zero-0" for v, a in TABLE_STAGES), "baseline"]:
+        run_dir = workdir / "runs" / run
+        assert (run_dir / "runs.mcap").read_bytes()[:8] == b"\x89MCAP0\r\n"
+        assert not (run_dir / "routes.npz").exists()
+
+
+def test_plots_need_only_the_evaluation_files(workdir, tmp_path):
+    """No model, no checkpoint, no rerun: eval.json, runs.mcap and curve.csv are enough."""
+    for run_dir in (workdir / "runs").iterdir():
+        for name in ("eval.json", "runs.mcap", "curve.csv"):
+            if (run_dir / name).is_file():
+                (tmp_path / "runs" / run_dir.name).mkdir(parents=True, exist_ok=True)
+                shutil.copy(run_dir / name, tmp_path / "runs" / run_dir.name / name)
+    assert main(["plots", "--runs", str(tmp_path / "runs"), "--out", str(tmp_path / "plots")]) == 0
+    for name in ("routes_table2.png", "heading_near_target.png"):
+        assert (tmp_path / "plots" / name).read_bytes() == (workdir / "plots" / name).read_bytes()
 
 
 @pytest.mark.parametrize(

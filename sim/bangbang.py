@@ -1,0 +1,272 @@
+"""Time-optimal bang-bang trajectories: the physical limit any planner is measured against.
+
+Reference section 4. Per axis the robot is a double integrator with
+``|a| <= a_max`` and ``|v| <= v_max``; its time-optimal motion from
+(s0, v0) to (s1, v1) is *bang-bang*: full acceleration one way, an optional
+cruise at the speed limit, full acceleration the other way. The two field axes
+are tied together as TIGERs Mannheim do (Sumatra's ``BangBangTrajectory2D``):
+an angle alpha in [0, pi/2] gives x ``cos(alpha)`` of both limits and y
+``sin(alpha)``, so the planned velocity and acceleration never exceed the
+limits as vectors; a binary search on alpha balances the two axes until they
+arrive within ``SYNC_TOLERANCE_S`` of each other, and the total time is the
+slower axis's.
+
+Pure math on floats (numpy only in ``sample``): a plan costs tens of
+microseconds, so a follower can replan from the robot's state every 25 ms step.
+
+Conventions of the 1D solution (``Profile1D.solve``):
+
+* a start speed above the axis's limit is first braked to the limit at full
+  acceleration (the robot cannot hold it, and every profile must brake anyway);
+* a start velocity pointing away from the target is part of the same
+  closed form: the first phase simply accelerates through zero;
+* an end velocity above the axis's share of the speed limit raises that
+  axis's limit to the end velocity: the axis could not end there otherwise.
+  This keeps each axis's time continuous and increasing in its share, so the
+  search always balances the axes (an infeasible axis would leave one axis
+  arriving early and, with a non-zero end velocity, drifting past its target
+  while it waits). The price: in the last phase the planned speed can exceed
+  ``max_velocity_m_s`` by at most that excess, which makes the time a little
+  optimistic, never pessimistic, as a bound should be. A 2D end speed above
+  ``max_velocity_m_s`` is refused with a ``ValueError``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+SYNC_TOLERANCE_S = 1e-3
+"""Both axes arrive within this of each other (Sumatra's 1 ms)."""
+ALPHA_SEARCH_STEPS = 60
+"""Bisection steps on alpha at most; 60 halvings of pi/2 reach float resolution."""
+LIMIT_SLACK = 1e-9
+"""Relative slack on the velocity limit, so an end speed exactly at the limit counts as feasible."""
+
+
+@dataclass(frozen=True)
+class BangBangLimits:
+    """The robot's translational limits as the planner sees them (both vectors' norms)."""
+
+    max_acceleration_m_s2: float
+    """Magnitude of the acceleration, used for speeding up and braking alike."""
+    max_velocity_m_s: float
+    """Magnitude of the velocity."""
+
+    def __post_init__(self) -> None:
+        for label in ("max_acceleration_m_s2", "max_velocity_m_s"):
+            value = getattr(self, label)
+            if not (isinstance(value, (int, float)) and value > 0.0 and math.isfinite(value)):
+                raise ValueError(f"BangBangLimits.{label} must be positive and finite, got {value!r}")
+
+
+class Segment(NamedTuple):
+    """One phase of constant acceleration."""
+
+    duration_s: float
+    acceleration_m_s2: float
+
+
+def _ramp_distance(v_from: float, v_to: float, acceleration: float) -> float:
+    """Distance covered changing velocity from ``v_from`` to ``v_to`` at full ``acceleration``."""
+    return 0.5 * (v_from + v_to) * abs(v_to - v_from) / acceleration
+
+
+@dataclass(frozen=True)
+class Profile1D:
+    """A bang-bang profile of one axis: a start state and constant-acceleration segments."""
+
+    s0_m: float
+    v0_m_s: float
+    s1_m: float
+    v1_m_s: float
+    segments: tuple[Segment, ...]
+    """Empty for the trivial profile (already there) and for an infeasible one."""
+    total_time_s: float
+    """``inf`` when the limits cannot reach the end state (see the module docstring)."""
+
+    @staticmethod
+    def solve(
+        s0: float, v0: float, s1: float, v1: float, max_velocity: float, max_acceleration: float,
+        position_slack_m: float = 0.0,
+    ) -> Profile1D:
+        """The time-optimal profile from (s0, v0) to (s1, v1) under the given limits.
+
+        ``position_slack_m`` > 0 accepts ending up to that far from s1: when one
+        ramp straight to v1 ends within it, that ramp is the profile. A follower
+        wants this (see ``sim.follow``); the bound uses 0, the exact problem.
+        """
+        if max_acceleration <= 0.0 or max_velocity <= 0.0:  # an axis the split gave nothing
+            if s0 == s1 and v0 == 0.0 and v1 == 0.0:
+                return Profile1D(s0, v0, s1, v1, (), 0.0)
+            return Profile1D(s0, v0, s1, v1, (), math.inf)
+        max_velocity = max(max_velocity, abs(v1))  # the axis must be able to end at v1
+        a = max_acceleration
+        segments: list[Segment] = []
+        s, v = s0, v0
+        if abs(v) > max_velocity:  # brake to the limit first
+            limit = math.copysign(max_velocity, v)
+            duration = (abs(v) - max_velocity) / a
+            segments.append(Segment(duration, -math.copysign(a, v)))
+            s += _ramp_distance(v, limit, a)
+            v = limit
+        distance = s1 - s
+        ramp = _ramp_distance(v, v1, a)
+        if position_slack_m > 0.0 and abs(distance - ramp) <= position_slack_m:
+            if v1 != v:
+                segments.append(Segment(abs(v1 - v) / a, math.copysign(a, v1 - v)))
+            return Profile1D(s0, v0, s1, v1, tuple(segments), sum(seg.duration_s for seg in segments))
+        # Accelerate towards +x first when the target lies beyond where a single ramp to v1 ends.
+        direction = 1.0 if distance >= ramp else -1.0
+        d, u, w = direction * distance, direction * v, direction * v1  # mirrored: +a first
+        peak = math.sqrt(max(0.0, a * d + 0.5 * (u * u + w * w)))
+        peak = max(peak, u, w)  # rounding only: the closed form already gives peak >= max(u, w)
+        if peak <= max_velocity:
+            phases = [((peak - u) / a, a), ((peak - w) / a, -a)]
+        else:
+            cruise = (d - _ramp_distance(u, max_velocity, a) - _ramp_distance(max_velocity, w, a)) / max_velocity
+            phases = [((max_velocity - u) / a, a), (max(0.0, cruise), 0.0), ((max_velocity - w) / a, -a)]
+        segments += [Segment(t, direction * acc) for t, acc in phases if t > 0.0]
+        return Profile1D(s0, v0, s1, v1, tuple(segments), sum(seg.duration_s for seg in segments))
+
+    def state_at(self, t_s: float) -> tuple[float, float]:
+        """Position and velocity at time ``t_s``; after the end the axis moves on at v1."""
+        if not self.segments:
+            return self.s1_m + self.v1_m_s * t_s, self.v1_m_s
+        s, v, elapsed = self.s0_m, self.v0_m_s, 0.0
+        for duration, acceleration in self.segments:
+            if t_s <= elapsed + duration:
+                tau = max(0.0, t_s - elapsed)
+                return s + v * tau + 0.5 * acceleration * tau * tau, v + acceleration * tau
+            s += v * duration + 0.5 * acceleration * duration * duration
+            v += acceleration * duration
+            elapsed += duration
+        tau = t_s - elapsed
+        return s + v * tau, v
+
+    def sample(self, times_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Positions and velocities at each of ``times_s``."""
+        times = np.asarray(times_s, dtype=float)
+        if not self.segments:
+            return self.s1_m + self.v1_m_s * times, np.full_like(times, self.v1_m_s)
+        positions = np.empty_like(times)
+        velocities = np.empty_like(times)
+        done = np.zeros(times.shape, dtype=bool)
+        s, v, elapsed = self.s0_m, self.v0_m_s, 0.0
+        for duration, acceleration in self.segments:
+            inside = ~done & (times <= elapsed + duration)
+            tau = np.maximum(0.0, times[inside] - elapsed)
+            positions[inside] = s + v * tau + 0.5 * acceleration * tau * tau
+            velocities[inside] = v + acceleration * tau
+            done |= inside
+            s += v * duration + 0.5 * acceleration * duration * duration
+            v += acceleration * duration
+            elapsed += duration
+        tau = times[~done] - elapsed
+        positions[~done] = s + v * tau
+        velocities[~done] = v
+        return positions, velocities
+
+
+@dataclass(frozen=True)
+class Trajectory2D:
+    """Two synchronised axis profiles; ``alpha_rad`` is the split of the limits."""
+
+    x: Profile1D
+    y: Profile1D
+    alpha_rad: float
+
+    @property
+    def total_time_s(self) -> float:
+        """The slower axis's time: when the robot has arrived."""
+        return max(self.x.total_time_s, self.y.total_time_s)
+
+    def state_at(self, t_s: float) -> tuple[float, float, float, float]:
+        """(x, y, v_x, v_y) at time ``t_s``."""
+        x, v_x = self.x.state_at(t_s)
+        y, v_y = self.y.state_at(t_s)
+        return x, y, v_x, v_y
+
+    def sample(self, dt_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Times 0, dt, 2 dt, ... and the arrival time itself; positions and velocities, shape (n, 2)."""
+        if not (dt_s > 0.0 and math.isfinite(dt_s)):
+            raise ValueError(f"dt_s must be positive and finite, got {dt_s!r}")
+        total = self.total_time_s
+        times = np.arange(0.0, total, dt_s)
+        if times.size == 0 or total - times[-1] > 1e-12:
+            times = np.append(times, total)
+        x, v_x = self.x.sample(times)
+        y, v_y = self.y.sample(times)
+        return times, np.stack([x, y], axis=1), np.stack([v_x, v_y], axis=1)
+
+
+def _check_finite(label: str, values: tuple[float, ...]) -> None:
+    for value in values:
+        if not math.isfinite(value):
+            raise ValueError(f"{label} must be finite, got {values}")
+
+
+def plan(
+    start_xy_m: tuple[float, float],
+    start_v_m_s: tuple[float, float],
+    target_xy_m: tuple[float, float],
+    target_v_m_s: tuple[float, float],
+    limits: BangBangLimits,
+    position_slack_m: float = 0.0,
+) -> Trajectory2D:
+    """The time-optimal synchronised bang-bang trajectory between two states (field frame).
+
+    ``position_slack_m``: per axis, see ``Profile1D.solve``; 0 (the default) plans to the exact state.
+    """
+    if not (position_slack_m >= 0.0 and math.isfinite(position_slack_m)):
+        raise ValueError(f"position_slack_m must be non-negative and finite, got {position_slack_m!r}")
+    _check_finite("start position", tuple(start_xy_m))
+    _check_finite("start velocity", tuple(start_v_m_s))
+    _check_finite("target position", tuple(target_xy_m))
+    _check_finite("target velocity", tuple(target_v_m_s))
+    v_max, a_max = limits.max_velocity_m_s, limits.max_acceleration_m_s2
+    target_speed = math.hypot(*target_v_m_s)
+    if target_speed > v_max * (1.0 + LIMIT_SLACK):
+        raise ValueError(f"target speed {target_speed:.4f} m/s exceeds max_velocity_m_s {v_max}")
+    (x0, y0), (vx0, vy0) = start_xy_m, start_v_m_s
+    (x1, y1), (vx1, vy1) = target_xy_m, target_v_m_s
+
+    def axes(alpha: float) -> tuple[Profile1D, Profile1D]:
+        c, s = math.cos(alpha), math.sin(alpha)
+        return (Profile1D.solve(x0, vx0, x1, vx1, v_max * c, a_max * c, position_slack_m),
+                Profile1D.solve(y0, vy0, y1, vy1, v_max * s, a_max * s, position_slack_m))
+
+    # An axis that needs nothing (a straight line along x or y) takes the whole budget.
+    x, y = axes(0.0)
+    if y.total_time_s == 0.0:
+        return Trajectory2D(x, y, 0.0)
+    x, y = axes(0.5 * math.pi)
+    if x.total_time_s == 0.0:
+        return Trajectory2D(x, y, 0.5 * math.pi)
+    low, high = 0.0, 0.5 * math.pi
+    alpha = 0.25 * math.pi
+    x, y = axes(alpha)
+    for _ in range(ALPHA_SEARCH_STEPS):
+        if abs(x.total_time_s - y.total_time_s) < SYNC_TOLERANCE_S:
+            break
+        if x.total_time_s > y.total_time_s:  # x is slower: give it a larger share
+            high = alpha
+        else:
+            low = alpha
+        alpha = 0.5 * (low + high)
+        x, y = axes(alpha)
+    return Trajectory2D(x, y, alpha)
+
+
+def minimum_time_s(
+    start_xy_m: tuple[float, float],
+    start_v_m_s: tuple[float, float],
+    target_xy_m: tuple[float, float],
+    target_v_m_s: tuple[float, float],
+    limits: BangBangLimits,
+) -> float:
+    """The bang-bang minimum time between two states, s (``plan(...).total_time_s``)."""
+    return plan(start_xy_m, start_v_m_s, target_xy_m, target_v_m_s, limits).total_time_s

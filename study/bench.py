@@ -1,0 +1,235 @@
+"""Training speed and inference latency: ``python -m study.bench train|inference``.
+
+``train`` trains two tasks with two configs in the same run, one after the
+other on one core each time, and prints, per run:
+
+* throughput: agent steps per wall second of training (periodic evaluations
+  excluded), and simulated seconds per wall second (an agent step with
+  ``env.action_repeat = n`` is n ticks of 25 ms);
+* where the time goes: the gradient updates (SB3's ``train()``), the
+  environment (``step`` and ``reset``), and the rest (SB3's own collection loop,
+  action noise, the replay buffer, the policy's forward pass);
+* time to solve: wall seconds of training until the deterministic policy's
+  success on the fixed random targets of study/solve.py reaches
+  ``--solve-at`` (95 %), evaluated every ``train.eval_every`` steps; a run that
+  does not get there within ``--budget-s`` says so.
+
+The tasks are the issue's: ``initial`` with the control approach, ``final``
+with the direct approach, both with target velocity zero. The configs are
+``sb3_defaults`` (stable-baselines3's DDPG defaults as the thesis trained
+them: net 400-300, one gradient step per agent step, batch 256, lr 1e-3,
+gamma 0.99, action repeat 1, Gaussian noise 0.1) and ``default`` (params.yaml's
+default profile). Both use the default profile's reward weights, so the
+comparison is of the training set-up alone. Ratios are default over
+sb3_defaults from the same run. ``--out`` writes the figures as JSON (``study
+tables`` copies the default config's time-to-solve into results/metrics.json).
+
+``inference`` times one action of a trained model (``--model``, or a freshly
+initialised one of the default net) three ways: SB3's ``predict``, the torch
+actor under ``torch.inference_mode``, and the deployed numpy actor
+(study/actor.py); medians over repeats.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import statistics
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from stable_baselines3.common.callbacks import BaseCallback, CallbackList
+
+from study import atomic
+from study.config import StudyConfig, load
+from study.solve import PeriodicEvaluation
+from study.train import Stage, build_model, make_env, seed_everything
+
+TASKS = {
+    "initial-control": Stage("initial", "control", "zero", 0),
+    "final-direct": Stage("final", "direct", "zero", 0),
+}
+SB3_DEFAULTS = {  # stable-baselines3 2.x DDPG defaults; noise as the thesis's runs used it
+    "learning_rate": 1e-3,
+    "buffer_size": 1_000_000,
+    "learning_starts": 100,
+    "batch_size": 256,
+    "tau": 0.005,
+    "gamma": 0.99,
+    "train_freq": 1,
+    "gradient_steps": 1,
+    "net_arch": [400, 300],
+    "action_noise_sigma": 0.1,
+}
+
+
+def sb3_defaults(config: StudyConfig) -> StudyConfig:
+    """The default profile with SB3's DDPG defaults and the thesis's 40 Hz agent."""
+    return dataclasses.replace(
+        config,
+        train=dataclasses.replace(config.train, **SB3_DEFAULTS),
+        env=dataclasses.replace(config.env, action_repeat=1),
+    )
+
+
+class WallBudget(BaseCallback):
+    """Stops training after ``budget_s`` wall seconds (evaluation time included)."""
+
+    def __init__(self, budget_s: float) -> None:
+        super().__init__()
+        self.budget_s = budget_s
+        self._start = 0.0
+
+    def _on_training_start(self) -> None:
+        self._start = time.perf_counter()
+
+    def _on_step(self) -> bool:
+        return time.perf_counter() - self._start < self.budget_s
+
+
+def _timed(owner: Any, name: str, totals: dict[str, float], key: str) -> None:
+    original = getattr(owner, name)
+
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        began = time.perf_counter()
+        try:
+            return original(*args, **kwargs)
+        finally:
+            totals[key] += time.perf_counter() - began
+
+    setattr(owner, name, wrapper)
+
+
+def bench_training(config: StudyConfig, stage: Stage, budget_s: float, solve_at: float) -> dict[str, Any]:
+    """One training run of ``stage`` under ``config``: throughput, time split, time to solve."""
+    seed_everything(stage.seed, config.train.torch_threads)
+    env = make_env(config, stage)
+    model = build_model(config, env, stage.seed)
+    totals = {"gradient_updates_s": 0.0, "environment_s": 0.0}
+    _timed(model, "train", totals, "gradient_updates_s")
+    _timed(env, "step", totals, "environment_s")
+    _timed(env, "reset", totals, "environment_s")
+    evaluations = PeriodicEvaluation(
+        make_env(config, stage, config.evaluate.max_episode_steps),
+        config.train.eval_every,
+        config.train.eval_targets,
+        stop_at_success=solve_at,
+    )
+    began = time.perf_counter()
+    model.learn(total_timesteps=10**9, callback=CallbackList([evaluations, WallBudget(budget_s)]))
+    wall_s = time.perf_counter() - began
+    training_s = wall_s - evaluations._evaluation_s
+    steps = model.num_timesteps
+    solved = evaluations.solved_at(solve_at)
+    best = max(evaluations.records, key=lambda r: r.success_rate, default=None)
+    return {
+        "agent_steps": steps,
+        "training_s": round(training_s, 2),
+        "agent_steps_per_s": round(steps / training_s, 1),
+        "simulated_s_per_s": round(steps * config.env.action_repeat * 0.025 / training_s, 2),
+        "gradient_updates_share": round(totals["gradient_updates_s"] / training_s, 3),
+        "environment_share": round(totals["environment_s"] / training_s, 3),
+        "time_to_solve_s": round(solved.wall_s, 1) if solved else None,
+        "steps_to_solve": solved.timestep if solved else None,
+        "best_success_rate": best.success_rate if best else None,
+        "final_success_rate": evaluations.records[-1].success_rate if evaluations.records else None,
+    }
+
+
+def train_main(args: argparse.Namespace) -> int:
+    base = load(args.params, None)
+    configs = {"sb3_defaults": sb3_defaults(base), "default": base}
+    results: dict[str, dict[str, Any]] = {}
+    for task in args.tasks:
+        stage = TASKS[task]
+        results[task] = {}
+        for name in args.configs:
+            print(f"{task} / {name}: training up to {args.budget_s:.0f} s ...", file=sys.stderr, flush=True)
+            figures = bench_training(configs[name], stage, args.budget_s, args.solve_at)
+            results[task][name] = figures
+            print(f"{task} / {name}: {json.dumps(figures)}", flush=True)
+        if {"sb3_defaults", "default"} <= set(results[task]):
+            ours, theirs = results[task]["default"], results[task]["sb3_defaults"]
+            ratios = {
+                "agent_steps_per_s": round(ours["agent_steps_per_s"] / theirs["agent_steps_per_s"], 2),
+                "simulated_s_per_s": round(ours["simulated_s_per_s"] / theirs["simulated_s_per_s"], 2),
+            }
+            results[task]["ratio_default_over_sb3_defaults"] = ratios
+            print(f"{task}: default / sb3_defaults throughput {json.dumps(ratios)}", flush=True)
+    report = {"budget_s": args.budget_s, "solve_at": args.solve_at, "tasks": results}
+    if args.out is not None:
+        atomic.write_text(args.out, json.dumps(report, indent=1) + "\n")
+        print(f"wrote {args.out}", file=sys.stderr)
+    return 0
+
+
+def _median_us(call, observation: np.ndarray, repeats: int, calls: int) -> float:
+    samples = []
+    for _ in range(repeats):
+        began = time.perf_counter()
+        for _ in range(calls):
+            call(observation)
+        samples.append((time.perf_counter() - began) / calls * 1e6)
+    return statistics.median(samples)
+
+
+def inference_main(args: argparse.Namespace) -> int:
+    import torch
+    from stable_baselines3 import DDPG
+
+    from study.actor import NumpyActor
+
+    torch.set_num_threads(1)
+    config = load(args.params, None)
+    stage = Stage("final", "direct", "zero", 0)
+    if args.model is not None:
+        model = DDPG.load(args.model, device="cpu")
+    else:
+        model = build_model(config, make_env(config, stage), 0)
+    actor = NumpyActor.from_model(model)
+    observation = make_env(config, stage).reset(seed=0)[0]
+    torch_actor = model.policy.actor
+
+    def torch_call(obs: np.ndarray) -> np.ndarray:
+        with torch.inference_mode():
+            return torch_actor(torch.as_tensor(obs).unsqueeze(0)).numpy()[0]
+
+    timings = {
+        "sb3_predict_us": _median_us(lambda o: model.predict(o, deterministic=True), observation, args.repeats, args.calls),
+        "torch_actor_us": _median_us(torch_call, observation, args.repeats, args.calls),
+        "numpy_actor_us": _median_us(actor, observation, args.repeats, args.calls),
+    }
+    net = [layer.shape[0] for layer, _ in actor.layers[:-1]]
+    print(f"net {net}, one observation, median of {args.repeats} x {args.calls} calls, one thread:")
+    for key, value in timings.items():
+        print(f"  {key}: {value:.1f}")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m study.bench", description=__doc__.split("\n\n")[0])
+    commands = parser.add_subparsers(dest="command", required=True)
+    train = commands.add_parser("train", help="throughput and time to solve, SB3 defaults vs the default config")
+    train.add_argument("--params", type=Path, default=Path("params.yaml"))
+    train.add_argument("--tasks", nargs="+", choices=list(TASKS), default=list(TASKS))
+    train.add_argument("--configs", nargs="+", choices=["sb3_defaults", "default"], default=["sb3_defaults", "default"])
+    train.add_argument("--budget-s", type=float, default=300.0, help="wall budget per run (default 300)")
+    train.add_argument("--solve-at", type=float, default=0.95, help="success rate that counts as solved")
+    train.add_argument("--out", type=Path, default=None, help="write the figures as JSON here")
+    train.set_defaults(handler=train_main)
+    inference = commands.add_parser("inference", help="microseconds per action: SB3, torch, numpy actor")
+    inference.add_argument("--params", type=Path, default=Path("params.yaml"))
+    inference.add_argument("--model", type=Path, default=None, help="a trained model.zip (default: untrained)")
+    inference.add_argument("--repeats", type=int, default=7)
+    inference.add_argument("--calls", type=int, default=2000)
+    inference.set_defaults(handler=inference_main)
+    args = parser.parse_args(argv)
+    return args.handler(args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

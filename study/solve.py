@@ -1,0 +1,112 @@
+"""Periodic evaluation during training: the success curve, the best model, time to solve.
+
+Every ``train.eval_every`` environment steps the deterministic policy drives
+``train.eval_targets`` fixed random targets (seeds ``EVAL_SEED_BASE + i``, the
+same for every stage and every evaluation, no observation noise) with the
+evaluation time limit. The success rate there is the convergence measure: the
+training episodes' own success includes exploration noise, and a policy's
+success swings between evaluations as DDPG's actor moves, so the stage keeps
+the best evaluated model (as SB3's ``EvalCallback`` does) and may stop once it
+is solved (``train.stop_at_success``).
+
+Everything recorded is a function of the seed (steps, success), except the
+wall-clock seconds, which are kept apart (``wall_s``) and never written to a
+file that must rerun byte for byte.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import gymnasium as gym
+import numpy as np
+from stable_baselines3.common.callbacks import BaseCallback
+
+EVAL_SEED_BASE = 500_000  # apart from training seeds (0, 1, ...) and evaluate.seed (1,000,000)
+
+
+def success_on_targets(
+    act: Callable[[np.ndarray], np.ndarray], env: gym.Env, n_targets: int
+) -> tuple[float, float | None]:
+    """Success rate and mean completion time (ms) of ``act`` on the fixed random targets."""
+    successes = 0
+    times: list[float] = []
+    for index in range(n_targets):
+        observation, _ = env.reset(seed=EVAL_SEED_BASE + index)
+        while True:
+            observation, _, terminated, truncated, info = env.step(act(observation))
+            if terminated or truncated:
+                break
+        if terminated:
+            successes += 1
+            times.append(info["elapsed_ms"])
+    return successes / n_targets, (float(np.mean(times)) if times else None)
+
+
+@dataclass
+class EvaluationRecord:
+    timestep: int
+    success_rate: float
+    mean_time_ms: float | None
+    wall_s: float  # training wall time so far, evaluation time excluded; not written to evals.csv
+
+
+class PeriodicEvaluation(BaseCallback):
+    """Evaluates every ``every`` steps; keeps the best policy's parameters; stops when solved."""
+
+    def __init__(self, env: gym.Env, every: int, n_targets: int, stop_at_success: float | None = None) -> None:
+        super().__init__()
+        self.env = env
+        self.every = every
+        self.n_targets = n_targets
+        self.stop_at_success = stop_at_success
+        self.records: list[EvaluationRecord] = []
+        self.best_success = -1.0
+        self.best_state: dict | None = None
+        self.best_timestep = 0
+        self._evaluation_s = 0.0
+        self._start = time.perf_counter()
+
+    def _on_training_start(self) -> None:
+        self._start = time.perf_counter()
+        self._evaluation_s = 0.0
+
+    def _on_step(self) -> bool:
+        if self.num_timesteps % self.every:
+            return True
+        return self.evaluate()
+
+    def evaluate(self) -> bool:
+        """Run one evaluation now; False when the stage is solved and should stop."""
+        began = time.perf_counter()
+        wall_s = began - self._start - self._evaluation_s
+
+        def act(observation: np.ndarray) -> np.ndarray:
+            action, _ = self.model.predict(observation, deterministic=True)
+            return action
+
+        success, mean_ms = success_on_targets(act, self.env, self.n_targets)
+        self.records.append(EvaluationRecord(self.num_timesteps, success, mean_ms, wall_s))
+        if success > self.best_success:
+            self.best_success = success
+            self.best_timestep = self.num_timesteps
+            self.best_state = {k: v.detach().clone() for k, v in self.model.policy.state_dict().items()}
+        self._evaluation_s += time.perf_counter() - began
+        return not (self.stop_at_success is not None and success >= self.stop_at_success)
+
+    def solved_at(self, threshold: float) -> EvaluationRecord | None:
+        """The first evaluation whose success reached ``threshold``."""
+        return next((r for r in self.records if r.success_rate >= threshold), None)
+
+    def csv_text(self) -> str:
+        buffer = io.StringIO()
+        writer = csv.writer(buffer, lineterminator="\n")
+        writer.writerow(["timestep", "success_rate", "mean_time_ms"])
+        for record in self.records:
+            mean = "" if record.mean_time_ms is None else f"{record.mean_time_ms:.3f}"
+            writer.writerow([record.timestep, f"{record.success_rate:.6f}", mean])
+        return buffer.getvalue()

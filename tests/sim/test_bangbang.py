@@ -1,0 +1,146 @@
+"""The bang-bang generator against closed forms (reference section 4) and its own invariants."""
+
+import ast
+import itertools
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sim.bangbang import SYNC_TOLERANCE_S, BangBangLimits, Profile1D, minimum_time_s, plan
+
+A_M_S2, V_M_S = 2.0, 2.5
+LIMITS = BangBangLimits(A_M_S2, V_M_S)
+REST = (0.0, 0.0)
+
+
+def end_state(profile: Profile1D) -> tuple[float, float]:
+    return profile.state_at(profile.total_time_s)
+
+
+def test_rest_to_rest_long_line_cruises_d_over_v_plus_v_over_a():
+    d = 6.0  # > v^2 / a = 3.125 m: the speed limit is reached
+    assert minimum_time_s(REST, REST, (d, 0.0), REST, LIMITS) == pytest.approx(d / V_M_S + V_M_S / A_M_S2)
+
+
+def test_rest_to_rest_short_line_is_two_sqrt_d_over_a():
+    d = 1.0  # < v^2 / a: a triangle, never at the speed limit
+    assert minimum_time_s(REST, REST, (d, 0.0), REST, LIMITS) == pytest.approx(2.0 * math.sqrt(d / A_M_S2))
+
+
+def test_diagonal_rest_to_rest_is_the_straight_line_closed_form():
+    d = math.hypot(5.8, 3.8)
+    t = minimum_time_s((-2.9, -1.9), REST, (2.9, 1.9), REST, LIMITS)
+    assert t == pytest.approx(d / V_M_S + V_M_S / A_M_S2, abs=SYNC_TOLERANCE_S)
+
+
+def test_single_axis_gets_the_whole_budget():
+    trajectory = plan((1.0, -1.5), REST, (1.0, 2.5), REST, LIMITS)  # 4 m along y only
+    assert trajectory.x.total_time_s == 0.0
+    assert trajectory.total_time_s == pytest.approx(4.0 / V_M_S + V_M_S / A_M_S2)
+
+
+def test_non_zero_end_velocity_single_ramp_and_accelerate_then_brake():
+    # From rest to 2 m/s over exactly v^2 / (2a) = 1 m: one ramp, t = v / a.
+    profile = Profile1D.solve(0.0, 0.0, 1.0, 2.0, V_M_S, A_M_S2)
+    assert profile.total_time_s == pytest.approx(1.0)
+    # Over 2 m: accelerate to the peak v_p = sqrt(a d + v1^2 / 2) = sqrt(6), then brake to 2 m/s.
+    profile = Profile1D.solve(0.0, 0.0, 2.0, 1.0, V_M_S, A_M_S2)
+    peak = math.sqrt(A_M_S2 * 2.0 + 0.5)
+    assert profile.total_time_s == pytest.approx(peak / A_M_S2 + (peak - 1.0) / A_M_S2)
+    assert end_state(profile) == pytest.approx((2.0, 1.0))
+
+
+def test_start_velocity_away_from_the_target_brakes_through_zero():
+    # 1 m/s away, target 1 m ahead: brake (0.5 s, 0.25 m back), then 1.25 m rest to rest at 2 m/s^2.
+    profile = Profile1D.solve(0.0, -1.0, 1.0, 0.0, V_M_S, A_M_S2)
+    assert profile.total_time_s == pytest.approx(0.5 + 2.0 * math.sqrt(1.25 / A_M_S2))
+    assert end_state(profile) == pytest.approx((1.0, 0.0))
+
+
+def test_start_speed_above_the_limit_is_braked_to_it_first():
+    profile = Profile1D.solve(0.0, 3.5, 20.0, 0.0, V_M_S, A_M_S2)
+    assert profile.segments[0].acceleration_m_s2 == -A_M_S2
+    assert profile.segments[0].duration_s == pytest.approx((3.5 - V_M_S) / A_M_S2)
+    assert end_state(profile) == pytest.approx((20.0, 0.0))
+
+
+def test_overshooting_start_comes_back():
+    # Moving at 2 m/s towards a target only 0.5 m ahead: braking takes 1 m, so it overshoots and returns.
+    profile = Profile1D.solve(0.0, 2.0, 0.5, 0.0, V_M_S, A_M_S2)
+    assert profile.total_time_s == pytest.approx(1.0 + 2.0 * math.sqrt(0.5 / A_M_S2))
+    assert end_state(profile) == pytest.approx((0.5, 0.0))
+
+
+@pytest.mark.parametrize(
+    ("start", "start_v", "target", "target_v"),
+    [((0.0, 0.0), REST, (3.0, 1.0), REST), ((0.0, 0.0), (1.0, -2.0), (-1.0, 2.0), REST),
+     ((0.5, 0.5), REST, (1.0, 0.3), (1.5, -1.0)), ((-2.0, 1.0), (0.5, 0.5), (2.0, -1.0), (0.0, -2.5))],
+)
+def test_both_axes_arrive_together_at_the_target_state(start, start_v, target, target_v):
+    trajectory = plan(start, start_v, target, target_v, LIMITS)
+    assert abs(trajectory.x.total_time_s - trajectory.y.total_time_s) < SYNC_TOLERANCE_S
+    times, positions, velocities = trajectory.sample(0.025)
+    assert times[0] == 0.0 and times[-1] == pytest.approx(trajectory.total_time_s)
+    assert np.allclose(np.diff(times)[:-1], 0.025)
+    assert positions[0] == pytest.approx(start) and velocities[0] == pytest.approx(start_v)
+    # the early axis drifts on at its end velocity for under 1 ms: under 2.5 mm
+    assert positions[-1] == pytest.approx(target, abs=V_M_S * SYNC_TOLERANCE_S)
+    assert velocities[-1] == pytest.approx(target_v, abs=1e-9)
+
+
+def test_sampled_speed_and_acceleration_respect_the_limits_from_rest():
+    times, _, velocities = plan(REST, REST, (4.0, -3.0), REST, LIMITS).sample(0.005)
+    assert np.hypot(*velocities.T).max() <= V_M_S + 1e-9
+    steps = np.diff(velocities, axis=0) / np.diff(times)[:, None]
+    assert np.hypot(*steps.T).max() <= A_M_S2 + 1e-6
+
+
+def test_time_is_monotone_in_distance():
+    times = [minimum_time_s(REST, REST, (d, 0.5 * d), REST, LIMITS) for d in np.linspace(0.01, 8.0, 60)]
+    assert all(b >= a for a, b in itertools.pairwise(times))
+
+
+def test_position_slack_keeps_the_ramp_instead_of_looping_back():
+    # At 1 m/s, the ramp to 2 m/s takes 0.75 m; the target is 1 cm short of its end. Exactly: back
+    # up to v_p = -sqrt(-a d + (v0^2 + v1^2) / 2) and run up again, 2.5 s; with 2 cm slack: the ramp, 0.5 s.
+    exact = Profile1D.solve(0.0, 1.0, 0.74, 2.0, V_M_S, A_M_S2)
+    slack = Profile1D.solve(0.0, 1.0, 0.74, 2.0, V_M_S, A_M_S2, position_slack_m=0.02)
+    peak = -math.sqrt(-A_M_S2 * 0.74 + 2.5)
+    assert exact.total_time_s == pytest.approx((1.0 - peak) / A_M_S2 + (2.0 - peak) / A_M_S2)
+    assert slack.total_time_s == pytest.approx(0.5)
+    assert end_state(slack) == pytest.approx((0.75, 2.0))
+
+
+def test_a_plan_is_well_under_a_millisecond():
+    import time
+
+    start = time.perf_counter()
+    for _ in range(200):
+        plan((0.0, 0.0), (0.3, -1.0), (2.1, 1.3), (0.5, 0.2), LIMITS)
+    assert (time.perf_counter() - start) / 200 < 1e-3
+
+
+@pytest.mark.parametrize(
+    ("call", "message"),
+    [
+        (lambda: BangBangLimits(-1.0, 2.5), "max_acceleration_m_s2 must be positive"),
+        (lambda: BangBangLimits(2.0, float("nan")), "max_velocity_m_s must be positive"),
+        (lambda: plan((float("nan"), 0.0), REST, (1.0, 0.0), REST, LIMITS), "start position must be finite"),
+        (lambda: plan(REST, REST, (1.0, 0.0), (3.0, 0.0), LIMITS), "exceeds max_velocity_m_s"),
+        (lambda: plan(REST, REST, (1.0, 0.0), REST, LIMITS).sample(0.0), "dt_s must be positive"),
+    ],
+)
+def test_bad_input_raises_a_clear_value_error(call, message):
+    with pytest.raises(ValueError, match=message):
+        call()
+
+
+def test_planning_modules_import_no_gymnasium_or_study():
+    sim_dir = Path(__file__).resolve().parents[2] / "sim"
+    for name in ("bangbang", "follow", "limits"):
+        tree = ast.parse((sim_dir / f"{name}.py").read_text())
+        roots = {alias.name.split(".")[0] for node in ast.walk(tree) if isinstance(node, ast.Import) for alias in node.names}
+        roots |= {node.module.split(".")[0] for node in ast.walk(tree) if isinstance(node, ast.ImportFrom) and node.module}
+        assert not roots & {"gymnasium", "gym", "study", "rewards", "torch", "stable_baselines3"}, name
