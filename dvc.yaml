@@ -1,6 +1,7 @@
 # One stage per script verb; matrices read their lists from params.yaml's `matrix` section.
-# `dvc repro` runs everything; `dvc repro -s train@final-direct-0` reruns one stage;
-# `dvc repro tables plots` regenerates the outputs from evaluated runs.
+# `dvc repro` (or `study repro --jobs 2`) runs everything; `dvc repro -s train@final-direct-0`
+# reruns one stage; `dvc repro tables plots` regenerates the outputs from evaluated runs.
+# The YAML anchors below (&name, *name) name each list of deps and params once.
 stages:
   train:
     matrix:
@@ -10,12 +11,23 @@ stages:
     cmd: >-
       study train --variant ${item.variant} --approach ${item.approach} --target-velocity zero
       --seed ${item.seed} --out results/runs/${item.variant}-${item.approach}-zero-${item.seed}
-    deps:
-      - sim
+    deps: &train_deps        # what `study train` imports, not sim/bench.py or sim/demo.py
+      - sim/__init__.py
+      - sim/entities.py
+      - sim/field.py
+      - sim/geometry.py
+      - sim/robot.py
+      - sim/world.py
+      - sim/control.py
+      - sim/reward.py
+      - sim/env.py
       - rewards
       - study/train.py
+      - study/solve.py
+      - study/checkpoint.py
+      - study/atomic.py
       - study/config.py
-    params:
+    params: &train_params
       - profile
       - profiles
       - env
@@ -23,12 +35,14 @@ stages:
       - reward.distance_tolerance_m
       - reward.angle_tolerance_rad
       - reward.velocity_tolerance_m_s
+      - reward.success_bonus
       - reward.weights.${item.variant}
       - train
     outs:
       - results/runs/${item.variant}-${item.approach}-zero-${item.seed}/model.zip
       - results/runs/${item.variant}-${item.approach}-zero-${item.seed}/config.yaml
       - results/runs/${item.variant}-${item.approach}-zero-${item.seed}/curve.csv
+      - results/runs/${item.variant}-${item.approach}-zero-${item.seed}/evals.csv
       - results/runs/${item.variant}-${item.approach}-zero-${item.seed}/checkpoints
 
   train_moving:
@@ -39,25 +53,13 @@ stages:
     cmd: >-
       study train --variant ${item.variant} --approach ${item.approach} --target-velocity random
       --seed ${item.seed} --out results/runs/${item.variant}-${item.approach}-random-${item.seed}
-    deps:
-      - sim
-      - rewards
-      - study/train.py
-      - study/config.py
-    params:
-      - profile
-      - profiles
-      - env
-      - control
-      - reward.distance_tolerance_m
-      - reward.angle_tolerance_rad
-      - reward.velocity_tolerance_m_s
-      - reward.weights.${item.variant}
-      - train
+    deps: *train_deps
+    params: *train_params
     outs:
       - results/runs/${item.variant}-${item.approach}-random-${item.seed}/model.zip
       - results/runs/${item.variant}-${item.approach}-random-${item.seed}/config.yaml
       - results/runs/${item.variant}-${item.approach}-random-${item.seed}/curve.csv
+      - results/runs/${item.variant}-${item.approach}-random-${item.seed}/evals.csv
       - results/runs/${item.variant}-${item.approach}-random-${item.seed}/checkpoints
 
   evaluate:
@@ -68,11 +70,16 @@ stages:
     cmd: >-
       study evaluate --variant ${item.variant} --approach ${item.approach} --target-velocity zero
       --seed ${item.seed} --run-dir results/runs/${item.variant}-${item.approach}-zero-${item.seed}
-    deps:
+    deps: &evaluate_deps
       - results/runs/${item.variant}-${item.approach}-zero-${item.seed}/model.zip
+      - sim
+      - rewards
       - study/evaluate.py
+      - study/bound.py
       - study/logs.py
-    params:
+      - study/train.py
+      - study/config.py
+    params: &evaluate_params
       - profile
       - profiles
       - env
@@ -80,6 +87,8 @@ stages:
       - reward.distance_tolerance_m
       - reward.angle_tolerance_rad
       - reward.velocity_tolerance_m_s
+      - reward.success_bonus
+      - reward.weights.final    # the diagonal's completion criterion
       - reward.weights.${item.variant}
       - evaluate
     outs:
@@ -96,31 +105,29 @@ stages:
       --seed ${item.seed} --run-dir results/runs/${item.variant}-${item.approach}-random-${item.seed}
     deps:
       - results/runs/${item.variant}-${item.approach}-random-${item.seed}/model.zip
+      - sim
+      - rewards
       - study/evaluate.py
+      - study/bound.py
       - study/logs.py
-    params:
-      - profile
-      - profiles
-      - env
-      - control
-      - reward.distance_tolerance_m
-      - reward.angle_tolerance_rad
-      - reward.velocity_tolerance_m_s
-      - reward.weights.${item.variant}
-      - evaluate
+      - study/train.py
+      - study/config.py
+    params: *evaluate_params
     outs:
       - results/runs/${item.variant}-${item.approach}-random-${item.seed}/eval.json
       - results/runs/${item.variant}-${item.approach}-random-${item.seed}/runs.mcap
 
-  baseline:
+  baseline:                  # the off-field control handed the real target: the thesis's "no RL"
     cmd: study baseline --out results/runs/baseline
-    deps:
+    deps: &baseline_deps
       - sim
       - rewards
       - study/evaluate.py
+      - study/bound.py
       - study/logs.py
+      - study/train.py
       - study/config.py
-    params:
+    params: &baseline_params
       - profile
       - profiles
       - env
@@ -128,6 +135,7 @@ stages:
       - reward.distance_tolerance_m
       - reward.angle_tolerance_rad
       - reward.velocity_tolerance_m_s
+      - reward.weights.final
       - evaluate
     outs:
       - results/runs/baseline/eval.json
@@ -137,28 +145,14 @@ stages:
     matrix:
       target_velocity: [zero, random]
     cmd: study bangbang --target-velocity ${item.target_velocity} --out results/runs/bangbang-${item.target_velocity}
-    deps:
-      - sim                    # sim/bangbang.py, sim/follow.py, sim/limits.py and the physics they drive
-      - rewards
-      - study/bound.py
-      - study/evaluate.py
-      - study/logs.py
-      - study/config.py
-    params:
-      - profile
-      - profiles
-      - env
-      - control
-      - reward.distance_tolerance_m
-      - reward.angle_tolerance_rad
-      - reward.velocity_tolerance_m_s
-      - evaluate
+    deps: *baseline_deps
+    params: *baseline_params
     outs:
       - results/runs/bangbang-${item.target_velocity}/eval.json
       - results/runs/bangbang-${item.target_velocity}/runs.mcap
 
   tables:
-    cmd: study tables --runs results/runs --out results/tables --metrics results/metrics.json
+    cmd: study tables --runs results/runs --out results/tables --metrics results/metrics.json --bench results/bench/train.json
     deps:
       - results/runs
       - study/tables.py

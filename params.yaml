@@ -5,11 +5,14 @@ profile: default
 
 env:
   field: hardware            # hardware (6 x 4 m, the thesis's), div_b, div_a
-  max_episode_steps: 400     # training episodes: 10 s (the diagonal takes under 5 s)
+  max_episode_steps: 400     # training episodes: 10 s of 25 ms ticks (the diagonal takes under 5 s)
   min_separation_m: 0.5
   ball_collides: false       # the thesis removed every obstacle
   max_velocity_m_s: 2.5
   max_angular_velocity_rad_s: 10.0
+  action_repeat: 4           # each learned action holds for 4 ticks (a 10 Hz planner over the 40 Hz
+                             # control): a decision then moves the robot enough for the critic to tell
+                             # actions apart; in probes, 2-3x fewer steps to the same success
 
 control:                     # thesis Algorithm 1, RobôCIn's constants
   max_velocity_m_s: 2.5
@@ -23,24 +26,29 @@ reward:                      # MAX_POSITION, MAX_VELOCITY and a_ar derive from e
   distance_tolerance_m: 0.10
   angle_tolerance_rad: 0.1309  # 7.5 degrees
   velocity_tolerance_m_s: 0.20
+  # Not in the thesis (the thesis profile sets 0): paid on the step that reaches the terminal
+  # state. Progress rewards make the last centimetres into the tolerance worth almost nothing
+  # (Algorithm 2 pays 0 there), and short budgets learned to stop 0.1-0.5 m short.
+  success_bonus: 10.0
   # Per variant, so changing one reruns only its stages. The thesis tuned its K by search and
-  # did not print them; 20 trained faster than 1 in short probes (DDPG learns slowly from
-  # rewards of 0.01 a step). The terminal penalty of 8 per m/s makes arriving at full speed
-  # cost as much as the whole trip's distance reward.
+  # did not print them. K_DISTANCE 20 trained faster than 1 in short probes (DDPG learns slowly
+  # from rewards of 0.01 a step); K_ANGLE and K_VELOCITY 4, because at 20 turning pi paid 2.5x a
+  # whole trip's distance reward and the angle-rewarded variants learned to turn, not drive.
+  # The terminal penalty of 8 per m/s makes arriving at full speed cost as much as the trip.
   weights:
     initial: {k_distance: 20.0}
-    angle_adjust_radius: {k_distance: 20.0, k_angle: 20.0}
+    angle_adjust_radius: {k_distance: 20.0, k_angle: 4.0}
     angle_none: {k_distance: 20.0}
-    angle_full_path: {k_distance: 20.0, k_angle: 20.0}
+    angle_full_path: {k_distance: 20.0, k_angle: 4.0}
     velocity_tolerance: {k_distance: 20.0}
-    velocity_reward: {k_distance: 20.0, k_velocity: 20.0}
+    velocity_reward: {k_distance: 20.0, k_velocity: 4.0}
     velocity_terminal: {k_distance: 20.0, terminal_velocity_penalty: 8.0}
-    final: {k_distance: 20.0, k_angle: 20.0, k_velocity: 20.0}
+    final: {k_distance: 20.0, k_angle: 4.0, k_velocity: 4.0}
 
 train:                       # stable-baselines3 DDPG names; sized for about an hour in all
-  total_timesteps: 80000
+  total_timesteps: 40000     # agent steps (x action_repeat ticks: 4000 s of simulated driving)
   learning_rate: 0.001
-  buffer_size: 200000
+  buffer_size: 100000
   learning_starts: 2000
   batch_size: 256
   tau: 0.005
@@ -50,7 +58,10 @@ train:                       # stable-baselines3 DDPG names; sized for about an 
   net_arch: [64, 64]
   action_noise_sigma: 0.05
   torch_threads: 1           # one per core: `study repro --jobs 2` runs two stages at once
-  checkpoint_every: 20000
+  checkpoint_every: 10000    # model snapshot and resume checkpoint
+  eval_every: 5000           # deterministic success on fixed random targets (study/solve.py);
+  eval_targets: 20           # model.zip keeps the best evaluation's policy
+  stop_at_success: 0.95      # solved: stop the stage early
 
 evaluate:
   max_episode_steps: 1200    # 30 s, the thesis's time limit
@@ -74,14 +85,21 @@ profiles:
   thesis:
     env:
       max_episode_steps: 1200
+      action_repeat: 1
+    reward:
+      success_bonus: 0.0
     train:                   # 2 million steps with SB3's DDPG defaults, as the thesis
       total_timesteps: 2000000
+      buffer_size: 1000000
+      learning_starts: 100
       net_arch: [400, 300]
       train_freq: 1
       gradient_steps: 1
       gamma: 0.99
       action_noise_sigma: 0.1
       checkpoint_every: 100000
+      eval_every: 50000
+      stop_at_success: null
   smoke:
     env:
       max_episode_steps: 100
@@ -92,6 +110,8 @@ profiles:
       buffer_size: 1000
       net_arch: [16, 16]
       checkpoint_every: 200
+      eval_every: 100
+      eval_targets: 2
     evaluate:
       max_episode_steps: 400
       diagonal_runs: 2

@@ -79,7 +79,7 @@ def _bangbang(args: argparse.Namespace) -> int:
 def _tables(args: argparse.Namespace) -> int:
     from study.tables import write_tables
 
-    metrics = write_tables(args.runs, args.out, args.metrics)
+    metrics = write_tables(args.runs, args.out, args.metrics, args.bench)
     print(f"wrote tables to {args.out} and {len(metrics)} metrics to {args.metrics}")
     return 0
 
@@ -154,6 +154,9 @@ def build_parser() -> argparse.ArgumentParser:
     tables.add_argument("--runs", type=Path, default=paths.RUNS, help=f"run directories (default {paths.RUNS})")
     tables.add_argument("--out", type=Path, default=paths.TABLES, help=f"tables directory (default {paths.TABLES})")
     tables.add_argument("--metrics", type=Path, default=paths.METRICS, help=f"metrics file (default {paths.METRICS})")
+    tables.add_argument("--bench", type=Path, default=paths.BENCH,
+                        help=f"training bench report whose time-to-solve figures go into the metrics, if it exists "
+                             f"(default {paths.BENCH})")
     tables.set_defaults(handler=_tables)
 
     plots = commands.add_parser("plots", help="learning curves, routes and heading figures as PNG")

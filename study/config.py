@@ -54,7 +54,7 @@ class EnvConfig:
     """Control ticks of 25 ms per learned action (1 is the thesis's 40 Hz planner)."""
 
 
-WEIGHT_NAMES = ("k_distance", "k_angle", "k_velocity", "terminal_velocity_penalty", "success_bonus")
+WEIGHT_NAMES = ("k_distance", "k_angle", "k_velocity", "terminal_velocity_penalty")
 
 
 @dataclass(frozen=True)
@@ -67,8 +67,10 @@ class RewardConfig:
     """ANGLE_TOLERANCE, 7.5 degrees."""
     velocity_tolerance_m_s: float = 0.20
     """VELOCITY_TOLERANCE."""
+    success_bonus: float = 0.0
+    """Added to every variant's reward on the step that reaches its terminal state (0: the thesis's)."""
     weights: dict[str, dict[str, float]] = field(default_factory=dict)
-    """Per variant: k_distance, k_angle, k_velocity, terminal_velocity_penalty (missing ones are 1), success_bonus (0)."""
+    """Per variant: k_distance, k_angle, k_velocity, terminal_velocity_penalty (missing ones are 1)."""
 
 
 @dataclass(frozen=True)
@@ -175,6 +177,7 @@ class StudyConfig:
             distance_tolerance_m=self.reward.distance_tolerance_m,
             angle_tolerance_rad=self.reward.angle_tolerance_rad,
             velocity_tolerance_m_s=self.reward.velocity_tolerance_m_s,
+            success_bonus=self.reward.success_bonus,
             angle_adjust_radius_m=self.control.angle_adjust_radius_m,
             **self.reward.weights.get(variant, {}),
         )
@@ -324,6 +327,8 @@ def _check_reward(reward: RewardConfig) -> None:
     for key in ("distance_tolerance_m", "angle_tolerance_rad", "velocity_tolerance_m_s"):
         if getattr(reward, key) <= 0:
             raise ConfigError(f"reward.{key} must be > 0, got {getattr(reward, key)}")
+    if reward.success_bonus < 0:
+        raise ConfigError(f"reward.success_bonus must be >= 0, got {reward.success_bonus}")
     names = rewards.names()
     for variant, weights in reward.weights.items():
         if variant not in names:

@@ -10,3 +10,4 @@ METRICS = RESULTS / "metrics.json"
 BASELINE = RUNS / "baseline"
 BANGBANG = {mode: RUNS / f"bangbang-{mode}" for mode in ("zero", "random")}
 """The bang-bang follower's run directories, by random-target velocity mode."""
+BENCH = RESULTS / "bench" / "train.json"  # python -m study.bench train --out

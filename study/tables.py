@@ -40,6 +40,9 @@ class MissingResultsError(FileNotFoundError):
     """A run the tables need has not been evaluated."""
 
 
+CONVERGED_SUCCESS = 0.9  # issue 4: success reaches 90 %
+
+
 def load_runs(runs_dir: Path) -> list[dict[str, Any]]:
     """Every evaluated run directory: its eval.json, plus its learning curve where there is one."""
     if not runs_dir.is_dir():
@@ -59,6 +62,14 @@ def load_runs(runs_dir: Path) -> list[dict[str, Any]]:
                 "steps": [int(r["steps"]) for r in rows],
                 "total_reward": [float(r["total_reward"]) for r in rows],
                 "success": [int(r["success"]) for r in rows],
+            }
+        evals_path = eval_path.parent / "evals.csv"
+        if evals_path.is_file():
+            with evals_path.open() as handle:
+                rows = list(csv.DictReader(handle))
+            data["evals"] = {
+                "timestep": [int(r["timestep"]) for r in rows],
+                "success_rate": [float(r["success_rate"]) for r in rows],
             }
         data["dir"] = str(eval_path.parent)
         runs.append(data)
@@ -194,13 +205,21 @@ def comparison_table(
     return header, rows
 
 
+def _steps_to_converge(run: dict[str, Any]) -> int | None:
+    """First periodic evaluation (noise-free, fixed targets) at CONVERGED_SUCCESS; else the training curve's."""
+    if "evals" in run:
+        evals = run["evals"]
+        return next((t for t, s in zip(evals["timestep"], evals["success_rate"], strict=True)
+                     if s >= CONVERGED_SUCCESS), None)
+    if "curve" in run:
+        return steps_to_converge(run["curve"]["timestep"], run["curve"]["success"])
+    return None
+
+
 def _ablation_row(label: tuple[str, str, str], members: list[dict[str, Any]], trained: bool) -> tuple[list[str], dict]:
     variant, approach, mode = label
     successes = [m["random_targets"]["success_rate"] for m in members]
-    converge = [
-        steps_to_converge(m["curve"]["timestep"], m["curve"]["success"]) if "curve" in m else None
-        for m in members
-    ]
+    converge = [_steps_to_converge(m) for m in members]
     mean_times, mean_ratios, complete, total = [], [], 0, 0
     for m in members:
         times = _times(m, "right_angle")
@@ -291,11 +310,31 @@ TABLES = {
 }
 
 
-def write_tables(runs_dir: Path, out_dir: Path, metrics_path: Path) -> dict[str, Any]:
-    """Build every table from the evaluated runs; write them and metrics.json."""
+def bench_metrics(bench_path: Path | None) -> dict[str, Any]:
+    """The default config's time-to-solve figures from ``python -m study.bench train --out`` (if run)."""
+    if bench_path is None or not bench_path.is_file():
+        return {}
+    try:
+        report = json.loads(bench_path.read_text())
+        tasks = report["tasks"]
+    except (json.JSONDecodeError, KeyError, TypeError) as error:
+        raise ValueError(f"{bench_path} is not a study.bench train report ({error}); rerun the bench") from None
+    metrics: dict[str, Any] = {}
+    for task, configs in tasks.items():
+        for config_name in ("default", "sb3_defaults"):
+            figures = configs.get(config_name)
+            if figures is not None:
+                key = task.replace("-", "_")
+                metrics[f"time_to_solve_s_{key}_{config_name}"] = figures.get("time_to_solve_s")
+                metrics[f"train_agent_steps_per_s_{key}_{config_name}"] = figures.get("agent_steps_per_s")
+    return metrics
+
+
+def write_tables(runs_dir: Path, out_dir: Path, metrics_path: Path, bench_path: Path | None = None) -> dict[str, Any]:
+    """Build every table from the evaluated runs; write them and metrics.json (with the bench's figures if given)."""
     runs = load_runs(runs_dir)
     outputs: dict[str, str] = {}
-    metrics: dict[str, Any] = {}
+    metrics: dict[str, Any] = bench_metrics(bench_path)
     for name, (title, variant, situation, columns, thesis_runs, thesis_means) in TABLES.items():
         header, rows = comparison_table(runs, variant, situation, columns, thesis_runs, thesis_means)
         outputs[f"{name}.md"] = markdown(title, header, rows, RATIO_NOTE)

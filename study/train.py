@@ -8,7 +8,8 @@ each file atomically, into its run directory:
 * ``curve.csv``: one row per finished episode: timestep, steps, total reward, success;
 * ``evals.csv``: the periodic evaluations on fixed random targets (study/solve.py):
   timestep, success rate, mean completion time;
-* ``checkpoints/``: the model every ``train.checkpoint_every`` steps.
+* ``checkpoints/``: the model every ``train.checkpoint_every`` steps (with stable bytes);
+* ``resume/`` while it runs: the checkpoint a killed stage resumes from (study/checkpoint.py).
 
 ``model.zip`` holds the policy of the best periodic evaluation (the earliest
 among equals), as SB3's ``EvalCallback`` keeps ``best_model``: DDPG's success
@@ -22,6 +23,7 @@ from __future__ import annotations
 import csv
 import io
 import random
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -31,13 +33,13 @@ import numpy as np
 import torch
 import yaml
 from stable_baselines3 import DDPG
-from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback
+from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from stable_baselines3.common.noise import NormalActionNoise
 
 import rewards
 import sim
 from sim.env import SSLPathPlanningEnv
-from study import atomic
+from study import atomic, checkpoint
 from study.config import StudyConfig, check_approach, check_target_velocity, check_variant
 from study.solve import PeriodicEvaluation
 
@@ -156,35 +158,109 @@ def build_model(config: StudyConfig, env: gym.Env, seed: int) -> DDPG:
     )
 
 
+class Checkpoints(BaseCallback):
+    """Every ``every`` steps: a model snapshot in checkpoints/ and the resume checkpoint (study/checkpoint.py)."""
+
+    def __init__(self, run_dir: Path, every: int, digest: str, curve: LearningCurve,
+                 evaluations: PeriodicEvaluation, env: SSLPathPlanningEnv) -> None:
+        super().__init__()
+        self.run_dir = run_dir
+        self.every = every
+        self.digest = digest
+        self.curve = curve
+        self.evaluations = evaluations
+        self.env = env
+
+    def _on_step(self) -> bool:
+        if self.num_timesteps % self.every == 0:
+            steps = self.num_timesteps
+            checkpoint.save_model(self.model, self.run_dir / "checkpoints" / f"model_{steps}_steps.zip")
+            evaluations = self.evaluations
+            state = checkpoint.RunState(
+                digest=self.digest,
+                timesteps=steps,
+                curve_rows=list(self.curve.rows),
+                evaluation_records=list(evaluations.records),
+                best_success=evaluations.best_success,
+                best_timestep=evaluations.best_timestep,
+                best_state=evaluations.best_state,
+                **checkpoint.capture_rng(self.env.np_random),
+            )
+            checkpoint.write_checkpoint(self.run_dir, self.model, state)
+        return True
+
+
+def _resume(config: StudyConfig, out_dir: Path, digest: str, env: SSLPathPlanningEnv,
+            curve: LearningCurve, evaluations: PeriodicEvaluation) -> DDPG | None:
+    """The model of the stage's last checkpoint with every other state restored, or None."""
+    directory = checkpoint.latest_checkpoint(out_dir)
+    if directory is None:
+        return None
+    state = checkpoint.read_state(directory)
+    if state.digest != digest:
+        print(f"{out_dir / checkpoint.RESUME_DIR} was written under another config or stage; starting over",
+              file=sys.stderr)
+        checkpoint.remove_checkpoints(out_dir)
+        return None
+    try:
+        model = DDPG.load(directory / "model.zip", env=env, device="cpu")
+        model.load_replay_buffer(directory / "replay_buffer.pkl")
+    except Exception as error:  # noqa: BLE001 - SB3 raises several kinds for a damaged file
+        raise checkpoint.CheckpointError(
+            f"{directory} cannot be loaded ({error}); delete {out_dir / checkpoint.RESUME_DIR} to start over"
+        ) from None
+    curve.rows = list(state.curve_rows)
+    evaluations.records = list(state.evaluation_records)
+    evaluations.best_success = state.best_success
+    evaluations.best_timestep = state.best_timestep
+    evaluations.best_state = state.best_state
+    env.np_random = np.random.Generator(np.random.PCG64())
+    checkpoint.restore_rng(state, env.np_random)
+    model._last_obs = model.get_env().reset()  # a fresh episode where the killed run was interrupted
+    model._last_episode_starts = np.ones((1,), dtype=bool)
+    print(f"resuming {out_dir} from step {state.timesteps}", file=sys.stderr)
+    return model
+
+
 def train(config: StudyConfig, stage: Stage, out_dir: Path, progress_bar: bool = True) -> dict[str, Any]:
-    """Train one stage and write its outputs into ``out_dir``; returns a short summary."""
+    """Train one stage (resuming its last checkpoint if one is there) and write its outputs into ``out_dir``."""
+    resolved = {"stage": vars(stage) | {"name": stage.name}, "config": config.to_dict()}
+    digest = checkpoint.config_digest(resolved)
     seed_everything(stage.seed, config.train.torch_threads)
     env = make_env(config, stage)
-    model = build_model(config, env, stage.seed)
     curve = LearningCurve()
-    checkpoints = CheckpointCallback(
-        save_freq=config.train.checkpoint_every, save_path=str(out_dir / "checkpoints"), name_prefix="model"
-    )
     evaluations = PeriodicEvaluation(
-        make_env(config, stage, config.evaluate.max_episode_steps),
+        make_env(config, stage),  # the training time limit: a solved policy needs far less
         config.train.eval_every,
         config.train.eval_targets,
         config.train.stop_at_success,
     )
-    model.learn(
-        total_timesteps=config.train.total_timesteps,
-        callback=CallbackList([curve, checkpoints, evaluations]),
-        progress_bar=progress_bar,
+    model = _resume(config, out_dir, digest, env, curve, evaluations)
+    resumed = model is not None
+    if model is None:
+        model = build_model(config, env, stage.seed)
+    remaining = config.train.total_timesteps - model.num_timesteps
+    solved = resumed and any(
+        config.train.stop_at_success is not None and r.success_rate >= config.train.stop_at_success
+        for r in evaluations.records
     )
+    if remaining > 0 and not solved:
+        model.learn(
+            total_timesteps=remaining,
+            callback=CallbackList(
+                [curve, evaluations, Checkpoints(out_dir, config.train.checkpoint_every, digest, curve, evaluations, env)]
+            ),
+            progress_bar=progress_bar,
+            reset_num_timesteps=not resumed,
+        )
     if not evaluations.records or evaluations.records[-1].timestep != model.num_timesteps:
         evaluations.evaluate()  # the final policy is a candidate too
     model.policy.load_state_dict(evaluations.best_state)
-    with atomic.replacing(out_dir / "model.zip") as temporary:
-        model.save(temporary)
-    resolved = {"stage": vars(stage) | {"name": stage.name}, "config": config.to_dict()}
+    checkpoint.save_model(model, out_dir / "model.zip")
     atomic.write_text(out_dir / "config.yaml", yaml.safe_dump(resolved, sort_keys=False))
     atomic.write_text(out_dir / "curve.csv", curve.csv_text())
     atomic.write_text(out_dir / "evals.csv", evaluations.csv_text())
+    checkpoint.remove_checkpoints(out_dir)
     return {
         "stage": stage.name,
         "episodes": len(curve.rows),
@@ -192,4 +268,5 @@ def train(config: StudyConfig, stage: Stage, out_dir: Path, progress_bar: bool =
         "best_success_rate": evaluations.best_success,
         "best_timestep": evaluations.best_timestep,
         "evaluations": evaluations.records,
+        "resumed": resumed,
     }

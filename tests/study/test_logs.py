@@ -57,7 +57,8 @@ def test_read_back_gives_the_episode_exactly(tmp_path, config, episodes):
         for key in ("x", "y", "theta", "v_x", "v_y", "v_theta"):
             assert np.array_equal(getattr(trace, key), [getattr(r, key) for r in robots])
         np.testing.assert_array_equal(trace.time_ms, [0.0, *episode.times_ms])
-        assert trace.time_ms[-1] == episode.steps * 25.0  # the smoke profile repeats no action
+        tick_ms = 25.0 * config.env.action_repeat  # one logged step is one action, held this long
+        assert (episode.steps - 1) * tick_ms < trace.time_ms[-1] <= episode.steps * tick_ms
         assert np.isnan(trace.command[0]).all()
         np.testing.assert_array_equal(trace.command[1:], np.array(episode.commands))
         np.testing.assert_array_equal(trace.target[-1], [episode.target.x, episode.target.y, episode.target.theta,

@@ -46,14 +46,22 @@ def test_train_writes_model_resolved_config_curve_and_checkpoints(workdir):
         rows = list(csv.DictReader(handle))
     assert rows and list(rows[0]) == ["timestep", "steps", "total_reward", "success"]
     assert int(rows[-1]["timestep"]) <= 300
+    with (run / "evals.csv").open() as handle:
+        evals = list(csv.DictReader(handle))
+    assert [int(r["timestep"]) for r in evals] == [100, 200, 300]
+    assert all(0.0 <= float(r["success_rate"]) <= 1.0 for r in evals)
 
 
-def test_same_seed_trains_the_same_curve(workdir, tmp_path):
+def test_same_seed_trains_the_same_bytes_and_another_seed_does_not(workdir, tmp_path):
     params = ["--params", str(workdir / "params.yaml"), "--profile", "smoke"]
-    stage = ["--variant", "final", "--approach", "direct", "--seed", "0"]
-    assert main(["train", *stage, *params, "--out", str(tmp_path / "again"), "--no-progress"]) == 0
-    original = (workdir / "runs" / "final-direct-zero-0" / "curve.csv").read_bytes()
-    assert (tmp_path / "again" / "curve.csv").read_bytes() == original
+    stage = ["--variant", "final", "--approach", "direct"]
+    assert main(["train", *stage, "--seed", "0", *params, "--out", str(tmp_path / "again"), "--no-progress"]) == 0
+    assert main(["train", *stage, "--seed", "1", *params, "--out", str(tmp_path / "other"), "--no-progress"]) == 0
+    original = workdir / "runs" / "final-direct-zero-0"
+    for name in ("model.zip", "curve.csv", "evals.csv", "checkpoints/model_200_steps.zip"):
+        assert (tmp_path / "again" / name).read_bytes() == (original / name).read_bytes(), name
+    assert (tmp_path / "other" / "model.zip").read_bytes() != (original / "model.zip").read_bytes()
+    assert (tmp_path / "other" / "curve.csv").read_bytes() != (original / "curve.csv").read_bytes()
 
 
 def test_baseline_reproduces_the_thesis_no_rl_times_within_5_percent(workdir):
