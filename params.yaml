@@ -46,7 +46,7 @@ reward:                      # MAX_POSITION, MAX_VELOCITY and a_ar derive from e
     final: {k_distance: 20.0, k_angle: 4.0, k_velocity: 4.0}
 
 train:                       # stable-baselines3 DDPG names; sized for about an hour in all
-  total_timesteps: 40000     # agent steps (x action_repeat ticks: 4000 s of simulated driving)
+  total_timesteps: 60000     # agent steps (x action_repeat ticks: 6000 s of simulated driving)
   learning_rate: 0.001
   buffer_size: 100000
   learning_starts: 2000
@@ -55,6 +55,7 @@ train:                       # stable-baselines3 DDPG names; sized for about an 
   gamma: 0.98
   train_freq: 4              # one gradient step every 4 env steps: in short probes this
   gradient_steps: 1          # reached higher success sooner in wall time than 2 or 4
+  n_steps: 1                 # 5-step returns trained no better in probes
   net_arch: [64, 64]
   action_noise_sigma: 0.05
   torch_threads: 1           # one per core: `study repro --jobs 2` runs two stages at once

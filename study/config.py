@@ -26,7 +26,7 @@ import yaml
 import rewards
 from rewards.params import RewardParams, RewardParamsError
 from sim.control import ControlParams
-from sim.env import APPROACHES, TARGET_VELOCITY_MODES
+from sim.env import APPROACHES, START_INSET_M, TARGET_VELOCITY_MODES
 from sim.field import FIELDS
 
 
@@ -135,6 +135,8 @@ class TrainConfig:
     """Environment steps between update rounds."""
     gradient_steps: int = 2
     """Gradient steps per update round."""
+    n_steps: int = 1
+    """Steps of return before bootstrapping from the critic (SB3's n-step replay; 1 is plain DDPG's TD target)."""
     net_arch: list[int] = field(default_factory=lambda: [64, 64])
     """Hidden layer sizes of actor and critic."""
     action_noise_sigma: float = 0.2
@@ -302,7 +304,7 @@ def resolve(raw: Mapping[str, Any], profile: str | None = None) -> StudyConfig:
         if getattr(evaluate, key) < 0:
             raise ConfigError(f"evaluate.{key} must be >= 0, got {getattr(evaluate, key)}")
     train: TrainConfig = built["train"]
-    for key in ("total_timesteps", "buffer_size", "batch_size", "train_freq", "gradient_steps",
+    for key in ("total_timesteps", "buffer_size", "batch_size", "train_freq", "gradient_steps", "n_steps",
                 "torch_threads", "checkpoint_every", "eval_every", "eval_targets"):
         if getattr(train, key) <= 0:
             raise ConfigError(f"train.{key} must be > 0, got {getattr(train, key)}")
@@ -318,6 +320,16 @@ def resolve(raw: Mapping[str, Any], profile: str | None = None) -> StudyConfig:
         raise ConfigError(f"train.stop_at_success must lie in (0, 1] or be null, got {train.stop_at_success}")
     if env.action_repeat <= 0:
         raise ConfigError(f"env.action_repeat must be >= 1, got {env.action_repeat}")
+    for key in ("max_velocity_m_s", "max_angular_velocity_rad_s", "min_separation_m"):
+        if getattr(env, key) <= 0:
+            raise ConfigError(f"env.{key} must be > 0, got {getattr(env, key)}")
+    field_spec = FIELDS[env.field]
+    playable_m = 2 * (min(field_spec.half_length_m, field_spec.half_width_m) - START_INSET_M)
+    if env.min_separation_m >= playable_m:
+        raise ConfigError(
+            f"env.min_separation_m {env.min_separation_m} m does not fit on field {env.field!r} "
+            f"(random starts and targets lie within {playable_m:.1f} m of each other there); lower it"
+        )
     if env.max_episode_steps <= 0:
         raise ConfigError(f"env.max_episode_steps must be > 0, got {env.max_episode_steps}")
     return StudyConfig(profile=chosen, **built)

@@ -150,6 +150,7 @@ def build_model(config: StudyConfig, env: gym.Env, seed: int) -> DDPG:
         gamma=train.gamma,
         train_freq=(train.train_freq, "step"),
         gradient_steps=train.gradient_steps,
+        n_steps=train.n_steps,
         action_noise=noise,
         policy_kwargs={"net_arch": list(train.net_arch)},
         seed=seed,

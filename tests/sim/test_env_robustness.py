@@ -18,9 +18,13 @@ extreme = st.sampled_from([-1e6, -1.0, -0.5, 0.0, 0.5, 1.0, 1e6])
     approach=st.sampled_from(["control", "direct"]),
     n_yellow=st.integers(0, 3),
     values=st.lists(extreme, min_size=5, max_size=5),
+    action_repeat=st.sampled_from([1, 4]),
 )
-def test_random_and_extreme_actions_keep_every_body_inside_and_values_finite(seed, approach, n_yellow, values):
-    env = SSLPathPlanningEnv(approach=approach, n_yellow=n_yellow, target_velocity="random", reward=rewards.get("final"))
+def test_random_and_extreme_actions_keep_every_body_inside_and_values_finite(
+    seed, approach, n_yellow, values, action_repeat
+):
+    env = SSLPathPlanningEnv(approach=approach, n_yellow=n_yellow, target_velocity="random",
+                             reward=rewards.get("final"), action_repeat=action_repeat)
     observation, _ = env.reset(seed=seed)
     rng = np.random.default_rng(seed)
     size = env.action_space.shape[0]

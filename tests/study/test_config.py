@@ -54,6 +54,13 @@ def test_reward_params_derive_bounds_and_take_the_variants_own_weights():
         ({"control": {"angle_kp": "fast"}}, "control.angle_kp must be a number"),
         ({"profile": "quick"}, "unknown profile 'quick'; valid profiles: default"),
         ({"profiles": {"fast": {"trian": {}}}, "profile": "fast"}, "unknown section profiles.fast.trian"),
+        ({"env": {"min_separation_m": 4.0}}, "does not fit on field 'hardware'"),
+        ({"env": {"max_velocity_m_s": 0.0}}, "env.max_velocity_m_s must be > 0"),
+        ({"env": {"action_repeat": 0}}, "env.action_repeat must be >= 1"),
+        ({"train": {"stop_at_success": 1.5}}, "train.stop_at_success must lie in"),
+        ({"train": {"eval_every": 0}}, "train.eval_every must be > 0"),
+        ({"reward": {"success_bonus": -1.0}}, "reward.success_bonus must be >= 0"),
+        ({"evaluate": {"max_episode_steps": 0}}, "evaluate.max_episode_steps must be > 0"),
     ],
 )
 def test_bad_params_give_one_clear_message(raw, message):
