@@ -166,12 +166,25 @@ def test_bad_input_exits_2_with_one_clear_message(argv, message, capsys, monkeyp
     assert message in capsys.readouterr().err
 
 
-def test_misspelt_parameter_exits_2(tmp_path, capsys):
-    (tmp_path / "params.yaml").write_text("train:\n  total_timestep: 10\n")
-    argv = ["train", "--variant", "final", "--approach", "direct", "--params", str(tmp_path / "params.yaml")]
+@pytest.mark.parametrize(
+    ("params", "message"),
+    [
+        ("train:\n  total_timestep: 10\n", "did you mean 'total_timesteps'"),  # unknown key
+        ("train:\n  batch_size: many\n", "train.batch_size must be an integer"),  # wrong type
+        ("train:\n  total_timesteps: 0\n", "train.total_timesteps must be > 0"),  # out of range
+        ("reward:\n  angle_tolerance_rad: -1\n", "reward.angle_tolerance_rad must be > 0"),
+        ("env:\n  min_separation_m: 9.0\n", "does not fit on field 'hardware'"),  # impossible on the field
+        ("matrix:\n  approaches: [hierarchical]\n", "unknown approach 'hierarchical'"),
+    ],
+)
+def test_bad_params_file_exits_2_before_anything_runs(params, message, tmp_path, capsys):
+    (tmp_path / "params.yaml").write_text(params)
+    out = tmp_path / "run"
+    argv = ["train", "--variant", "final", "--approach", "direct", "--params", str(tmp_path / "params.yaml"),
+            "--out", str(out), "--no-progress"]
     assert main(argv) == 2
-    assert "did you mean 'total_timesteps'" in capsys.readouterr().err
-    assert not (tmp_path / "results").exists()
+    assert message in capsys.readouterr().err
+    assert not out.exists()
 
 
 def test_corrupt_model_is_named(tmp_path, capsys):
