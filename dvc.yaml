@@ -155,6 +155,7 @@ stages:
     cmd: study tables --runs results/runs --out results/tables --metrics results/metrics.json --bench results/bench/train.json
     deps:
       - results/runs
+      - results/bench/train.json  # python -m study.bench train --out (not a stage: wall-clock figures)
       - study/tables.py
       - study/stats.py
       - study/thesis.py

@@ -46,7 +46,7 @@ reward:                      # MAX_POSITION, MAX_VELOCITY and a_ar derive from e
     final: {k_distance: 20.0, k_angle: 4.0, k_velocity: 4.0}
 
 train:                       # stable-baselines3 DDPG names; sized for about an hour in all
-  total_timesteps: 60000     # agent steps (x action_repeat ticks: 6000 s of simulated driving)
+  total_timesteps: 100000    # agent steps (x action_repeat ticks: 10,000 s of simulated driving)
   learning_rate: 0.001
   buffer_size: 100000
   learning_starts: 2000

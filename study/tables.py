@@ -41,6 +41,15 @@ class MissingResultsError(FileNotFoundError):
 
 
 CONVERGED_SUCCESS = 0.9  # issue 4: success reaches 90 %
+ABLATION_NOTE = (
+    "Success rate: the evaluate stage's random targets (SSL-Vision-like observation noise, the stage's own "
+    "termination within the evaluation time limit), mean over seeds with a 95 % bootstrap interval. Best "
+    "evaluation during training: the highest success of the periodic evaluations on the fixed noise-free "
+    "targets (evals.csv), the policy model.zip keeps, mean over seeds. Steps to converge: the first periodic "
+    "evaluation at 90 % or more. Diagonal: angle right from the start, complete only when the final reward's "
+    "tolerances all hold (distance, heading and speed), so designs that reward neither heading nor speed "
+    "seldom complete it; the time is the mean over completed runs and its ratio to each run's bang-bang bound."
+)
 
 
 def load_runs(runs_dir: Path) -> list[dict[str, Any]]:
@@ -220,6 +229,7 @@ def _ablation_row(label: tuple[str, str, str], members: list[dict[str, Any]], tr
     variant, approach, mode = label
     successes = [m["random_targets"]["success_rate"] for m in members]
     converge = [_steps_to_converge(m) for m in members]
+    best = [max(m["evals"]["success_rate"]) for m in members if m.get("evals", {}).get("success_rate")]
     mean_times, mean_ratios, complete, total = [], [], 0, 0
     for m in members:
         times = _times(m, "right_angle")
@@ -240,6 +250,7 @@ def _ablation_row(label: tuple[str, str, str], members: list[dict[str, Any]], tr
     row = [
         variant, approach, mode, str(len(members)) if trained else "no training",
         _interval(s_mean, s_low, s_high, "{:.2f}"),
+        (f"{sum(best) / len(best):.2f}" if best else ("no training" if not trained else "n/a")),
         converge_text,
         _interval(t_mean, t_low, t_high, "{:.0f}"),
         _interval(r_mean, r_low, r_high, "{:.2f}x"),
@@ -247,6 +258,7 @@ def _ablation_row(label: tuple[str, str, str], members: list[dict[str, Any]], tr
     ]
     record = {"variant": variant, "approach": approach, "target_velocity": mode,
               "seeds": len(members), "success_rate": s_mean,
+              "best_evaluation_success": (sum(best) / len(best)) if best else None,
               "steps_to_converge": converge, "diagonal_mean_ms": t_mean, "diagonal_mean_ratio_to_bound": r_mean}
     return row, record
 
@@ -259,7 +271,7 @@ def ablation_table(runs: list[dict[str, Any]]) -> tuple[list[str], list[list[str
         if stage["policy"] == "ddpg":
             groups[(stage["variant"], stage["approach"], stage["target_velocity"])].append(run)
     header = ["variant", "approach", "target velocity", "seeds", "success rate (95% CI)",
-              "steps to converge", "diagonal time ms (95% CI)", "diagonal time / bound (95% CI)",
+              "best evaluation during training", "steps to converge", "diagonal time ms (95% CI)", "diagonal time / bound (95% CI)",
               "diagonal complete"]
     rows, records = [], []
     for label, members in sorted(groups.items()):
@@ -349,11 +361,13 @@ def write_tables(runs_dir: Path, out_dir: Path, metrics_path: Path, bench_path: 
         bounds = [b for b in _first_bounds(firsts, situation) if b is not None]
         metrics[f"{name}_bound_mean_ms"] = round(sum(bounds) / len(bounds), 1) if bounds else None
     header, rows, records = ablation_table(runs)
-    outputs["ablation.md"] = markdown("Ablation: every stage over its seeds", header, rows)
+    outputs["ablation.md"] = markdown("Ablation: every stage over its seeds", header, rows, ABLATION_NOTE)
     outputs["ablation.csv"] = csv_text(header, rows)
     for record in records:
         key = f"{record['variant']}_{record['approach']}_{record['target_velocity']}"
         metrics[f"success_rate_{key}"] = record["success_rate"]
+        if record.get("best_evaluation_success") is not None:
+            metrics[f"best_evaluation_success_{key}"] = record["best_evaluation_success"]
         metrics[f"diagonal_ratio_to_bound_{key}"] = record["diagonal_mean_ratio_to_bound"]
     for filename, text in outputs.items():
         write_text(out_dir / filename, text)
