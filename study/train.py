@@ -191,7 +191,7 @@ class Checkpoints(BaseCallback):
         return True
 
 
-def _resume(config: StudyConfig, out_dir: Path, digest: str, env: SSLPathPlanningEnv,
+def _resume(out_dir: Path, digest: str, env: SSLPathPlanningEnv,
             curve: LearningCurve, evaluations: PeriodicEvaluation) -> DDPG | None:
     """The model of the stage's last checkpoint with every other state restored, or None."""
     directory = checkpoint.latest_checkpoint(out_dir)
@@ -236,7 +236,7 @@ def train(config: StudyConfig, stage: Stage, out_dir: Path, progress_bar: bool =
         config.train.eval_targets,
         config.train.stop_at_success,
     )
-    model = _resume(config, out_dir, digest, env, curve, evaluations)
+    model = _resume(out_dir, digest, env, curve, evaluations)
     resumed = model is not None
     if model is None:
         model = build_model(config, env, stage.seed)
