@@ -24,6 +24,7 @@ stages:
       - rewards
       - study/train.py
       - study/solve.py
+      - study/actor.py
       - study/checkpoint.py
       - study/atomic.py
       - study/config.py
@@ -75,6 +76,7 @@ stages:
       - sim
       - rewards
       - study/evaluate.py
+      - study/actor.py
       - study/bound.py
       - study/logs.py
       - study/train.py

@@ -13,6 +13,10 @@ env:
   action_repeat: 4           # each learned action holds for 4 ticks (a 10 Hz planner over the 40 Hz
                              # control): a decision then moves the robot enough for the critic to tell
                              # actions apart; in probes, 2-3x fewer steps to the same success
+  relative_observation: true # append the target relative to the robot (7 values computed from the
+                             # thesis's 17, sim.env.relative_features). Probes at 100k steps: `initial`
+                             # reached 95 % with both approaches and seeds 0 and 1 (without: 1 of 4);
+                             # `final` best success 0.37-0.40 against 0.20-0.27 (seed 0)
 
 control:                     # thesis Algorithm 1, RobôCIn's constants
   max_velocity_m_s: 2.5
@@ -46,7 +50,7 @@ reward:                      # MAX_POSITION, MAX_VELOCITY and a_ar derive from e
     final: {k_distance: 20.0, k_angle: 4.0, k_velocity: 4.0}
 
 train:                       # stable-baselines3 DDPG names; sized for about an hour in all
-  total_timesteps: 100000    # agent steps (x action_repeat ticks: 10,000 s of simulated driving)
+  total_timesteps: 90000     # agent steps (x action_repeat ticks: 9,000 s of simulated driving)
   learning_rate: 0.001
   buffer_size: 100000
   learning_starts: 2000
@@ -87,6 +91,7 @@ profiles:
     env:
       max_episode_steps: 1200
       action_repeat: 1
+      relative_observation: false
     reward:
       success_bonus: 0.0
     train:                   # 2 million steps with SB3's DDPG defaults, as the thesis

@@ -22,6 +22,34 @@ TARGET_VELOCITY_MODES = ("zero", "random")
 OBSERVATION_CLIP = 1.2
 MAX_BALL_SPEED_M_S = 6.5  # SSL rules: the ball may not be kicked faster
 START_INSET_M = 0.2  # random starts and targets keep this far inside the field lines
+RELATIVE_SIZE = 7  # values relative_features appends
+
+
+def relative_features(observation: np.ndarray) -> np.ndarray:
+    """The target relative to the controlled robot, from the thesis's observation values alone.
+
+    Target minus robot position and velocity (halved, so the field's diagonal
+    and opposite full speeds stay within +-1), the distance on the same scale,
+    and the cos and sin of the target angle minus the robot's heading. Being a
+    function of the thesis's values, it adds no information, only features a
+    small network would otherwise have to learn (observation noise applied to
+    the thesis's values carries over when this is recomputed from them).
+    """
+    o = observation
+    dx, dy = 0.5 * (o[0] - o[10]), 0.5 * (o[1] - o[11])
+    cos_t, sin_t, cos_r, sin_r = o[4], o[5], o[15], o[16]
+    return np.array(
+        [
+            dx,
+            dy,
+            math.hypot(dx, dy),
+            0.5 * (o[2] - o[12]),
+            0.5 * (o[3] - o[13]),
+            cos_t * cos_r + sin_t * sin_r,
+            sin_t * cos_r - cos_t * sin_r,
+        ],
+        dtype=np.float32,
+    )
 
 
 class SSLPathPlanningEnv(gym.Env):
@@ -62,6 +90,13 @@ class SSLPathPlanningEnv(gym.Env):
     | 14 | controlled robot angular velocity, rad/s | ``max_angular_velocity_rad_s`` |
     | 15, 16 | cos, sin of the controlled robot's angle | 1 |
     | 17 + 7k ... | the same 7 values for the other robots, blue then yellow | |
+
+    With ``relative_observation=True`` (not the thesis's; the study's default
+    profile) 7 values follow, computed from the ones above
+    (``relative_features``): target minus robot position /2, their distance /2,
+    target minus robot velocity /2, cos and sin of the target angle minus the
+    robot heading. In probes they raised the random-target success of short
+    training (``initial`` direct, 100k steps: 1.00 against 0.60).
 
     ## Rewards
     The environment receives its reward as an object (``sim.reward.RewardFunction``)
@@ -114,6 +149,7 @@ class SSLPathPlanningEnv(gym.Env):
     * ``min_separation_m``: minimum start distance to a random target.
     * ``max_episode_steps``: truncation limit in 25 ms control ticks.
     * ``action_repeat``: control ticks per action (1, the thesis's, by default).
+    * ``relative_observation``: append the 7 relative values (False, the thesis's, by default).
     * ``render_mode``: None or ``"rgb_array"``.
     """
 
@@ -136,6 +172,7 @@ class SSLPathPlanningEnv(gym.Env):
         max_episode_steps: int = 1200,
         render_mode: str | None = None,
         action_repeat: int = 1,
+        relative_observation: bool = False,
     ) -> None:
         if approach not in APPROACHES:
             raise ValueError(f"unknown approach {approach!r}; valid approaches: {', '.join(APPROACHES)}")
@@ -157,6 +194,7 @@ class SSLPathPlanningEnv(gym.Env):
         if isinstance(action_repeat, bool) or not isinstance(action_repeat, int) or action_repeat < 1:
             raise ValueError(f"action_repeat must be an integer >= 1, got {action_repeat!r}")
         self.action_repeat = action_repeat
+        self.relative_observation = bool(relative_observation)
         self.approach = approach
         self.field = field if isinstance(field, Field) else get_field(field)
         self.reward_function: RewardFunction = reward if reward is not None else ReachPosition()
@@ -176,7 +214,8 @@ class SSLPathPlanningEnv(gym.Env):
 
         n_robots = n_blue + n_yellow
         self.observation_space = spaces.Box(
-            -OBSERVATION_CLIP, OBSERVATION_CLIP, shape=(10 + 7 * n_robots,), dtype=np.float32
+            -OBSERVATION_CLIP, OBSERVATION_CLIP, shape=(10 + 7 * n_robots + (RELATIVE_SIZE if self.relative_observation else 0),),
+            dtype=np.float32,
         )
         action_size = 5 if approach == "control" else 3
         self.action_space = spaces.Box(-1.0, 1.0, shape=(action_size,), dtype=np.float32)
@@ -364,6 +403,8 @@ class SSLPathPlanningEnv(gym.Env):
             )
         observation = np.array(values, dtype=np.float32)
         np.clip(observation, -OBSERVATION_CLIP, OBSERVATION_CLIP, out=observation)
+        if self.relative_observation:
+            observation = np.concatenate([observation, relative_features(observation)])
         return observation
 
     # ---------------------------------------------------------------- access

@@ -26,7 +26,13 @@ class NumpyActor:
 
     @classmethod
     def from_model(cls, model) -> NumpyActor:
-        """The actor of an SB3 DDPG/TD3 model (``model.policy.actor.mu``: Linear, ReLU, ..., Linear, Tanh)."""
+        """The actor of an SB3 DDPG/TD3 model (``model.policy.actor.mu``: Linear, ReLU, ..., Linear, Tanh).
+
+        On the CPU the arrays are views of the torch parameters, not copies:
+        the actor follows the model's in-place updates (optimiser steps,
+        ``load_state_dict``) until the model replaces its parameter tensors.
+        ``save`` writes the values of the moment.
+        """
         import torch
 
         linears = [m for m in model.policy.actor.mu if isinstance(m, torch.nn.Linear)]
@@ -35,10 +41,11 @@ class NumpyActor:
         return cls(layers, space.low, space.high)
 
     def __call__(self, observation: np.ndarray) -> np.ndarray:
+        """The action for one observation, or one row of actions per row of a batch."""
         x = np.asarray(observation, np.float32)
         last = len(self.layers) - 1
         for index, (weight, bias) in enumerate(self.layers):
-            x = weight @ x + bias
+            x = x @ weight.T + bias
             x = np.tanh(x) if index == last else np.maximum(x, 0.0)
         return self.low + 0.5 * (x + 1.0) * (self.high - self.low)
 

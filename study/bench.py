@@ -16,10 +16,11 @@ other on one core each time, and prints, per run:
 
 The tasks are the issue's: ``initial`` with the control approach, ``final``
 with the direct approach, both with target velocity zero. The configs are
-``sb3_defaults`` (stable-baselines3's DDPG defaults as the thesis trained
-them: net 400-300, one gradient step per agent step, batch 256, lr 1e-3,
-gamma 0.99, action repeat 1, Gaussian noise 0.1) and ``default`` (params.yaml's
-default profile). Both use the default profile's reward weights, so the
+``sb3_defaults`` (plain stable-baselines3 DDPG with its defaults as the thesis
+trained it: net 400-300, one gradient step per agent step, batch 256, lr 1e-3,
+gamma 0.99, action repeat 1, Gaussian noise 0.1, the thesis's observation) and
+``default`` (params.yaml's default profile, trained as the study trains:
+study/ddpg.py's numpy ``predict``). Both use the default profile's reward weights, so the
 comparison is of the training set-up alone. Ratios are default over
 sb3_defaults from the same run. ``--out`` writes the figures as JSON (``study
 tables`` copies the default config's time-to-solve into results/metrics.json).
@@ -42,10 +43,12 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from stable_baselines3 import DDPG
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 
 from study import atomic
 from study.config import StudyConfig, load
+from study.ddpg import FastPredictDDPG
 from study.solve import PeriodicEvaluation
 from study.train import Stage, build_model, make_env, seed_everything
 
@@ -68,11 +71,11 @@ SB3_DEFAULTS = {  # stable-baselines3 2.x DDPG defaults; noise as the thesis's r
 
 
 def sb3_defaults(config: StudyConfig) -> StudyConfig:
-    """The default profile with SB3's DDPG defaults and the thesis's 40 Hz agent."""
+    """The default profile with SB3's DDPG defaults and the thesis's 40 Hz agent and observation."""
     return dataclasses.replace(
         config,
         train=dataclasses.replace(config.train, **SB3_DEFAULTS),
-        env=dataclasses.replace(config.env, action_repeat=1),
+        env=dataclasses.replace(config.env, action_repeat=1, relative_observation=False),
     )
 
 
@@ -104,11 +107,12 @@ def _timed(owner: Any, name: str, totals: dict[str, float], key: str) -> None:
     setattr(owner, name, wrapper)
 
 
-def bench_training(config: StudyConfig, stage: Stage, budget_s: float, solve_at: float) -> dict[str, Any]:
+def bench_training(config: StudyConfig, stage: Stage, budget_s: float, solve_at: float,
+                   algorithm: type[DDPG] = FastPredictDDPG) -> dict[str, Any]:
     """One training run of ``stage`` under ``config``: throughput, time split, time to solve."""
     seed_everything(stage.seed, config.train.torch_threads)
     env = make_env(config, stage)
-    model = build_model(config, env, stage.seed)
+    model = build_model(config, env, stage.seed, algorithm)
     totals = {"gradient_updates_s": 0.0, "environment_s": 0.0}
     _timed(model, "train", totals, "gradient_updates_s")
     _timed(env, "step", totals, "environment_s")
@@ -149,7 +153,8 @@ def train_main(args: argparse.Namespace) -> int:
         results[task] = {}
         for name in args.configs:
             print(f"{task} / {name}: training up to {args.budget_s:.0f} s ...", file=sys.stderr, flush=True)
-            figures = bench_training(configs[name], stage, args.budget_s, args.solve_at)
+            algorithm = DDPG if name == "sb3_defaults" else FastPredictDDPG
+            figures = bench_training(configs[name], stage, args.budget_s, args.solve_at, algorithm)
             results[task][name] = figures
             print(f"{task} / {name}: {json.dumps(figures)}", flush=True)
         if {"sb3_defaults", "default"} <= set(results[task]):
@@ -189,7 +194,7 @@ def inference_main(args: argparse.Namespace) -> int:
     if args.model is not None:
         model = DDPG.load(args.model, device="cpu")
     else:
-        model = build_model(config, make_env(config, stage), 0)
+        model = build_model(config, make_env(config, stage), 0, DDPG)
     actor = NumpyActor.from_model(model)
     observation = make_env(config, stage).reset(seed=0)[0]
     torch_actor = model.policy.actor

@@ -52,6 +52,8 @@ class EnvConfig:
     """Action and observation scale for angular velocity."""
     action_repeat: int = 1
     """Control ticks of 25 ms per learned action (1 is the thesis's 40 Hz planner)."""
+    relative_observation: bool = False
+    """Append the target relative to the robot to the thesis's observation (sim.env.relative_features)."""
 
 
 WEIGHT_NAMES = ("k_distance", "k_angle", "k_velocity", "terminal_velocity_penalty")

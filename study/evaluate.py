@@ -32,8 +32,9 @@ import numpy as np
 
 import rewards
 from sim.entities import Ball, Frame, Robot, Target
-from sim.env import SSLPathPlanningEnv
+from sim.env import RELATIVE_SIZE, SSLPathPlanningEnv, relative_features
 from study import atomic, logs
+from study.actor import NumpyActor
 from study.bound import bangbang_policy, bound_ms, diagonal_limits
 from study.config import StudyConfig
 from study.train import Stage, make_env
@@ -49,7 +50,11 @@ OBSERVED_ROBOT_HEADING = (15, 16)
 
 
 def model_policy(model_path: Path) -> Policy:
-    """The trained model's deterministic action."""
+    """The trained model's deterministic action, from its actor as the robot runs it (study/actor.py).
+
+    The numpy forward pass gives SB3's ``predict(deterministic=True)`` to float32
+    rounding at a few microseconds instead of 120-200.
+    """
     from stable_baselines3 import DDPG
 
     if not model_path.is_file():
@@ -58,10 +63,10 @@ def model_policy(model_path: Path) -> Policy:
         model = DDPG.load(model_path, device="cpu")
     except Exception as error:  # SB3 raises several kinds for a damaged zip
         raise ValueError(f"{model_path} is not a loadable stable-baselines3 model: {error}") from None
+    actor = NumpyActor.from_model(model)
 
     def act(observation: np.ndarray, env: SSLPathPlanningEnv) -> np.ndarray:
-        action, _ = model.predict(observation, deterministic=True)
-        return action
+        return actor(observation)
 
     return act
 
@@ -89,6 +94,8 @@ class ObservationNoise:
     angle_rad: float
     max_position_m: float
     rng: np.random.Generator
+    relative: bool = False
+    """Whether the observation ends with sim.env.relative_features (recomputed after the noise)."""
 
     def __call__(self, observation: np.ndarray) -> np.ndarray:
         noisy = observation.copy()
@@ -98,7 +105,10 @@ class ObservationNoise:
         turn = self.rng.normal(0.0, self.angle_rad)
         c, s = math.cos(turn), math.sin(turn)
         noisy[cos_i], noisy[sin_i] = c * observation[cos_i] - s * observation[sin_i], s * observation[cos_i] + c * observation[sin_i]
-        return np.clip(noisy, -1.2, 1.2).astype(np.float32)
+        noisy = np.clip(noisy, -1.2, 1.2).astype(np.float32)
+        if self.relative:  # the relative values follow from the noisy ones, as the robot would compute them
+            noisy[-RELATIVE_SIZE:] = relative_features(noisy)
+        return noisy
 
 
 def run_episode(
@@ -152,7 +162,7 @@ def diagonal_runs(
                 start_theta + float(rng.uniform(-evaluate.start_jitter_rad, evaluate.start_jitter_rad)),
             )
             noise = ObservationNoise(
-                evaluate.position_noise_m, evaluate.angle_noise_rad, env.field.max_position_m, rng
+                evaluate.position_noise_m, evaluate.angle_noise_rad, env.field.max_position_m, rng, env.relative_observation
             )
             frame = Frame(0.0, Ball(0.0, 1.5), (start,))
             record, episode = run_episode(env, policy, noise, {"seed": seed, "options": {"frame": frame, "target": DIAGONAL_TARGET}})
@@ -176,7 +186,8 @@ def random_target_runs(
         env.reset(seed=seed)  # the episode's start and target, for its bound; run_episode resets alike
         run_bound_ms = bound_ms(env.frame.blue[0], env.target, limits)
         noise = ObservationNoise(
-            evaluate.position_noise_m, evaluate.angle_noise_rad, env.field.max_position_m, np.random.default_rng(seed)
+            evaluate.position_noise_m, evaluate.angle_noise_rad, env.field.max_position_m, np.random.default_rng(seed),
+            env.relative_observation,
         )
         record, episode = run_episode(env, policy, noise, {"seed": seed})
         runs.append({"run": index, "seed": seed, **record, "bound_ms": run_bound_ms})

@@ -26,6 +26,8 @@ import gymnasium as gym
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
+from study.actor import NumpyActor
+
 EVAL_SEED_BASE = 500_000  # apart from training seeds (0, 1, ...) and evaluate.seed (1,000,000)
 
 
@@ -85,11 +87,8 @@ class PeriodicEvaluation(BaseCallback):
         began = time.perf_counter()
         wall_s = began - self._start - self._evaluation_s
 
-        def act(observation: np.ndarray) -> np.ndarray:
-            action, _ = self.model.predict(observation, deterministic=True)
-            return action
-
-        success, mean_ms = success_on_targets(act, self.env, self.n_targets)
+        # The deployed actor (study/actor.py): predict's per-call overhead was most of an evaluation's time.
+        success, mean_ms = success_on_targets(NumpyActor.from_model(self.model), self.env, self.n_targets)
         self.records.append(EvaluationRecord(self.num_timesteps, success, mean_ms, wall_s))
         if success > self.best_success:
             self.best_success = success

@@ -40,6 +40,7 @@ import rewards
 import sim
 from sim.env import SSLPathPlanningEnv
 from study import atomic, checkpoint
+from study.ddpg import FastPredictDDPG
 from study.config import StudyConfig, check_approach, check_target_velocity, check_variant
 from study.solve import PeriodicEvaluation
 
@@ -102,6 +103,7 @@ def make_env(
         max_episode_steps=max_episode_steps or env_config.max_episode_steps,
         render_mode=render_mode,
         action_repeat=action_repeat or env_config.action_repeat,
+        relative_observation=env_config.relative_observation,
     )
 
 
@@ -135,11 +137,12 @@ class LearningCurve(BaseCallback):
         return buffer.getvalue()
 
 
-def build_model(config: StudyConfig, env: gym.Env, seed: int) -> DDPG:
+def build_model(config: StudyConfig, env: gym.Env, seed: int, algorithm: type[DDPG] = FastPredictDDPG) -> DDPG:
+    """The stage's DDPG; ``algorithm=DDPG`` gives plain stable-baselines3 (study/ddpg.py says what differs)."""
     train = config.train
     size = env.action_space.shape[0]
     noise = NormalActionNoise(np.zeros(size), np.full(size, train.action_noise_sigma))
-    return DDPG(
+    return algorithm(
         "MlpPolicy",
         env,
         learning_rate=train.learning_rate,
@@ -204,7 +207,7 @@ def _resume(out_dir: Path, digest: str, env: SSLPathPlanningEnv,
         checkpoint.remove_checkpoints(out_dir)
         return None
     try:
-        model = DDPG.load(directory / "model.zip", env=env, device="cpu")
+        model = FastPredictDDPG.load(directory / "model.zip", env=env, device="cpu")
         model.load_replay_buffer(directory / "replay_buffer.pkl")
     except Exception as error:  # noqa: BLE001 - SB3 raises several kinds for a damaged file
         raise checkpoint.CheckpointError(

@@ -7,7 +7,7 @@ from gymnasium.utils.env_checker import check_env
 
 import sim
 from sim.entities import Ball, Frame, Robot, Target
-from sim.env import SSLPathPlanningEnv
+from sim.env import RELATIVE_SIZE, SSLPathPlanningEnv, relative_features
 from sim.reward import RewardResult
 
 
@@ -67,6 +67,30 @@ def test_observation_layout_and_normalisation_on_a_constructed_frame():
     assert observation.dtype == np.float32
     assert observation == pytest.approx(np.array(expected, dtype=np.float32), abs=1e-6)
     assert info == {"elapsed_ms": 0.0}
+
+
+def test_relative_observation_appends_the_target_seen_from_the_robot():
+    frame = Frame(0.0, Ball(0.0, 0.0), (Robot(0, False, -3.04, 0.76, math.pi / 2, 2.5, -1.25, 5.0),))
+    target = Target(1.9, -0.95, math.pi, 1.25, 0.0)
+    plain = SSLPathPlanningEnv(approach="direct")
+    relative = SSLPathPlanningEnv(approach="direct", relative_observation=True)
+    base, _ = plain.reset(options={"frame": frame, "target": target})
+    observation, _ = relative.reset(options={"frame": frame, "target": target})
+    assert relative.observation_space.shape == (17 + RELATIVE_SIZE,)
+    assert relative.observation_space.contains(observation)
+    assert observation[:17] == pytest.approx(base, abs=0.0)
+    dx, dy = (1.9 + 3.04) / 7.6, (-0.95 - 0.76) / 7.6  # halved, over 3.8 m
+    expected = [dx, dy, math.hypot(dx, dy), (1.25 - 2.5) / 5.0, (0.0 + 1.25) / 5.0,
+                math.cos(math.pi / 2), math.sin(math.pi / 2)]  # target angle minus heading: pi/2
+    assert observation[17:] == pytest.approx(np.array(expected, dtype=np.float32), abs=1e-6)
+    assert relative_features(base) == pytest.approx(observation[17:], abs=0.0)
+
+
+def test_relative_values_stay_within_one_over_the_whole_field():
+    env = SSLPathPlanningEnv(approach="direct", relative_observation=True, target_velocity="random")
+    for seed in range(200):
+        observation, _ = env.reset(seed=seed)
+        assert np.all(np.abs(observation[17:]) <= 1.0 + 1e-6)
 
 
 def test_observation_clips_at_1_2_but_ten_rad_per_s_does_not_saturate():
