@@ -17,6 +17,14 @@ def test_repository_params_resolve_for_every_profile():
     assert smoke.env.field == default.env.field  # untouched sections keep the defaults
 
 
+def test_the_thesis_profile_trains_on_the_thesis_observation_and_the_default_adds_relative_values():
+    from study.train import Stage, make_env
+
+    stage = Stage("final", "direct", "zero", 0)
+    assert make_env(load(PARAMS, "thesis"), stage).observation_space.shape == (17,)
+    assert make_env(load(PARAMS), stage).observation_space.shape == (24,)
+
+
 def test_reward_params_derive_bounds_and_take_the_variants_own_weights():
     config = resolve(
         {
