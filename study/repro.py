@@ -2,9 +2,13 @@
 
 DVC runs the stages of one ``dvc repro`` one after another. This runs each
 training stage and then its evaluation as one chain, N chains at a time, each
-through ``dvc repro -s STAGE`` (DVC locks per stage, so concurrent single-stage
-runs are safe and every result lands in dvc.lock as usual), then a final plain
-``dvc repro`` for the baseline, tables and plots and anything left. Torch uses
+through ``dvc --wait-for-lock repro -s STAGE``, then a final plain
+``dvc repro`` for the baseline, tables and plots and anything left. DVC
+releases its repository lock while a stage's command runs, so single-stage
+runs can overlap, but it takes the lock to check a stage and to record its
+outputs in dvc.lock; without ``--wait-for-lock`` a stage that starts while the
+other chain holds the lock fails at once (a default study run lost two
+evaluations so). Torch uses
 ``train.torch_threads`` per stage, so N chains do not oversubscribe N cores.
 Each stage's output goes to ``results/logs/<stage>.log``.
 """
@@ -24,7 +28,8 @@ CHAINS = {"train": "evaluate", "train_moving": "evaluate_moving"}
 
 
 def _dvc() -> list[str]:
-    return [sys.executable, "-m", "dvc"]
+    """DVC through this interpreter, waiting for the repository lock instead of failing on it."""
+    return [sys.executable, "-m", "dvc", "--wait-for-lock"]
 
 
 def stage_names() -> list[str]:
