@@ -49,7 +49,7 @@ reward:                      # MAX_POSITION, MAX_VELOCITY and a_ar derive from e
     velocity_terminal: {k_distance: 20.0, terminal_velocity_penalty: 8.0}
     final: {k_distance: 20.0, k_angle: 4.0, k_velocity: 4.0}
 
-train:                       # stable-baselines3 DDPG names; sized for about an hour in all
+train:                       # stable-baselines3 DDPG names; the whole default study: about 50 min here
   total_timesteps: 90000     # agent steps (x action_repeat ticks: 9,000 s of simulated driving)
   learning_rate: 0.001
   buffer_size: 100000
