@@ -15,7 +15,7 @@ env:
                              # actions apart; in probes, 2-3x fewer steps to the same success
   relative_observation: true # append the target relative to the robot (7 values computed from the
                              # thesis's 17, sim.env.relative_features). Probes at 100k steps: `initial`
-                             # reached 95 % with both approaches and seeds 0 and 1 (without: 1 of 4);
+                             # reached 95 % with both approaches and seeds 0 and 1 (the previous study, without: 1 of 4);
                              # `final` best success 0.37-0.40 against 0.20-0.27 (seed 0)
 
 control:                     # thesis Algorithm 1, RobôCIn's constants

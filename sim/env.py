@@ -95,8 +95,8 @@ class SSLPathPlanningEnv(gym.Env):
     profile) 7 values follow, computed from the ones above
     (``relative_features``): target minus robot position /2, their distance /2,
     target minus robot velocity /2, cos and sin of the target angle minus the
-    robot heading. In probes they raised the random-target success of short
-    training (``initial`` direct, 100k steps: 1.00 against 0.60).
+    robot heading. They add features, not information (what they did to
+    training is measured beside ``env.relative_observation`` in params.yaml).
 
     ## Rewards
     The environment receives its reward as an object (``sim.reward.RewardFunction``)
