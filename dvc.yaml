@@ -11,23 +11,34 @@ stages:
     cmd: >-
       study train --variant ${item.variant} --approach ${item.approach} --target-velocity zero
       --seed ${item.seed} --out results/runs/${item.variant}-${item.approach}-zero-${item.seed}
-    deps: &train_deps        # what `study train` imports, not sim/bench.py or sim/demo.py
+    deps: &train_deps        # exactly what `study train` imports (tests/study/test_dvc_deps.py)
+      - rewards/__init__.py
+      - rewards/measures.py
+      - rewards/params.py
+      - rewards/registry.py
+      - rewards/variants.py
       - sim/__init__.py
+      - sim/arrival.py
+      - sim/control.py
       - sim/entities.py
+      - sim/env.py
       - sim/field.py
       - sim/geometry.py
+      - sim/render.py
+      - sim/reward.py
       - sim/robot.py
       - sim/world.py
-      - sim/control.py
-      - sim/reward.py
-      - sim/env.py
-      - rewards
-      - study/train.py
-      - study/solve.py
+      - study/__init__.py
       - study/actor.py
-      - study/checkpoint.py
       - study/atomic.py
+      - study/checkpoint.py
+      - study/cli.py
       - study/config.py
+      - study/ddpg.py
+      - study/errors.py
+      - study/paths.py
+      - study/solve.py
+      - study/train.py
     params: &train_params
       - profile
       - profiles
@@ -71,26 +82,55 @@ stages:
     cmd: >-
       study evaluate --variant ${item.variant} --approach ${item.approach} --target-velocity zero
       --seed ${item.seed} --run-dir results/runs/${item.variant}-${item.approach}-zero-${item.seed}
-    deps: &evaluate_deps
+    deps:                    # the model, then what `study evaluate` imports
       - results/runs/${item.variant}-${item.approach}-zero-${item.seed}/model.zip
-      - sim
-      - rewards
-      - study/evaluate.py
+      - rewards/__init__.py
+      - rewards/measures.py
+      - rewards/params.py
+      - rewards/registry.py
+      - rewards/variants.py
+      - sim/__init__.py
+      - sim/arrival.py
+      - sim/bangbang.py
+      - sim/control.py
+      - sim/entities.py
+      - sim/env.py
+      - sim/field.py
+      - sim/follow.py
+      - sim/geometry.py
+      - sim/limits.py
+      - sim/lower_bound.py
+      - sim/perception.py
+      - sim/render.py
+      - sim/reward.py
+      - sim/robot.py
+      - sim/world.py
+      - study/__init__.py
       - study/actor.py
+      - study/atomic.py
       - study/bound.py
-      - study/logs.py
-      - study/train.py
+      - study/checkpoint.py
+      - study/cli.py
       - study/config.py
+      - study/ddpg.py
+      - study/errors.py
+      - study/evaluate.py
+      - study/logs.py
+      - study/paths.py
+      - study/solve.py
+      - study/train.py
     params: &evaluate_params
       - profile
       - profiles
-      - env
+      - env.field
+      - env.min_separation_m
+      - env.ball_collides
+      - env.max_velocity_m_s
+      - env.max_angular_velocity_rad_s
+      - env.action_repeat
+      - env.relative_observation
       - control
-      - reward.distance_tolerance_m
-      - reward.angle_tolerance_rad
-      - reward.velocity_tolerance_m_s
       - reward.success_bonus
-      - reward.weights.final    # the diagonal's completion criterion
       - reward.weights.${item.variant}
       - evaluate
     outs:
@@ -107,13 +147,41 @@ stages:
       --seed ${item.seed} --run-dir results/runs/${item.variant}-${item.approach}-random-${item.seed}
     deps:
       - results/runs/${item.variant}-${item.approach}-random-${item.seed}/model.zip
-      - sim
-      - rewards
-      - study/evaluate.py
+      - rewards/__init__.py
+      - rewards/measures.py
+      - rewards/params.py
+      - rewards/registry.py
+      - rewards/variants.py
+      - sim/__init__.py
+      - sim/arrival.py
+      - sim/bangbang.py
+      - sim/control.py
+      - sim/entities.py
+      - sim/env.py
+      - sim/field.py
+      - sim/follow.py
+      - sim/geometry.py
+      - sim/limits.py
+      - sim/lower_bound.py
+      - sim/perception.py
+      - sim/render.py
+      - sim/reward.py
+      - sim/robot.py
+      - sim/world.py
+      - study/__init__.py
+      - study/actor.py
+      - study/atomic.py
       - study/bound.py
-      - study/logs.py
-      - study/train.py
+      - study/checkpoint.py
+      - study/cli.py
       - study/config.py
+      - study/ddpg.py
+      - study/errors.py
+      - study/evaluate.py
+      - study/logs.py
+      - study/paths.py
+      - study/solve.py
+      - study/train.py
     params: *evaluate_params
     outs:
       - results/runs/${item.variant}-${item.approach}-random-${item.seed}/eval.json
@@ -121,23 +189,52 @@ stages:
 
   baseline:                  # the off-field control handed the real target: the thesis's "no RL"
     cmd: study baseline --out results/runs/baseline
-    deps: &baseline_deps
-      - sim
-      - rewards
-      - study/evaluate.py
+    deps: &baseline_deps     # what `study baseline` and `study bangbang` import
+      - rewards/__init__.py
+      - rewards/measures.py
+      - rewards/params.py
+      - rewards/registry.py
+      - rewards/variants.py
+      - sim/__init__.py
+      - sim/arrival.py
+      - sim/bangbang.py
+      - sim/control.py
+      - sim/entities.py
+      - sim/env.py
+      - sim/field.py
+      - sim/follow.py
+      - sim/geometry.py
+      - sim/limits.py
+      - sim/lower_bound.py
+      - sim/perception.py
+      - sim/render.py
+      - sim/reward.py
+      - sim/robot.py
+      - sim/world.py
+      - study/__init__.py
+      - study/actor.py
+      - study/atomic.py
       - study/bound.py
-      - study/logs.py
-      - study/train.py
+      - study/checkpoint.py
+      - study/cli.py
       - study/config.py
+      - study/ddpg.py
+      - study/errors.py
+      - study/evaluate.py
+      - study/logs.py
+      - study/paths.py
+      - study/solve.py
+      - study/train.py
     params: &baseline_params
       - profile
       - profiles
-      - env
+      - env.field
+      - env.min_separation_m
+      - env.ball_collides
+      - env.max_velocity_m_s
+      - env.max_angular_velocity_rad_s
+      - env.relative_observation
       - control
-      - reward.distance_tolerance_m
-      - reward.angle_tolerance_rad
-      - reward.velocity_tolerance_m_s
-      - reward.weights.final
       - evaluate
     outs:
       - results/runs/baseline/eval.json
@@ -153,13 +250,62 @@ stages:
       - results/runs/bangbang-${item.target_velocity}/eval.json
       - results/runs/bangbang-${item.target_velocity}/runs.mcap
 
+  bestknown:                 # the best follower strategy of a small search: the optimum bracketed from above
+    cmd: study bestknown --out results/runs/bestknown
+    deps:
+      - rewards/__init__.py
+      - rewards/measures.py
+      - rewards/params.py
+      - rewards/registry.py
+      - rewards/variants.py
+      - sim/__init__.py
+      - sim/arrival.py
+      - sim/bangbang.py
+      - sim/control.py
+      - sim/entities.py
+      - sim/env.py
+      - sim/field.py
+      - sim/follow.py
+      - sim/geometry.py
+      - sim/limits.py
+      - sim/lower_bound.py
+      - sim/perception.py
+      - sim/render.py
+      - sim/reward.py
+      - sim/robot.py
+      - sim/world.py
+      - study/__init__.py
+      - study/actor.py
+      - study/atomic.py
+      - study/bestknown.py
+      - study/bound.py
+      - study/checkpoint.py
+      - study/cli.py
+      - study/config.py
+      - study/ddpg.py
+      - study/errors.py
+      - study/evaluate.py
+      - study/logs.py
+      - study/paths.py
+      - study/solve.py
+      - study/train.py
+    params: *baseline_params
+    outs:
+      - results/runs/bestknown/eval.json
+      - results/runs/bestknown/runs.mcap
+
   tables:
     cmd: study tables --runs results/runs --out results/tables --metrics results/metrics.json --bench results/bench/train.json
     deps:
       - results/runs
       - results/bench/train.json  # python -m study.bench train --out (not a stage: wall-clock figures)
-      - study/tables.py
+      - study/__init__.py
+      - study/atomic.py
+      - study/cli.py
+      - study/errors.py
+      - study/paths.py
       - study/stats.py
+      - study/tables.py
       - study/thesis.py
     outs:
       - results/tables:
@@ -172,8 +318,24 @@ stages:
     cmd: study plots --runs results/runs --out results/plots
     deps:
       - results/runs
-      - study/plots.py
+      - sim/__init__.py
+      - sim/control.py
+      - sim/entities.py
+      - sim/field.py
+      - sim/geometry.py
+      - sim/reward.py
+      - sim/robot.py
+      - sim/world.py
+      - study/__init__.py
+      - study/atomic.py
+      - study/cli.py
+      - study/errors.py
       - study/logs.py
+      - study/paths.py
+      - study/plots.py
+      - study/stats.py
+      - study/tables.py
+      - study/thesis.py
     outs:
       - results/plots:
           cache: false

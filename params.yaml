@@ -25,8 +25,11 @@ control:                     # thesis Algorithm 1, RobôCIn's constants
   angle_adjust_radius_m: 0.05
   angle_tolerance_rad: 0.1
   angle_kp: 5.0
+  max_angular_velocity_rad_s: 10.0  # cap on the commanded angular velocity (the robot's max_w)
 
-reward:                      # MAX_POSITION, MAX_VELOCITY and a_ar derive from env and control
+reward:                      # the training reward; MAX_POSITION, MAX_VELOCITY and a_ar derive from env and control
+  # The reward's terminal state. Training only: the evaluation's completion criterion is
+  # evaluate.*_tolerance_* (changing these must not change the test).
   distance_tolerance_m: 0.10
   angle_tolerance_rad: 0.1309  # 7.5 degrees
   velocity_tolerance_m_s: 0.20
@@ -76,7 +79,13 @@ evaluate:
   angle_noise_rad: 0.005
   start_jitter_m: 0.02
   start_jitter_rad: 0.02
-  seed: 1000000
+  seed: 1000000              # run i uses seed + i
+  # The completion criterion of every evaluated run (reference section 6), independent of
+  # reward.*: a run is complete when distance, heading and speed errors all lie within these.
+  distance_tolerance_m: 0.10
+  angle_tolerance_rad: 0.1309  # 7.5 degrees
+  velocity_tolerance_m_s: 0.20
+  velocity_estimate_window_s: 0.05  # velocity seen = difference of two noisy vision fixes this far apart
 
 matrix:                      # dvc.yaml's stage matrices read these lists
   variants: [initial, angle_adjust_radius, angle_none, angle_full_path,

@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-import math
 from typing import NamedTuple
 
+from sim.arrival import arrival_errors
 from sim.entities import Frame, Target
-from sim.geometry import smallest_angle_diff
 
 
 class Errors(NamedTuple):
@@ -27,9 +26,4 @@ def errors(frame: Frame, target: Target) -> Errors:
     writes SMALLESTANGLEDIFF, which is signed, but only its magnitude makes
     "last error - error" a correction and "error <= tolerance" a test.
     """
-    robot = frame.blue[0]
-    return Errors(
-        math.hypot(target.x - robot.x, target.y - robot.y),
-        abs(smallest_angle_diff(robot.theta, target.theta)),
-        math.hypot(target.v_x - robot.v_x, target.v_y - robot.v_y),
-    )
+    return Errors(*arrival_errors(frame.blue[0], target))

@@ -8,6 +8,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass, fields
 from typing import Any
 
+from sim.arrival import THESIS_TOLERANCES
+
 
 class RewardParamsError(ValueError):
     """A reward parameter is unknown, of the wrong type or out of range."""
@@ -34,11 +36,11 @@ class RewardParams:
     """MAX_POSITION: the field's position bound, max(W/2, L/2 + penalty depth); 3.8 m on 6 x 4."""
     max_velocity_m_s: float = 2.5
     """MAX_VELOCITY: the robot's top speed as the environment scales it."""
-    distance_tolerance_m: float = 0.10
+    distance_tolerance_m: float = THESIS_TOLERANCES.distance_m
     """DISTANCE_TOLERANCE: the target position counts as reached within this distance."""
-    angle_tolerance_rad: float = math.radians(7.5)
+    angle_tolerance_rad: float = THESIS_TOLERANCES.angle_rad
     """ANGLE_TOLERANCE: the target angle counts as reached within this error."""
-    velocity_tolerance_m_s: float = 0.20
+    velocity_tolerance_m_s: float = THESIS_TOLERANCES.speed_m_s
     """VELOCITY_TOLERANCE: the target velocity counts as reached within this error (vector norm)."""
     k_distance: float = 1.0
     """K_DISTANCE: weight of the distance progress."""

@@ -7,6 +7,10 @@ overhead shows as a ratio. Prints the median of several repeats.
 
 First it prints the robot's measured dynamics from rest (peak acceleration,
 time to 90 % of 2.5 m/s by direction, angular tracking) beside rSim's figures.
+Last, the cost of one bang-bang plan (``sim.bangbang.plan``): a follower
+replans every 25 ms step, so the plan must stay far below that. It is printed
+here, not asserted in a test, because wall-clock limits fail at random on
+shared, noisy machines.
 """
 
 from __future__ import annotations
@@ -21,9 +25,13 @@ import gymnasium as gym
 import numpy as np
 
 import sim
+from sim.bangbang import BangBangLimits, plan
 from sim.entities import Ball, Command, Frame, Robot
 
 TARGET_STEPS_PER_S = 15_000  # issue 2: rSoccer's one-robot environment does about 4,300 here
+PLANS_PER_REPEAT = 1_000  # enough plans that the timer's resolution does not show in a per-plan figure
+PLAN_LIMITS = BangBangLimits(max_acceleration_m_s2=2.0, max_velocity_m_s=2.5)  # tests/sim/test_bangbang.py's
+REPLAN_PERIOD_S = 0.025  # a follower replans once per control step
 
 
 def env_steps_per_s(approach: str, steps: int, seed: int) -> float:
@@ -53,6 +61,14 @@ def world_steps_per_s(steps: int, seed: int) -> float:
         if index % 1200 == 1199:
             world.reset(start_frame)
     return steps / (time.perf_counter() - start)
+
+
+def bangbang_plan_s() -> float:
+    """Seconds per ``plan`` call on a 2D query with moving start and end, so both axes and the search run."""
+    start = time.perf_counter()
+    for _ in range(PLANS_PER_REPEAT):
+        plan((0.0, 0.0), (0.3, -1.0), (2.1, 1.3), (0.5, 0.2), PLAN_LIMITS)
+    return (time.perf_counter() - start) / PLANS_PER_REPEAT
 
 
 def dynamics_report() -> list[str]:
@@ -110,6 +126,14 @@ def main(argv: list[str] | None = None) -> int:
             f"(min {min(rates):,.0f}, max {max(rates):,.0f}; {median / world:.2f} of physics only; "
             f"{verdict} the {TARGET_STEPS_PER_S:,} target)"
         )
+    plans = [bangbang_plan_s() for _ in range(args.repeats)]
+    median = statistics.median(plans)
+    print(
+        f"bang-bang plan (sim.bangbang.plan, 2D, moving start and end): {median * 1e6:.1f} us per plan, "
+        f"median of {args.repeats} x {PLANS_PER_REPEAT:,} "
+        f"(min {min(plans) * 1e6:.1f}, max {max(plans) * 1e6:.1f}; "
+        f"{median / REPLAN_PERIOD_S:.2%} of a {REPLAN_PERIOD_S * 1e3:.0f} ms step)"
+    )
     return 0
 
 

@@ -14,31 +14,23 @@ from pathlib import Path
 
 import numpy as np
 
+from sim.arrival import arrival_errors, arrived
 from sim.entities import Ball, Frame, Robot, Target
 from sim.env import SSLPathPlanningEnv
-from sim.geometry import smallest_angle_diff
 from sim.reward import RewardResult
 
-DISTANCE_TOLERANCE_M = 0.10
-ANGLE_TOLERANCE_RAD = math.radians(7.5)
-SPEED_TOLERANCE_M_S = 0.20
 
-
-def arrived(previous: Frame, current: Frame, target: Target) -> RewardResult:
-    """Done when the diagonal runs' tolerances all hold (reference section 6)."""
+def arrival(previous: Frame, current: Frame, target: Target) -> RewardResult:
+    """Done when the diagonal runs' tolerances all hold (``sim.arrival``, reference section 6)."""
     robot = current.blue[0]
-    distance = math.hypot(target.x - robot.x, target.y - robot.y)
-    heading = abs(smallest_angle_diff(robot.theta, target.theta))
-    speed = math.hypot(robot.v_x - target.v_x, robot.v_y - target.v_y)
-    done = distance <= DISTANCE_TOLERANCE_M and heading <= ANGLE_TOLERANCE_RAD and speed <= SPEED_TOLERANCE_M_S
-    return RewardResult(0.0, done, {"distance_m": distance})
+    return RewardResult(0.0, arrived(robot, target), {"distance_m": arrival_errors(robot, target).distance_m})
 
 
 def run_demo(out: Path, start_theta_rad: float = 0.0) -> float:
     """Drive the diagonal with Algorithm 1 alone; write the last frame with its route. Returns ms."""
-    env = SSLPathPlanningEnv(approach="control", reward=arrived, ball_collides=False, render_mode="rgb_array")
-    start = Frame(0.0, Ball(0.0, 1.5), (Robot(0, False, -2.9, -1.9, start_theta_rad),))
-    target = Target(2.9, 1.9, 0.0)
+    env = SSLPathPlanningEnv(approach="control", reward=arrival, ball_collides=False, render_mode="rgb_array")
+    start = Frame(0.0, Ball(0.0, 1.5), (Robot(0, False, *env.field.diagonal_start_m, start_theta_rad),))
+    target = Target(*env.field.diagonal_end_m, 0.0)
     env.reset(options={"frame": start, "target": target})
     field = env.field
     elapsed_ms = math.nan

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any, Literal
 
 import gymnasium as gym
@@ -130,6 +130,16 @@ class SSLPathPlanningEnv(gym.Env):
     control ticks of 25 ms (1200 = 30 s), whatever the action repeat, so the
     time limit is the same simulated time.
 
+    ## Perception
+    ``perception`` (None: exact) maps the true frame to the frame a planner
+    perceives, for example ``sim.perception.VisionNoise``. It is applied to
+    every frame, once per 25 ms tick: the observation is built from the
+    perceived frame, and the control approach's off-field control and the
+    direct approach's rotation into the robot frame read the perceived robot,
+    as they would on a real field. The reward (and so termination) is judged on
+    the true frames. ``perceived_frame`` is the last one. Assign
+    ``env.perception`` before ``reset`` to change it between episodes.
+
     ## Info
     ``elapsed_ms`` (simulated time since reset), ``is_success`` (terminated by
     the reward), ``reward_<term>`` for each reward term, ``command`` (the
@@ -150,6 +160,7 @@ class SSLPathPlanningEnv(gym.Env):
     * ``max_episode_steps``: truncation limit in 25 ms control ticks.
     * ``action_repeat``: control ticks per action (1, the thesis's, by default).
     * ``relative_observation``: append the 7 relative values (False, the thesis's, by default).
+    * ``perception``: None (exact) or a callable from the true frame to the perceived one.
     * ``render_mode``: None or ``"rgb_array"``.
     """
 
@@ -173,6 +184,7 @@ class SSLPathPlanningEnv(gym.Env):
         render_mode: str | None = None,
         action_repeat: int = 1,
         relative_observation: bool = False,
+        perception: Callable[[Frame], Frame] | None = None,
     ) -> None:
         if approach not in APPROACHES:
             raise ValueError(f"unknown approach {approach!r}; valid approaches: {', '.join(APPROACHES)}")
@@ -195,6 +207,7 @@ class SSLPathPlanningEnv(gym.Env):
             raise ValueError(f"action_repeat must be an integer >= 1, got {action_repeat!r}")
         self.action_repeat = action_repeat
         self.relative_observation = bool(relative_observation)
+        self.perception = perception
         self.approach = approach
         self.field = field if isinstance(field, Field) else get_field(field)
         self.reward_function: RewardFunction = reward if reward is not None else ReachPosition()
@@ -226,6 +239,7 @@ class SSLPathPlanningEnv(gym.Env):
         self._inv_ball_speed = 1.0 / MAX_BALL_SPEED_M_S
         self._step_ms = round(self.world.step_s * 1000.0, 9)
         self._frame: Frame | None = None
+        self._perceived: Frame | None = None
         self._target: Target | None = None
         self._steps = 0
         self._trail: list[tuple[float, float]] = []
@@ -253,11 +267,15 @@ class SSLPathPlanningEnv(gym.Env):
         if not all(math.isfinite(v) for v in target):
             raise ValueError(f"target has a NaN or inf value: {target}")
         self._frame = self.world.reset(frame._replace(time_s=0.0))
+        self._perceived = self._perceive(self._frame)
         self._target = target
         self._steps = 0
         self._control_target = None
         self._trail = [(self._frame.blue[0].x, self._frame.blue[0].y)]
-        return self._observe(self._frame), {"elapsed_ms": 0.0}
+        return self._observe(self._perceived), {"elapsed_ms": 0.0}
+
+    def _perceive(self, frame: Frame) -> Frame:
+        return frame if self.perception is None else self.perception(frame)
 
     def _uniform_point(self, inset_m: float) -> tuple[float, float]:
         hx = self.field.half_length_m - inset_m
@@ -320,13 +338,14 @@ class SSLPathPlanningEnv(gym.Env):
         terminated = truncated = False
         for _ in range(self.action_repeat):
             previous = self._frame
-            robot = previous.blue[0]
+            robot = self._perceived.blue[0]  # what the planner and the control see of it
             if control_target is None:
                 command = self._direct_command(values, robot.theta)
             else:
                 command = to_robot_command(go_to_point(robot, control_target, self.control_params), robot.theta)
             frame = self.world.step((command,))
             self._frame = frame
+            self._perceived = self._perceive(frame)
             self._steps += 1
             result = self.reward_function(previous, frame, self._target)
             total += result.reward
@@ -348,7 +367,7 @@ class SSLPathPlanningEnv(gym.Env):
             info["reward_" + name] = value
         if self.render_mode is not None:
             self._control_target = control_target
-        return self._observe(frame), float(total), terminated, truncated, info
+        return self._observe(self._perceived), float(total), terminated, truncated, info
 
     def _validated_action(self, action: np.ndarray) -> list[float]:
         array = np.asarray(action, dtype=np.float64)
@@ -414,6 +433,13 @@ class SSLPathPlanningEnv(gym.Env):
         if self._frame is None:
             raise RuntimeError("call reset() first")
         return self._frame
+
+    @property
+    def perceived_frame(self) -> Frame:
+        """The current frame as the planner perceives it (the true one without ``perception``)."""
+        if self._perceived is None:
+            raise RuntimeError("call reset() first")
+        return self._perceived
 
     @property
     def target(self) -> Target:

@@ -10,6 +10,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 
+DIAGONAL_INSET_M = 0.1
+"""Reference section 6: the thesis's diagonal runs from 0.1 m inside one corner to 0.1 m inside the other
+((-2.9, -1.9) to (2.9, 1.9) on the 6 x 4 m field)."""
+
+
 @dataclass(frozen=True)
 class Field:
     """Geometry of one SSL field (the thesis's Field entity)."""
@@ -72,6 +77,16 @@ class Field:
     def max_position_m(self) -> float:
         """Normalisation bound for positions: max(W/2, L/2 + penalty depth), as rSoccer's."""
         return max(self.width_m / 2, self.length_m / 2 + self.penalty_depth_m)
+
+    @property
+    def diagonal_start_m(self) -> tuple[float, float]:
+        """Where the diagonal runs start: ``DIAGONAL_INSET_M`` inside the (-x, -y) corner."""
+        return (-self.half_length_m + DIAGONAL_INSET_M, -self.half_width_m + DIAGONAL_INSET_M)
+
+    @property
+    def diagonal_end_m(self) -> tuple[float, float]:
+        """Where the diagonal runs end: ``DIAGONAL_INSET_M`` inside the (+x, +y) corner."""
+        return (self.half_length_m - DIAGONAL_INSET_M, self.half_width_m - DIAGONAL_INSET_M)
 
     def contains(self, x_m: float, y_m: float, inset_m: float = 0.0) -> bool:
         """Whether a point lies inside the field lines, ``inset_m`` away from them."""

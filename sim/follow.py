@@ -18,7 +18,13 @@ the target's position and velocity, and commands
 Replanning from the measured state absorbs every tracking error (a direction
 with less acceleration than planned, rotation sharing the motors' torque) at
 the next step, which is why no memory is needed. The heading is corrected by a
-P loop capped at the angular limit, like ``sim.control.go_to_point``'s.
+P loop capped at the angular limit, like ``sim.control.go_to_point``'s, towards
+the target angle (``heading="target"``, the default) or, until the robot is
+within ``turn_distance_m`` of the target, along the line to the target: front
+first (``"travel_front"``) or whichever end of the robot is nearer
+(``"travel_either"``). This robot accelerates fastest straight ahead or back
+(3.455 m/s^2 against 2.27-2.95 in other directions), so facing the way it goes
+and turning at the end can beat holding the target angle all the way.
 """
 
 from __future__ import annotations
@@ -33,6 +39,8 @@ from sim.geometry import smallest_angle_diff
 
 STEP_S = 0.025
 """The environment's step: the follower looks this far ahead."""
+HEADING_MODES = ("target", "travel_front", "travel_either")
+"""Where the follower points the robot on the way; see the module docstring."""
 
 
 @dataclass(frozen=True)
@@ -58,12 +66,19 @@ class FollowGains:
     random target velocities it lifts success from 0.78 (no slack) to 0.97.
     """
 
+    heading: str = "target"
+    """One of ``HEADING_MODES``: hold the target angle, or face along the line to the target."""
+    turn_distance_m: float = 0.0
+    """With a travel heading: within this distance of the target, turn to the target angle."""
+
     def __post_init__(self) -> None:
+        if self.heading not in HEADING_MODES:
+            raise ValueError(f"FollowGains.heading must be one of {', '.join(HEADING_MODES)}, got {self.heading!r}")
         for label in ("angle_kp", "max_angular_velocity_rad_s", "lookahead_s"):
             value = getattr(self, label)
             if not (value > 0.0 and math.isfinite(value)):
                 raise ValueError(f"FollowGains.{label} must be positive and finite, got {value!r}")
-        for label in ("position_kp", "position_slack_m"):
+        for label in ("position_kp", "position_slack_m", "turn_distance_m"):
             value = getattr(self, label)
             if not (value >= 0.0 and math.isfinite(value)):
                 raise ValueError(f"FollowGains.{label} must be non-negative and finite, got {value!r}")
@@ -76,6 +91,19 @@ def clamp_target_velocity(target: Target, limits: BangBangLimits) -> Target:
         return target
     scale = limits.max_velocity_m_s / speed
     return target._replace(v_x=target.v_x * scale, v_y=target.v_y * scale)
+
+
+def heading_goal(robot: Robot, target: Target, gains: FollowGains) -> float:
+    """The heading the follower turns to now (``FollowGains.heading``)."""
+    if gains.heading == "target":
+        return target.theta
+    dx, dy = target.x - robot.x, target.y - robot.y
+    if math.hypot(dx, dy) <= gains.turn_distance_m:
+        return target.theta
+    travel = math.atan2(dy, dx)
+    if gains.heading == "travel_either" and abs(smallest_angle_diff(robot.theta, travel)) > 0.5 * math.pi:
+        return math.remainder(travel + math.pi, 2.0 * math.pi)  # back first: the nearer end
+    return travel
 
 
 def follow_bangbang(
@@ -98,6 +126,6 @@ def follow_bangbang(
     ramp_y = robot.y + 0.5 * (robot.v_y + v_y) * lead
     v_x += gains.position_kp * (x - ramp_x)
     v_y += gains.position_kp * (y - ramp_y)
-    omega = gains.angle_kp * smallest_angle_diff(robot.theta, target.theta)
+    omega = gains.angle_kp * smallest_angle_diff(robot.theta, heading_goal(robot, target, gains))
     cap = gains.max_angular_velocity_rad_s
     return Motion(v_x, v_y, max(-cap, min(cap, omega)))

@@ -107,3 +107,61 @@ def measure_limits(direction_rad: float, speed_cap_m_s: float = 2.5, robot_spec:
             break
     braking_s = elapsed - MEASURE_STEP_S + (loss / largest_loss) * MEASURE_STEP_S
     return MeasuredLimits(direction_rad, peak, reachable / accelerating_s, reachable / braking_s, reachable)
+
+
+ENVELOPE_DIRECTIONS = 144
+"""Directions of the commanded motion relative to the heading, every 2.5 degrees."""
+ENVELOPE_SPIN_COMMANDS_RAD_S = tuple(0.5 * k for k in range(-20, 21))
+"""Angular velocities commanded with each translation, -10 to 10 rad/s: the wheels' torque is shared."""
+ENVELOPE_SUBSTEPS = 4
+"""5 ms steps per trial: the drive's acceleration does not depend on speed, so the first steps show it."""
+
+
+class Envelope(NamedTuple):
+    """The largest translational acceleration and speed the simulated robot reaches at all."""
+
+    max_acceleration_m_s2: float
+    """Largest norm of the velocity change per second over one 5 ms step, over every trial."""
+    max_speed_m_s: float
+    """The command's speed cap: the drive moves the velocity towards a capped command, never past it."""
+    trials: int
+    """How many (direction, spin command, start speed) trials were measured."""
+
+
+@lru_cache(maxsize=8)
+def measure_envelope(speed_cap_m_s: float = 2.5, robot_spec: RobotSpec | None = None) -> Envelope:
+    """The acceleration and speed no command can exceed, measured on the simulator.
+
+    Every trial starts the robot at heading 0 either at rest or moving at the
+    cap in the opposite direction of the command (so the drive must first
+    brake: a request twice the size), and commands ``speed_cap_m_s`` along one
+    of ``ENVELOPE_DIRECTIONS`` robot-frame directions together with one of
+    ``ENVELOPE_SPIN_COMMANDS_RAD_S`` (rotation can unload the busiest motor
+    and so lift the translational acceleration a little in some directions).
+    The largest field-frame velocity change per second over one 5 ms step is
+    the envelope's acceleration: 3.46 m/s^2 for rSim's robot, 0.2 % above
+    straight ahead's 3.455. A commanded stop from the cap is among the trials
+    (spin 0, the opposite start). The drive's acceleration is torque-limited
+    and independent of speed (``sim.robot.OmniDrive``), which the two start
+    speeds show.
+    """
+    if not (speed_cap_m_s > 0.0 and math.isfinite(speed_cap_m_s)):
+        raise ValueError(f"speed_cap_m_s must be positive and finite, got {speed_cap_m_s!r}")
+    spec = robot_spec or RobotSpec()
+    world = _world(spec)
+    largest_acceleration, trials = 0.0, 0
+    for index in range(ENVELOPE_DIRECTIONS):
+        direction = 2.0 * math.pi * index / ENVELOPE_DIRECTIONS
+        c, s = math.cos(direction), math.sin(direction)
+        for spin in ENVELOPE_SPIN_COMMANDS_RAD_S:
+            for start_speed in (0.0, -speed_cap_m_s):
+                command = Command(speed_cap_m_s * c, speed_cap_m_s * s, spin)
+                world.reset(_start_frame(direction, start_speed))
+                v_x, v_y = start_speed * c, start_speed * s
+                for _ in range(ENVELOPE_SUBSTEPS):
+                    robot = world.step((command,)).blue[0]
+                    gain = math.hypot(robot.v_x - v_x, robot.v_y - v_y) / MEASURE_STEP_S
+                    largest_acceleration = max(largest_acceleration, gain)
+                    v_x, v_y = robot.v_x, robot.v_y
+                trials += 1
+    return Envelope(largest_acceleration, speed_cap_m_s, trials)

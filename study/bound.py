@@ -1,80 +1,116 @@
-"""The physical limit in the study: the bang-bang bound of a run and the bang-bang policy.
+"""The study's yardsticks: a run's lower bound, and the followers that bracket the optimum from above.
 
-``bound_ms`` is the time-optimal bang-bang time (``sim.bangbang``) from a run's
-start state (position and velocity) to its target's position and velocity,
-under the limits measured on the simulator along the diagonal
-(``diagonal_limits``). It is computed to the target's exact point, although a
-run completes within 0.10 m of it: the planner's optimum to the tolerance
-circle's edge would be a few per cent shorter (0.1 m of 6.93 m on the
-diagonal), so a ratio of 1.00 is not quite reachable and a ratio near 1
-already means a planner at the limit. It is translational only: the target
-angle and the start heading (0 or pi on the diagonal) change only how the robot
-turns on the way, which these limits leave out, so both diagonal situations
-share one bound. The same diagonal limits are used for random targets, whose
-directions differ; the bound there is a yardstick, not a proof.
+``bound_ms`` is ``sim.lower_bound``'s time from a run's start state to its
+completion set (within the evaluation's distance and speed tolerances of the
+target), under the envelope measured on the simulator (``envelope``: the
+largest translational acceleration in any direction relative to any heading,
+at any speed and with any rotation, 3.46 m/s^2 on rSim's robot, and the
+command's speed cap, 2.5 m/s). No policy on this simulator can complete a run
+sooner; why, and what the bound leaves out (the turn, the heading tolerance,
+the weaker directions), is in ``sim.lower_bound``'s docstring. It is 3400.3 ms
+on the diagonal, for both start headings.
 
-``bangbang_policy`` drives the *direct* approach's environment along that
-trajectory with ``sim.follow.follow_bangbang``: its action is the field-frame
-<v_x, v_y, omega> divided by the environment's scales. It reads the robot's
-state from the (noisy) observation, as the learned policies do, and the target
-from the environment, as the no-RL baseline does.
+From above, two planners that read the state as every other planner does
+(the perceived frame, ``sim.perception``) and act in the direct approach:
+
+* ``bangbang_policy``: the bang-bang follower (``sim.follow``) with the limits
+  measured along the diagonal at heading 0 (2.353 m/s^2), holding the target
+  angle: the ``bangbang`` stages;
+* ``follower_policy(limits, gains)``: any follower strategy; ``study.bestknown``
+  searches a small grid of them (face the direction of travel, turn to the
+  target angle at a searched distance, plan with a searched acceleration) for
+  the best known planner.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
+from collections.abc import Callable
 
 import numpy as np
 
-from sim.bangbang import BangBangLimits, minimum_time_s
+from sim.bangbang import BangBangLimits
 from sim.entities import Robot, Target
 from sim.env import SSLPathPlanningEnv
-from sim.follow import FollowGains, clamp_target_velocity, follow_bangbang
-from sim.limits import measure_limits
+from sim.field import Field
+from sim.follow import FollowGains, follow_bangbang
+from sim.limits import Envelope, measure_envelope, measure_limits
+from sim.lower_bound import lower_bound_s
 
-DIAGONAL_DIRECTION_RAD = math.atan2(1.9 - -1.9, 2.9 - -2.9)
-"""The diagonal from (-2.9, -1.9) to (2.9, 1.9), seen by a robot at heading 0: about 33.2 degrees."""
-OBSERVED_ROBOT = slice(10, 17)
-"""Observation indices of the controlled robot: x, y, v_x, v_y, omega, cos, sin (sim.env's table)."""
-
-
-def diagonal_limits(env: SSLPathPlanningEnv) -> BangBangLimits:
-    """The limits measured along the diagonal, speeds capped at the environment's ``max_velocity_m_s``."""
-    return measure_limits(DIAGONAL_DIRECTION_RAD, env.max_velocity_m_s, env.world.robot_spec).bangbang()
+Policy = Callable[[np.ndarray, SSLPathPlanningEnv], np.ndarray]
 
 
-def bound_ms(start_robot: Robot, target: Target, limits: BangBangLimits) -> float:
-    """The bang-bang minimum time, ms, from the robot's start state to the target's position and velocity.
+def envelope(env: SSLPathPlanningEnv) -> Envelope:
+    """The environment's robot's envelope (cached per process), speeds capped where the commands cap them."""
+    cap = max(env.max_velocity_m_s, env.control_params.max_velocity_m_s)
+    return measure_envelope(cap, env.world.robot_spec)
 
-    A target velocity above the limit is taken at the limit (``sim.follow.clamp_target_velocity``).
-    """
-    goal = clamp_target_velocity(target, limits)
-    seconds = minimum_time_s(
-        (start_robot.x, start_robot.y), (start_robot.v_x, start_robot.v_y),
-        (goal.x, goal.y), (goal.v_x, goal.v_y), limits,
-    )
+
+def bound_ms(start: Robot, target: Target, distance_tolerance_m: float, speed_tolerance_m_s: float,
+             limits: Envelope) -> float:
+    """The lower bound, ms, from ``start`` to within the tolerances of ``target`` (``sim.lower_bound``)."""
+    seconds = lower_bound_s(start, target, distance_tolerance_m, speed_tolerance_m_s,
+                            limits.max_acceleration_m_s2, limits.max_speed_m_s)
     return round(seconds * 1000.0, 3)
 
 
-def observed_robot(observation: np.ndarray, env: SSLPathPlanningEnv) -> Robot:
-    """The controlled robot as the observation shows it (positions and headings carry the noise)."""
-    x, y, v_x, v_y, omega, cos_t, sin_t = (float(v) for v in observation[OBSERVED_ROBOT])
-    scale_p = env.field.max_position_m
-    scale_v = env.max_velocity_m_s
-    return Robot(0, False, x * scale_p, y * scale_p, math.atan2(sin_t, cos_t),
-                 v_x * scale_v, v_y * scale_v, omega * env.max_angular_velocity_rad_s)
+def diagonal_direction_rad(field: Field) -> float:
+    """The diagonal's direction as a robot at heading 0 sees it: about 33.2 degrees on the 6 x 4 m field."""
+    (x0, y0), (x1, y1) = field.diagonal_start_m, field.diagonal_end_m
+    return math.atan2(y1 - y0, x1 - x0)
 
 
-def bangbang_policy(observation: np.ndarray, env: SSLPathPlanningEnv) -> np.ndarray:
-    """The bang-bang follower's action for the direct approach."""
-    if env.approach != "direct":
-        raise ValueError(f"bangbang_policy acts in the direct approach, got approach {env.approach!r}")
-    # An action held for several control ticks (the env's action_repeat) must look that far ahead.
-    held_s = getattr(env, "action_repeat", 1) * env.world.step_s
-    gains = FollowGains(max_angular_velocity_rad_s=env.max_angular_velocity_rad_s, lookahead_s=held_s)
-    motion = follow_bangbang(observed_robot(observation, env), env.target, diagonal_limits(env), gains)
-    return np.array(
-        [motion.v_x / env.max_velocity_m_s, motion.v_y / env.max_velocity_m_s,
-         motion.omega / env.max_angular_velocity_rad_s],
-        dtype=np.float32,
-    )
+def diagonal_limits(env: SSLPathPlanningEnv) -> BangBangLimits:
+    """The limits measured along the diagonal at heading 0, speeds capped at ``max_velocity_m_s``."""
+    return measure_limits(diagonal_direction_rad(env.field), env.max_velocity_m_s, env.world.robot_spec).bangbang()
+
+
+def follower_policy(limits: BangBangLimits | None, gains: FollowGains | None = None) -> Policy:
+    """A bang-bang follower in the direct approach: plans with ``limits`` (None: the diagonal's), steers by ``gains``.
+
+    It reads the robot's position and heading from the perceived frame and the
+    target from the environment, as the no-RL baseline reads the target. It
+    plans from the velocity it last commanded rather than from the perceived
+    one (from the perceived one only on an episode's first step), as SSL
+    planners continue their previous trajectory: the drive reaches a commanded
+    velocity within a tick unless it is torque-limited, while a vision
+    estimate's noise (0.057 m/s per axis in the study's perception), fed
+    straight back into a time-optimal plan, cost the follower 1.5 s on the
+    diagonal (3800 against 5300-5850 ms, seeds 0-2), and with its own command
+    it lost nothing. An action held for ``action_repeat`` ticks looks that far
+    ahead. The returned policy keeps that one velocity between calls and so
+    serves one environment at a time.
+    """
+    template = gains or FollowGains()
+    last_command: list[tuple[float, float] | None] = [None]
+
+    def act(observation: np.ndarray, env: SSLPathPlanningEnv) -> np.ndarray:
+        if env.approach != "direct":
+            raise ValueError(f"a follower acts in the direct approach, got approach {env.approach!r}")
+        seen = env.perceived_frame
+        robot = seen.blue[0]
+        if seen.time_s == 0.0:  # a new episode
+            last_command[0] = None
+        if last_command[0] is not None:
+            robot = robot._replace(v_x=last_command[0][0], v_y=last_command[0][1])
+        held_s = env.action_repeat * env.world.step_s
+        step_gains = dataclasses.replace(
+            template, max_angular_velocity_rad_s=env.max_angular_velocity_rad_s, lookahead_s=held_s
+        )
+        plan_limits = limits if limits is not None else diagonal_limits(env)
+        motion = follow_bangbang(robot, env.target, plan_limits, step_gains)
+        speed = math.hypot(motion.v_x, motion.v_y)
+        scale = min(1.0, env.max_velocity_m_s / speed) if speed > 0.0 else 1.0  # the env caps it likewise
+        last_command[0] = (motion.v_x * scale, motion.v_y * scale)
+        return np.array(
+            [motion.v_x / env.max_velocity_m_s, motion.v_y / env.max_velocity_m_s,
+             motion.omega / env.max_angular_velocity_rad_s],
+            dtype=np.float32,
+        )
+
+    return act
+
+
+bangbang_policy: Policy = follower_policy(None)
+"""The bang-bang follower of the ``bangbang`` stages: the diagonal's limits, holding the target angle."""

@@ -36,14 +36,15 @@ import numpy as np
 import torch
 
 from study import atomic
+from study.errors import DamagedInputError
 
 VOLATILE_MODEL_FIELDS = ["start_time", "ep_info_buffer", "ep_success_buffer"]
 FIXED_ZIP_DATE = (1980, 1, 1, 0, 0, 0)
 RESUME_DIR = "resume"
 
 
-class CheckpointError(ValueError):
-    """A resume checkpoint is missing a file or cannot be read: the message names it."""
+class CheckpointError(DamagedInputError):
+    """A resume checkpoint is missing a file or cannot be read: the message names it (a ValueError too)."""
 
 
 def _normalised_zip(raw: bytes) -> bytes:
@@ -136,7 +137,12 @@ def latest_checkpoint(run_dir: Path) -> Path | None:
     pointer = run_dir / RESUME_DIR / "latest"
     if not pointer.is_file():
         return None
-    directory = run_dir / RESUME_DIR / pointer.read_text().strip()
+    try:
+        directory = run_dir / RESUME_DIR / pointer.read_text().strip()
+    except (OSError, ValueError) as error:  # unreadable, not text, an embedded NUL
+        raise CheckpointError(
+            f"{pointer} cannot be read ({error}); delete {run_dir / RESUME_DIR} to train the stage from the start"
+        ) from None
     for name in ("model.zip", "replay_buffer.pkl", "state.pkl"):
         if not (directory / name).is_file():
             raise CheckpointError(

@@ -1,8 +1,15 @@
 """The ``study`` command: one subcommand per DVC stage verb. Thin: it parses and delegates.
 
 Every subcommand reads ``params.yaml`` from the working directory (as DVC
-stages do) unless ``--params`` says otherwise. Bad input (an unknown variant,
-a misspelt parameter, a missing file) prints one message and exits with 2.
+stages do) unless ``--params`` says otherwise, and checks it before anything
+else runs. Bad input (an unknown variant, a misspelt parameter, a missing or
+damaged file: a ``study.errors.StudyError``) prints ``study <command>:
+<message>`` and exits with 2; any other exception is a bug and propagates with
+its traceback.
+
+Only ``study.errors`` and ``study.paths`` are imported here; each handler
+imports what it needs, so ``study tables`` loads neither the simulator nor
+torch.
 """
 
 from __future__ import annotations
@@ -13,21 +20,33 @@ import sys
 from pathlib import Path
 
 from study import paths
-from study.config import ConfigError, load
+from study.errors import StudyError
 
 EXIT_BAD_INPUT = 2
 
 
+def _config(args: argparse.Namespace):
+    """The validated params, before any heavy import: bad params fail in a second."""
+    from study.config import load
+
+    return load(args.params, args.profile)
+
+
 def _stage(args: argparse.Namespace):
+    from study.config import check_approach, check_target_velocity, check_variant
+
+    check_variant(args.variant)  # before torch loads
+    check_approach(args.approach)
+    check_target_velocity(args.target_velocity)
     from study.train import Stage
 
     return Stage(args.variant, args.approach, args.target_velocity, args.seed)
 
 
 def _train(args: argparse.Namespace) -> int:
+    config = _config(args)
     from study.train import train
 
-    config = load(args.params, args.profile)
     stage = _stage(args)
     out = args.out if args.out is not None else paths.RUNS / stage.name
     summary = train(config, stage, out, progress_bar=not args.no_progress)
@@ -45,13 +64,14 @@ def _print_summary(name: str, summary: dict) -> None:
         print(f"{name} diagonal {situation}: {len(done)}/{len(runs)} complete, mean {mean}")
     random = summary["random_targets"]
     if random["n"]:
-        print(f"{name} random targets: success {random['success_rate']:.2f} over {random['n']}")
+        print(f"{name} random targets: success {random['success_rate']:.2f} (common criterion), "
+              f"{random['own_success_rate']:.2f} (own) over {random['n']}")
 
 
 def _evaluate(args: argparse.Namespace) -> int:
+    config = _config(args)
     from study.evaluate import evaluate_stage
 
-    config = load(args.params, args.profile)
     stage = _stage(args)
     run_dir = args.run_dir if args.run_dir is not None else paths.RUNS / stage.name
     _print_summary(stage.name, evaluate_stage(config, stage, run_dir))
@@ -59,20 +79,30 @@ def _evaluate(args: argparse.Namespace) -> int:
 
 
 def _baseline(args: argparse.Namespace) -> int:
+    config = _config(args)
     from study.evaluate import evaluate_baseline
 
-    config = load(args.params, args.profile)
     _print_summary("baseline (no RL)", evaluate_baseline(config, args.out))
     return 0
 
 
 def _bangbang(args: argparse.Namespace) -> int:
+    config = _config(args)
     from study.evaluate import evaluate_bangbang
 
-    config = load(args.params, args.profile)
     out = args.out if args.out is not None else paths.BANGBANG[args.target_velocity]
     _print_summary(f"bang-bang ({args.target_velocity} target velocity)",
                    evaluate_bangbang(config, out, args.target_velocity))
+    return 0
+
+
+def _bestknown(args: argparse.Namespace) -> int:
+    config = _config(args)
+    from study.bestknown import evaluate_bestknown
+
+    summary = evaluate_bestknown(config, args.out)
+    print(f"best known planner: {summary['stage']['strategy']} (of {len(summary['search']['strategies'])} searched)")
+    _print_summary("best known planner", summary)
     return 0
 
 
@@ -111,11 +141,25 @@ def _common(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--profile", default=None, help="override the params file's profile (default, thesis, smoke)")
 
 
+def _int_at_least(low: int):
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+        if value < low:
+            raise argparse.ArgumentTypeError(f"must be an integer >= {low}, got {value}")
+        return value
+
+    parse.__name__ = f"integer >= {low}"  # argparse names the type in its messages
+    return parse
+
+
 def _stage_flags(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--variant", required=True, help="reward variant, e.g. final")
     parser.add_argument("--approach", required=True, help="control or direct")
     parser.add_argument("--target-velocity", default="zero", help="zero (default) or random")
-    parser.add_argument("--seed", type=int, default=0, help="stage seed (default 0)")
+    parser.add_argument("--seed", type=_int_at_least(0), default=0, help="stage seed (default 0)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -150,6 +194,13 @@ def build_parser() -> argparse.ArgumentParser:
                           help="output directory (default results/runs/bangbang-<target velocity>)")
     bangbang.set_defaults(handler=_bangbang)
 
+    bestknown = commands.add_parser(
+        "bestknown", help="search follower strategies on tuning routes; evaluate the best on the same runs (no RL)"
+    )
+    _common(bestknown)
+    bestknown.add_argument("--out", type=Path, default=paths.BESTKNOWN, help=f"output directory (default {paths.BESTKNOWN})")
+    bestknown.set_defaults(handler=_bestknown)
+
     tables = commands.add_parser("tables", help="Tables 1-3, the ablation table and metrics.json")
     tables.add_argument("--runs", type=Path, default=paths.RUNS, help=f"run directories (default {paths.RUNS})")
     tables.add_argument("--out", type=Path, default=paths.TABLES, help=f"tables directory (default {paths.TABLES})")
@@ -172,7 +223,7 @@ def build_parser() -> argparse.ArgumentParser:
     replay.set_defaults(handler=_replay)
 
     repro = commands.add_parser("repro", help="dvc repro with independent stages in parallel")
-    repro.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="parallel stage chains (default: cores)")
+    repro.add_argument("--jobs", type=_int_at_least(1), default=os.cpu_count() or 1, help="parallel stage chains (default: cores)")
     repro.set_defaults(handler=_repro)
     return parser
 
@@ -181,10 +232,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.handler(args)
-    except (ConfigError, FileNotFoundError) as error:
-        print(f"study {args.command}: {error}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except ValueError as error:  # damaged inputs: a corrupt model, a broken eval.json, a truncated runs.mcap
+    except StudyError as error:  # bad input: a params key, a missing or damaged file; the message says the fix
         print(f"study {args.command}: {error}", file=sys.stderr)
         return EXIT_BAD_INPUT
 

@@ -1,23 +1,33 @@
 """The study's configuration: typed sections, profiles, validation. The one reader of params.yaml.
 
 ``params.yaml`` holds one section per stage family (``env``, ``control``,
-``reward``, ``train``, ``evaluate``) with the default profile's values, and a
-``profiles`` mapping whose entries override them (``thesis``, ``smoke``). The
-``profile`` key picks one; ``dvc exp run -S profile=thesis`` switches without a
-code edit. Every value is checked against the dataclasses below before
-anything runs: an unknown key (with a suggestion), a wrong type or an
-out-of-range value is a ``ConfigError``, which the CLI turns into one message
-and exit code 2.
+``reward``, ``train``, ``evaluate``, ``matrix``) with the default profile's
+values, and a ``profiles`` mapping whose entries override them (``thesis``,
+``smoke``). The ``profile`` key picks one; ``dvc exp run -S profile=thesis``
+switches without a code edit.
+
+One home for each value: the dataclasses below have no defaults, so every key
+must be written in params.yaml (``sim.control.ControlParams`` keeps its own
+defaults, being sim's, but params.yaml still lists each of its fields). Each
+field's range sits beside it (``_key``). ``resolve`` checks the default profile
+and every entry of ``profiles``, whichever is selected: an unknown key (with a
+suggestion), a wrong type, an out-of-range value or a missing key is a
+``ConfigError``, which the CLI turns into one message and exit code 2.
+
+``STAGE_PARAMS`` names the keys each kind of stage reads; dvc.yaml's
+``params:`` lists are exactly these (tests/study/test_stage_params.py), and
+``StudyConfig.stage_params`` gives a stage its own view of the config.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import difflib
 import math
 import types
 import typing
-from collections.abc import Mapping
-from dataclasses import asdict, dataclass, field, fields
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Any
 
@@ -25,93 +35,169 @@ import yaml
 
 import rewards
 from rewards.params import RewardParams, RewardParamsError
+from sim.arrival import Tolerances
 from sim.control import ControlParams
 from sim.env import APPROACHES, START_INSET_M, TARGET_VELOCITY_MODES
 from sim.field import FIELDS
+from sim.world import SUBSTEP_S, SUBSTEPS_PER_STEP
+from study.errors import StudyError
+
+CONTROL_TICK_S = SUBSTEP_S * SUBSTEPS_PER_STEP
+"""The environment's 25 ms control tick, the unit of ``*.max_episode_steps``."""
 
 
-class ConfigError(ValueError):
+class ConfigError(StudyError, ValueError):
     """params.yaml is malformed: the message names the key and the fix."""
 
 
+# ------------------------------------------------------------------ ranges
+def _number(value: float) -> str:
+    return "pi" if value == math.pi else f"{value:g}"
+
+
+@dataclass(frozen=True)
+class Bounds:
+    """The values a number may take: ``low`` and/or ``high``, each included unless ``*_open``."""
+
+    low: float | None = None
+    high: float | None = None
+    low_open: bool = False
+    high_open: bool = False
+
+    def __contains__(self, value: float) -> bool:
+        if self.low is not None and (value <= self.low if self.low_open else value < self.low):
+            return False
+        return not (self.high is not None and (value >= self.high if self.high_open else value > self.high))
+
+    def __str__(self) -> str:
+        if self.low is not None and self.high is not None:
+            return (f"lie in {'(' if self.low_open else '['}{_number(self.low)}, "
+                    f"{_number(self.high)}{')' if self.high_open else ']'}")
+        if self.low is not None:
+            return f"be {'>' if self.low_open else '>='} {_number(self.low)}"
+        return f"be {'<' if self.high_open else '<='} {_number(self.high)}"
+
+
+POSITIVE = Bounds(0, low_open=True)
+NON_NEGATIVE = Bounds(0)
+AT_LEAST_ONE = Bounds(1)
+BELOW_PI = Bounds(high=math.pi, high_open=True)
+AT_MOST_PI = Bounds(high=math.pi)
+UNIT_OPEN_CLOSED = Bounds(0, 1, low_open=True)
+"""(0, 1]: a discount, a soft-update rate, a success rate."""
+
+
+def _key(
+    *bounds: Bounds,
+    choices: Callable[[], Sequence[str]] | None = None,
+    noun: str = "name",
+    non_empty: bool = False,
+    distinct: bool = False,
+    check: Callable[[str, Any], None] | None = None,
+) -> Any:
+    """A required field and what its value may be (checked in order; a list's checks apply to each item)."""
+    return dataclasses.field(metadata={"bounds": bounds, "choices": choices, "noun": noun, "non_empty": non_empty,
+                                       "distinct": distinct, "check": check})
+
+
+# ------------------------------------------------------------------ sections
 @dataclass(frozen=True)
 class EnvConfig:
     """Environment settings shared by training and evaluation."""
 
-    field: str = "hardware"
+    field: str = _key(choices=lambda: sorted(FIELDS), noun="field")
     """Field name: hardware (6 x 4 m), div_b or div_a."""
-    max_episode_steps: int = 1200
+    max_episode_steps: int = _key(POSITIVE)
     """Truncation limit of a training episode in 25 ms control ticks (1200 = 30 s, the thesis's)."""
-    min_separation_m: float = 0.5
-    """Minimum start distance between the robot and a random target."""
-    ball_collides: bool = False
+    min_separation_m: float = _key(POSITIVE)
+    """Minimum start distance between the robot and a random target (it must fit on the field)."""
+    ball_collides: bool = _key()
     """Whether the ball is a physical obstacle; the thesis removed obstacles."""
-    max_velocity_m_s: float = 2.5
+    max_velocity_m_s: float = _key(POSITIVE)
     """Action and observation scale for linear velocity."""
-    max_angular_velocity_rad_s: float = 10.0
+    max_angular_velocity_rad_s: float = _key(POSITIVE)
     """Action and observation scale for angular velocity."""
-    action_repeat: int = 1
-    """Control ticks of 25 ms per learned action (1 is the thesis's 40 Hz planner)."""
-    relative_observation: bool = False
+    action_repeat: int = _key(AT_LEAST_ONE)
+    """Control ticks of 25 ms per learned action (1 is the thesis's 40 Hz planner); at most max_episode_steps."""
+    relative_observation: bool = _key()
     """Append the target relative to the robot to the thesis's observation (sim.env.relative_features)."""
 
 
 WEIGHT_NAMES = ("k_distance", "k_angle", "k_velocity", "terminal_velocity_penalty")
 
 
+def _check_weights(where: str, weights: dict[str, dict[str, float]]) -> None:
+    names = rewards.names()
+    for variant, values in weights.items():
+        if variant not in names:
+            raise ConfigError(f"unknown variant {where}.{variant}{_suggest(variant, names)}")
+        for key, value in values.items():
+            if key not in WEIGHT_NAMES:
+                raise ConfigError(f"unknown key {where}.{variant}.{key}{_suggest(key, list(WEIGHT_NAMES))}")
+            if value < 0:
+                raise ConfigError(f"{where}.{variant}.{key} must be >= 0, got {value!r}")
+
+
 @dataclass(frozen=True)
 class RewardConfig:
-    """Tolerances shared by every variant, and each variant's own weights."""
+    """The training reward: tolerances shared by every variant, and each variant's own weights."""
 
-    distance_tolerance_m: float = 0.10
-    """DISTANCE_TOLERANCE (reference section 6's completion criterion)."""
-    angle_tolerance_rad: float = 0.1309
-    """ANGLE_TOLERANCE, 7.5 degrees."""
-    velocity_tolerance_m_s: float = 0.20
+    distance_tolerance_m: float = _key(POSITIVE)
+    """DISTANCE_TOLERANCE: the reward's terminal state (training only; evaluate has its own)."""
+    angle_tolerance_rad: float = _key(POSITIVE, BELOW_PI)
+    """ANGLE_TOLERANCE."""
+    velocity_tolerance_m_s: float = _key(POSITIVE)
     """VELOCITY_TOLERANCE."""
-    success_bonus: float = 0.0
+    success_bonus: float = _key(NON_NEGATIVE)
     """Added to every variant's reward on the step that reaches its terminal state (0: the thesis's)."""
-    weights: dict[str, dict[str, float]] = field(default_factory=dict)
-    """Per variant: k_distance, k_angle, k_velocity, terminal_velocity_penalty (missing ones are 1)."""
+    weights: dict[str, dict[str, float]] = _key(check=_check_weights)
+    """Per variant (every variant of the matrix needs an entry): k_distance, k_angle, k_velocity,
+    terminal_velocity_penalty; a weight left out is RewardParams's 1, the thesis's Algorithm 2."""
 
 
 @dataclass(frozen=True)
 class EvaluateConfig:
     """The diagonal runs and the random-target runs (reference section 6)."""
 
-    max_episode_steps: int = 1200
+    max_episode_steps: int = _key(POSITIVE)
     """Time limit of an evaluation run in 25 ms steps (1200 = 30 s, the thesis's)."""
-    diagonal_runs: int = 10
+    diagonal_runs: int = _key(POSITIVE)
     """Runs per diagonal situation (angle right from the start; opposite angle)."""
-    random_targets: int = 50
-    """Random targets for the success rate."""
-    position_noise_m: float = 0.002
+    random_targets: int = _key(NON_NEGATIVE)
+    """Random targets for the success rate (0: none)."""
+    position_noise_m: float = _key(NON_NEGATIVE)
     """Standard deviation of the observed positions, SSL-Vision-like (millimetres)."""
-    angle_noise_rad: float = 0.005
+    angle_noise_rad: float = _key(NON_NEGATIVE, BELOW_PI)
     """Standard deviation of the observed headings (well under a degree)."""
-    start_jitter_m: float = 0.02
+    start_jitter_m: float = _key(NON_NEGATIVE)
     """Half-width of the uniform jitter of the diagonal start position."""
-    start_jitter_rad: float = 0.02
+    start_jitter_rad: float = _key(NON_NEGATIVE, AT_MOST_PI)
     """Half-width of the uniform jitter of the diagonal start heading."""
-    seed: int = 1_000_000
+    seed: int = _key(NON_NEGATIVE)
     """Base seed of the evaluation runs; run i uses seed + i."""
+    distance_tolerance_m: float = _key(POSITIVE)
+    """A run is complete within this distance of the target (reference section 6), whatever reward.* says."""
+    angle_tolerance_rad: float = _key(POSITIVE, BELOW_PI)
+    """... and this heading error (7.5 degrees)."""
+    velocity_tolerance_m_s: float = _key(POSITIVE)
+    """... and this speed error (norm of robot minus target velocity)."""
+    velocity_estimate_window_s: float = _key(POSITIVE)
+    """Perceived velocity = finite difference of two noisy vision fixes this far apart (sim.perception)."""
 
 
 @dataclass(frozen=True)
 class MatrixConfig:
     """Which stages the study runs; dvc.yaml's matrices read these lists."""
 
-    variants: list[str] = field(default_factory=lambda: list(rewards.names()))
+    variants: list[str] = _key(choices=rewards.names, noun="variant", non_empty=True, distinct=True)
     """Variants trained with target velocity zero."""
-    moving_variants: list[str] = field(
-        default_factory=lambda: ["velocity_tolerance", "velocity_reward", "velocity_terminal", "final"]
-    )
+    moving_variants: list[str] = _key(choices=rewards.names, noun="variant", non_empty=True, distinct=True)
     """Variants also trained with random (non-zero) target velocities."""
-    approaches: list[str] = field(default_factory=lambda: list(APPROACHES))
+    approaches: list[str] = _key(choices=lambda: APPROACHES, noun="approach", non_empty=True, distinct=True)
     """control and direct."""
-    seeds: list[int] = field(default_factory=lambda: [0, 1])
+    seeds: list[int] = _key(NON_NEGATIVE, non_empty=True, distinct=True)
     """Training seeds of the target-velocity-zero stages."""
-    moving_seeds: list[int] = field(default_factory=lambda: [0])
+    moving_seeds: list[int] = _key(NON_NEGATIVE, non_empty=True, distinct=True)
     """Training seeds of the random-target-velocity stages."""
 
 
@@ -119,72 +205,40 @@ class MatrixConfig:
 class TrainConfig:
     """DDPG hyperparameters, named as stable-baselines3 names them, and the run's budget."""
 
-    total_timesteps: int = 100_000
+    total_timesteps: int = _key(POSITIVE)
     """Environment steps per training stage."""
-    learning_rate: float = 1e-3
+    learning_rate: float = _key(Bounds(0, 1, low_open=True, high_open=True))
     """Adam learning rate of actor and critic."""
-    buffer_size: int = 200_000
-    """Replay buffer capacity."""
-    learning_starts: int = 2_000
+    buffer_size: int = _key(POSITIVE)
+    """Replay buffer capacity (at least batch_size)."""
+    learning_starts: int = _key(NON_NEGATIVE)
     """Steps of pure exploration before the first update."""
-    batch_size: int = 256
+    batch_size: int = _key(POSITIVE)
     """Minibatch size."""
-    tau: float = 0.005
+    tau: float = _key(UNIT_OPEN_CLOSED)
     """Soft target-update coefficient."""
-    gamma: float = 0.99
+    gamma: float = _key(UNIT_OPEN_CLOSED)
     """Discount factor."""
-    train_freq: int = 4
+    train_freq: int = _key(POSITIVE)
     """Environment steps between update rounds."""
-    gradient_steps: int = 2
+    gradient_steps: int = _key(POSITIVE)
     """Gradient steps per update round."""
-    n_steps: int = 1
+    n_steps: int = _key(POSITIVE)
     """Steps of return before bootstrapping from the critic (SB3's n-step replay; 1 is plain DDPG's TD target)."""
-    net_arch: list[int] = field(default_factory=lambda: [64, 64])
+    net_arch: list[int] = _key(POSITIVE, non_empty=True)
     """Hidden layer sizes of actor and critic."""
-    action_noise_sigma: float = 0.2
+    action_noise_sigma: float = _key(NON_NEGATIVE)
     """Standard deviation of the Gaussian exploration noise, in normalised action units."""
-    torch_threads: int = 1
+    torch_threads: int = _key(POSITIVE)
     """torch intra-op threads per stage (one per core when stages run in parallel)."""
-    checkpoint_every: int = 20_000
+    checkpoint_every: int = _key(POSITIVE)
     """Steps between checkpoints."""
-    eval_every: int = 5_000
+    eval_every: int = _key(POSITIVE)
     """Steps between evaluations of the deterministic policy on fixed random targets."""
-    eval_targets: int = 30
+    eval_targets: int = _key(AT_LEAST_ONE)
     """Fixed random targets per periodic evaluation (study/solve.py)."""
-    stop_at_success: float | None = None
+    stop_at_success: float | None = _key(UNIT_OPEN_CLOSED)
     """Stop the stage once a periodic evaluation reaches this success rate (null: never)."""
-
-
-@dataclass(frozen=True)
-class StudyConfig:
-    """Everything one study run reads, resolved from params.yaml and its profile."""
-
-    profile: str = "default"
-    """The profile whose overrides were applied."""
-    env: EnvConfig = field(default_factory=EnvConfig)
-    control: ControlParams = field(default_factory=ControlParams)
-    reward: RewardConfig = field(default_factory=RewardConfig)
-    train: TrainConfig = field(default_factory=TrainConfig)
-    evaluate: EvaluateConfig = field(default_factory=EvaluateConfig)
-    matrix: MatrixConfig = field(default_factory=MatrixConfig)
-
-    def to_dict(self) -> dict[str, Any]:
-        """Plain data, for saving the resolved config beside a model."""
-        return asdict(self)
-
-    def reward_params(self, variant: str) -> RewardParams:
-        """The variant's RewardParams: shared tolerances, its own weights, bounds from env and control."""
-        check_variant(variant)
-        return RewardParams(
-            max_position_m=FIELDS[self.env.field].max_position_m,
-            max_velocity_m_s=self.env.max_velocity_m_s,
-            distance_tolerance_m=self.reward.distance_tolerance_m,
-            angle_tolerance_rad=self.reward.angle_tolerance_rad,
-            velocity_tolerance_m_s=self.reward.velocity_tolerance_m_s,
-            success_bonus=self.reward.success_bonus,
-            angle_adjust_radius_m=self.control.angle_adjust_radius_m,
-            **self.reward.weights.get(variant, {}),
-        )
 
 
 SECTIONS: dict[str, type] = {
@@ -196,9 +250,109 @@ SECTIONS: dict[str, type] = {
     "matrix": MatrixConfig,
 }
 
+_BASELINE_PARAMS = ("env.field", "env.min_separation_m", "env.ball_collides", "env.max_velocity_m_s",
+                    "env.max_angular_velocity_rad_s", "env.relative_observation", "control", "evaluate")
+STAGE_PARAMS: dict[str, tuple[str, ...]] = {
+    "train": ("env", "control", "reward.distance_tolerance_m", "reward.angle_tolerance_rad",
+              "reward.velocity_tolerance_m_s", "reward.success_bonus", "reward.weights.{variant}", "train"),
+    "evaluate": ("env.field", "env.min_separation_m", "env.ball_collides", "env.max_velocity_m_s",
+                 "env.max_angular_velocity_rad_s", "env.action_repeat", "env.relative_observation", "control",
+                 "reward.success_bonus", "reward.weights.{variant}", "evaluate"),
+    "baseline": _BASELINE_PARAMS,  # controllers at the control's own 40 Hz: no env.action_repeat
+    "bangbang": _BASELINE_PARAMS,
+    "bestknown": _BASELINE_PARAMS,
+    "tables": (),
+    "plots": (),
+}
+"""Per kind of stage, the dotted params.yaml keys it reads (``{variant}``: the stage's reward variant).
 
-def _suggest(name: str, known: list[str]) -> str:
-    close = difflib.get_close_matches(name, known, n=1)
+A stage's outputs depend on these values alone (and on ``profile``, which may
+override any of them): dvc.yaml lists exactly these, and each stage hashes
+``StudyConfig.stage_params(kind, variant)`` into what it writes.
+"""
+
+
+@dataclass(frozen=True)
+class StudyConfig:
+    """Everything one study run reads, resolved from params.yaml and its profile."""
+
+    profile: str
+    """The profile whose overrides were applied ("default": none)."""
+    env: EnvConfig
+    control: ControlParams
+    reward: RewardConfig
+    train: TrainConfig
+    evaluate: EvaluateConfig
+    matrix: MatrixConfig
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain data: every resolved value."""
+        return asdict(self)
+
+    def _weights(self, variant: str) -> dict[str, float]:
+        check_variant(variant)
+        if variant not in self.reward.weights:
+            raise ConfigError(f"reward.weights has no entry for variant {variant!r}; add `{variant}: {{}}` "
+                              f"(RewardParams's weights of 1) or its weights to reward.weights in params.yaml")
+        return self.reward.weights[variant]
+
+    def reward_params(self, variant: str) -> RewardParams:
+        """The variant's training RewardParams: shared tolerances, its own weights, bounds from env and control."""
+        return RewardParams(
+            max_position_m=FIELDS[self.env.field].max_position_m,
+            max_velocity_m_s=self.env.max_velocity_m_s,
+            distance_tolerance_m=self.reward.distance_tolerance_m,
+            angle_tolerance_rad=self.reward.angle_tolerance_rad,
+            velocity_tolerance_m_s=self.reward.velocity_tolerance_m_s,
+            success_bonus=self.reward.success_bonus,
+            angle_adjust_radius_m=self.control.angle_adjust_radius_m,
+            **self._weights(variant),
+        )
+
+    def evaluation_reward_params(self, variant: str) -> RewardParams:
+        """``reward_params(variant)`` with the evaluation's tolerances (``evaluate.*``) instead of reward's."""
+        evaluate = self.evaluate
+        return dataclasses.replace(
+            self.reward_params(variant),
+            distance_tolerance_m=evaluate.distance_tolerance_m,
+            angle_tolerance_rad=evaluate.angle_tolerance_rad,
+            velocity_tolerance_m_s=evaluate.velocity_tolerance_m_s,
+        )
+
+    def evaluation_tolerances(self) -> Tolerances:
+        """The evaluation's completion criterion (``evaluate.*_tolerance_*``), independent of training's reward."""
+        evaluate = self.evaluate
+        return Tolerances(evaluate.distance_tolerance_m, evaluate.angle_tolerance_rad,
+                          evaluate.velocity_tolerance_m_s).check()
+
+    def stage_params(self, kind: str, variant: str | None = None) -> dict[str, Any]:
+        """The values a kind of stage reads (``STAGE_PARAMS[kind]``), nested as in params.yaml, plus ``profile``.
+
+        ``variant`` fills ``{variant}`` and is required where a kind reads one
+        (train, evaluate); kinds that read none ignore it.
+        """
+        if kind not in STAGE_PARAMS:
+            raise ValueError(f"unknown stage kind {kind!r}; known: {', '.join(STAGE_PARAMS)}")
+        keys = STAGE_PARAMS[kind]
+        if any("{variant}" in key for key in keys):
+            if variant is None:
+                raise ValueError(f"stage kind {kind!r} reads a variant's params: pass variant")
+            self._weights(variant)
+        data = self.to_dict()
+        view: dict[str, Any] = {"profile": self.profile}
+        for key in keys:
+            *parents, leaf = key.format(variant=variant).split(".")
+            source, target = data, view
+            for part in parents:
+                source = source[part]
+                target = target.setdefault(part, {})
+            target[leaf] = source[leaf]
+        return view
+
+
+# ------------------------------------------------------------------ checking
+def _suggest(name: str, known: Sequence[str]) -> str:
+    close = difflib.get_close_matches(name, list(known), n=1)
     return f"; did you mean {close[0]!r}?" if close else f"; valid keys: {', '.join(known)}"
 
 
@@ -244,22 +398,121 @@ def _check_type(where: str, value: Any, annotation: Any) -> Any:
     raise ConfigError(f"{where}: unsupported type {hint!r}")  # pragma: no cover
 
 
-def _build_section(name: str, cls: type, values: Any) -> Any:
+def _check_value(where: str, value: Any, meta: Mapping[str, Any]) -> None:
+    """A present, well-typed value against its field's ``_key`` spec."""
+    if not meta:
+        return
+    if isinstance(value, list):
+        if meta["non_empty"] and not value:
+            raise ConfigError(f"{where} must not be empty")
+        if meta["distinct"] and len(set(value)) != len(value):
+            raise ConfigError(f"{where} must hold distinct values, got {value}")
+        items = [(f"{where}[{i}]", item) for i, item in enumerate(value)]
+    else:
+        items = [(where, value)]
+    for label, item in items:
+        if item is None:  # an optional value (stop_at_success: null)
+            continue
+        for bounds in meta["bounds"]:
+            if item not in bounds:
+                raise ConfigError(f"{label} must {bounds}, got {item!r}")
+        if meta["choices"] is not None:
+            valid = list(meta["choices"]())
+            if item not in valid:
+                close = difflib.get_close_matches(str(item), valid, n=1)
+                hint = f"; did you mean {close[0]!r}?" if close else ""
+                noun = meta["noun"]
+                plural = noun + ("es" if noun.endswith(("s", "ch")) else "s")
+                raise ConfigError(f"unknown {noun} {item!r} in {label}{hint} (valid {plural}: {', '.join(valid)})")
+    if meta["check"] is not None:
+        meta["check"](where, value)
+
+
+def _check_section(name: str, cls: type, values: Any) -> dict[str, Any]:
+    """Keys, types and ranges of the values present in one section (missing keys are checked later)."""
     if values is None:
         values = {}
     if not isinstance(values, Mapping):
         raise ConfigError(f"section {name!r} must be a mapping of keys to values, got {values!r}")
     hints = typing.get_type_hints(cls)
-    known = [f.name for f in fields(cls)]
+    specs = {f.name: f for f in fields(cls)}
     checked = {}
     for key, value in values.items():
-        if key not in known:
-            raise ConfigError(f"unknown key {name}.{key}{_suggest(str(key), known)}")
+        if key not in specs:
+            raise ConfigError(f"unknown key {name}.{key}{_suggest(str(key), list(specs))}")
         checked[key] = _check_type(f"{name}.{key}", value, hints[key])
-    try:
-        return cls(**checked)
-    except (RewardParamsError, ValueError) as error:
-        raise ConfigError(str(error)) from None
+        _check_value(f"{name}.{key}", checked[key], specs[key].metadata)
+    return checked
+
+
+def _check_complete(name: str, cls: type, raw_values: Any, checked: Mapping[str, Any]) -> None:
+    known = [f.name for f in fields(cls)]
+    if raw_values is None:
+        raise ConfigError(f"params.yaml has no section {name!r}; add it to params.yaml with its keys "
+                          f"{', '.join(known)}")
+    missing = [f"{name}.{key}" for key in known if key not in checked]
+    if missing:
+        raise ConfigError(f"{', '.join(missing)} {'is' if len(missing) == 1 else 'are'} missing; add "
+                          f"{'it' if len(missing) == 1 else 'them'} to params.yaml (study/config.py's "
+                          f"{cls.__name__} says what each means)")
+
+
+def _build(profile: str, sections: Mapping[str, Any]) -> StudyConfig:
+    """One profile's sections, checked key by key, then for completeness, then as a whole."""
+    checked = {name: _check_section(name, cls, sections.get(name)) for name, cls in SECTIONS.items()}
+    for name, cls in SECTIONS.items():
+        _check_complete(name, cls, sections.get(name), checked[name])
+    built = {}
+    for name, cls in SECTIONS.items():
+        try:
+            built[name] = cls(**checked[name])
+        except (RewardParamsError, ValueError) as error:  # ControlParams checks its own values
+            raise ConfigError(f"{name}: {error}") from None
+    config = StudyConfig(profile=profile, **built)
+    _check_whole(config)
+    return config
+
+
+def _check_whole(config: StudyConfig) -> None:
+    """Checks that relate keys to each other or to the simulator."""
+    env, train, evaluate, matrix = config.env, config.train, config.evaluate, config.matrix
+    field_spec = FIELDS[env.field]
+    playable_m = 2 * (min(field_spec.half_length_m, field_spec.half_width_m) - START_INSET_M)
+    if env.min_separation_m >= playable_m:
+        raise ConfigError(
+            f"env.min_separation_m {env.min_separation_m} m does not fit on field {env.field!r} "
+            f"(random starts and targets lie within {playable_m:.1f} m of each other there); lower it"
+        )
+    if env.action_repeat > env.max_episode_steps:
+        raise ConfigError(f"env.action_repeat {env.action_repeat} exceeds env.max_episode_steps "
+                          f"{env.max_episode_steps}: a training episode must hold at least one action; lower it")
+    if train.batch_size > train.buffer_size:
+        raise ConfigError(f"train.batch_size {train.batch_size} exceeds train.buffer_size {train.buffer_size}: "
+                          f"a minibatch is drawn from the replay buffer; lower batch_size or raise buffer_size")
+    run_s = evaluate.max_episode_steps * CONTROL_TICK_S
+    if evaluate.velocity_estimate_window_s >= run_s:
+        raise ConfigError(f"evaluate.velocity_estimate_window_s {evaluate.velocity_estimate_window_s} s must be "
+                          f"shorter than an evaluation run ({run_s:g} s, evaluate.max_episode_steps); lower it")
+    missing = [v for v in dict.fromkeys([*matrix.variants, *matrix.moving_variants]) if v not in config.reward.weights]
+    if missing:
+        raise ConfigError(f"reward.weights has no entry for {', '.join(missing)} (in matrix); add "
+                          f"`<variant>: {{}}` (RewardParams's weights of 1) or its weights to reward.weights")
+    reward = config.reward
+    for section, tolerances in (
+        ("reward", Tolerances(reward.distance_tolerance_m, reward.angle_tolerance_rad, reward.velocity_tolerance_m_s)),
+        ("evaluate", Tolerances(evaluate.distance_tolerance_m, evaluate.angle_tolerance_rad,
+                                evaluate.velocity_tolerance_m_s)),
+    ):
+        try:
+            tolerances.check()
+        except ValueError as error:
+            raise ConfigError(f"{section}: {error}") from None
+    for variant in config.reward.weights:
+        try:
+            config.reward_params(variant)
+            config.evaluation_reward_params(variant)
+        except RewardParamsError as error:
+            raise ConfigError(f"reward.weights.{variant}: {error}") from None
 
 
 def _merge(base: Mapping[str, Any], override: Mapping[str, Any], where: str) -> dict[str, Any]:
@@ -274,97 +527,41 @@ def _merge(base: Mapping[str, Any], override: Mapping[str, Any], where: str) -> 
 
 
 def resolve(raw: Mapping[str, Any], profile: str | None = None) -> StudyConfig:
-    """Validate a parsed params.yaml and apply its profile (or ``profile`` if given)."""
+    """Validate a parsed params.yaml, the default profile and every entry of ``profiles``; return the selected one.
+
+    ``profile`` (if given) overrides the file's ``profile`` key. An error in a
+    profile other than the default names it: ``profiles.thesis: train.gamma ...``.
+    """
     if not isinstance(raw, Mapping):
         raise ConfigError("params.yaml must be a mapping of sections")
     allowed = [*SECTIONS, "profile", "profiles"]
     for key in raw:
         if key not in allowed:
             raise ConfigError(f"unknown section {key!r}{_suggest(str(key), allowed)}")
-    profiles = raw.get("profiles") or {}
+    profiles = raw.get("profiles")
+    if profiles is None:
+        profiles = {}
     if not isinstance(profiles, Mapping):
         raise ConfigError("'profiles' must map profile names to section overrides")
+    for name, overrides in profiles.items():
+        if not isinstance(name, str) or name == "default":
+            raise ConfigError(f"profiles.{name}: profile names are strings other than 'default' (the top-level "
+                              f"sections); rename it")
+        if overrides is not None and not isinstance(overrides, Mapping):
+            raise ConfigError(f"profiles.{name} must map sections to overrides, got {overrides!r}")
     chosen = profile if profile is not None else raw.get("profile", "default")
     valid_profiles = ["default", *profiles]
     if chosen not in valid_profiles:
         raise ConfigError(f"unknown profile {chosen!r}; valid profiles: {', '.join(valid_profiles)}")
-    sections = {name: raw.get(name) or {} for name in SECTIONS}
-    if chosen != "default":
-        sections = _merge(sections, profiles[chosen] or {}, f"profiles.{chosen}")
-    built = {name: _build_section(name, cls, sections[name]) for name, cls in SECTIONS.items()}
-    env: EnvConfig = built["env"]
-    if env.field not in FIELDS:
-        raise ConfigError(f"env.field {env.field!r} is unknown; valid fields: {', '.join(sorted(FIELDS))}")
-    _check_reward(built["reward"])
-    _check_matrix(built["matrix"])
-    evaluate: EvaluateConfig = built["evaluate"]
-    if evaluate.max_episode_steps <= 0:
-        raise ConfigError(f"evaluate.max_episode_steps must be > 0, got {evaluate.max_episode_steps}")
-    if evaluate.diagonal_runs <= 0 or evaluate.random_targets < 0:
-        raise ConfigError("evaluate.diagonal_runs must be > 0 and evaluate.random_targets >= 0")
-    for key in ("position_noise_m", "angle_noise_rad", "start_jitter_m", "start_jitter_rad"):
-        if getattr(evaluate, key) < 0:
-            raise ConfigError(f"evaluate.{key} must be >= 0, got {getattr(evaluate, key)}")
-    train: TrainConfig = built["train"]
-    for key in ("total_timesteps", "buffer_size", "batch_size", "train_freq", "gradient_steps", "n_steps",
-                "torch_threads", "checkpoint_every", "eval_every", "eval_targets"):
-        if getattr(train, key) <= 0:
-            raise ConfigError(f"train.{key} must be > 0, got {getattr(train, key)}")
-    if not 0.0 < train.learning_rate < 1.0:
-        raise ConfigError(f"train.learning_rate must lie in (0, 1), got {train.learning_rate}")
-    if not (0.0 < train.gamma <= 1.0 and 0.0 < train.tau <= 1.0):
-        raise ConfigError("train.gamma and train.tau must lie in (0, 1]")
-    if train.learning_starts < 0 or train.action_noise_sigma < 0:
-        raise ConfigError("train.learning_starts and train.action_noise_sigma must be >= 0")
-    if not train.net_arch or any(size <= 0 for size in train.net_arch):
-        raise ConfigError(f"train.net_arch must be a non-empty list of positive sizes, got {train.net_arch}")
-    if train.stop_at_success is not None and not 0.0 < train.stop_at_success <= 1.0:
-        raise ConfigError(f"train.stop_at_success must lie in (0, 1] or be null, got {train.stop_at_success}")
-    if env.action_repeat <= 0:
-        raise ConfigError(f"env.action_repeat must be >= 1, got {env.action_repeat}")
-    for key in ("max_velocity_m_s", "max_angular_velocity_rad_s", "min_separation_m"):
-        if getattr(env, key) <= 0:
-            raise ConfigError(f"env.{key} must be > 0, got {getattr(env, key)}")
-    field_spec = FIELDS[env.field]
-    playable_m = 2 * (min(field_spec.half_length_m, field_spec.half_width_m) - START_INSET_M)
-    if env.min_separation_m >= playable_m:
-        raise ConfigError(
-            f"env.min_separation_m {env.min_separation_m} m does not fit on field {env.field!r} "
-            f"(random starts and targets lie within {playable_m:.1f} m of each other there); lower it"
-        )
-    if env.max_episode_steps <= 0:
-        raise ConfigError(f"env.max_episode_steps must be > 0, got {env.max_episode_steps}")
-    return StudyConfig(profile=chosen, **built)
-
-
-def _check_reward(reward: RewardConfig) -> None:
-    for key in ("distance_tolerance_m", "angle_tolerance_rad", "velocity_tolerance_m_s"):
-        if getattr(reward, key) <= 0:
-            raise ConfigError(f"reward.{key} must be > 0, got {getattr(reward, key)}")
-    if reward.success_bonus < 0:
-        raise ConfigError(f"reward.success_bonus must be >= 0, got {reward.success_bonus}")
-    names = rewards.names()
-    for variant, weights in reward.weights.items():
-        if variant not in names:
-            raise ConfigError(f"unknown variant reward.weights.{variant}{_suggest(variant, names)}")
-        for key, value in weights.items():
-            if key not in WEIGHT_NAMES:
-                raise ConfigError(f"unknown key reward.weights.{variant}.{key}{_suggest(key, list(WEIGHT_NAMES))}")
-            if value < 0:
-                raise ConfigError(f"reward.weights.{variant}.{key} must be >= 0, got {value}")
-
-
-def _check_matrix(matrix: MatrixConfig) -> None:
-    for variant in [*matrix.variants, *matrix.moving_variants]:
-        if variant not in rewards.names():
-            raise ConfigError(f"unknown variant {variant!r} in matrix{_suggest(variant, rewards.names())}")
-    for approach in matrix.approaches:
-        if approach not in APPROACHES:
-            raise ConfigError(f"unknown approach {approach!r} in matrix.approaches; valid: {', '.join(APPROACHES)}")
-    for key in ("seeds", "moving_seeds"):
-        seeds = getattr(matrix, key)
-        if not seeds or any(seed < 0 for seed in seeds) or len(set(seeds)) != len(seeds):
-            raise ConfigError(f"matrix.{key} must be distinct non-negative integers, got {seeds}")
+    sections = {name: raw.get(name) for name in SECTIONS}
+    configs = {"default": _build("default", sections)}
+    for name, overrides in profiles.items():
+        merged = _merge(sections, overrides or {}, f"profiles.{name}")
+        try:
+            configs[name] = _build(name, merged)
+        except ConfigError as error:
+            raise ConfigError(f"profiles.{name}: {error}") from None
+    return configs[chosen]
 
 
 def load(path: Path | str = "params.yaml", profile: str | None = None) -> StudyConfig:
@@ -376,6 +573,8 @@ def load(path: Path | str = "params.yaml", profile: str | None = None) -> StudyC
         raw = yaml.safe_load(path.read_text())
     except yaml.YAMLError as error:
         raise ConfigError(f"{path} is not valid YAML: {error}") from None
+    except (OSError, UnicodeDecodeError) as error:
+        raise ConfigError(f"{path} cannot be read ({error}); pass a readable params file with --params") from None
     return resolve(raw or {}, profile)
 
 
@@ -397,5 +596,3 @@ def check_approach(name: str) -> str:
 
 def check_target_velocity(name: str) -> str:
     return check_choice("target-velocity mode", name, TARGET_VELOCITY_MODES)
-
-

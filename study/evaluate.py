@@ -1,17 +1,35 @@
-"""``study evaluate`` and ``study baseline``: diagonal runs and random targets for one policy.
+"""``study evaluate``, ``study baseline``, ``study bangbang``: diagonal runs and random targets for one policy.
 
-The diagonal runs are reference section 6's: hardware field, start near
-(-2.9, -1.9), target (2.9, 1.9) at angle 0 with zero velocity; situation
-``right_angle`` starts at heading 0, ``opposite_angle`` at pi. Run i is seeded
-(``evaluate.seed`` + i): its start is jittered a little and the policy sees
-SSL-Vision-like noise on positions and headings, so runs differ as the
-thesis's do. A run is complete when the final reward's tolerances all hold
-(distance, heading, speed); its time is the simulated milliseconds until then.
-A run that reaches the time limit is reported as a timeout, never dropped.
+One perception, one criterion, one bound for every planner:
 
-Random targets: ``evaluate.random_targets`` episodes from seeded random starts
-with the stage's own reward and target-velocity mode; success is the stage's
-own termination before the time limit.
+* Perception: every planner reads the state through ``sim.perception.VisionNoise``
+  (positions, headings and velocities, the velocities as a vision tracker's
+  finite difference estimates them; figures in ``evaluate`` of params.yaml and
+  in that module's docstring): the learned policies' observation, the
+  off-field control inside the environment (the control approach and the
+  no-RL baseline), and the bang-bang followers. Its generator is a stream of
+  its own (``PERCEPTION_STREAM``), apart from the environment's ``np_random``
+  that draws random starts and targets and from the diagonal's start jitter.
+* Criterion: a run is complete when the *common* criterion holds, the final
+  reward's: distance, heading and speed within the evaluation's own
+  tolerances (``evaluate.*_tolerance_*``, the thesis's 0.10 m, 7.5 degrees,
+  0.20 m/s, independent of the training reward's). Its time is the simulated
+  ms until then; a run still incomplete at the time limit is a timeout, never
+  dropped. This is the one success measure every design and planner is
+  scored by, on the diagonal and on the random targets alike. Beside it each
+  run records the design's *own* criterion (its termination, under the same
+  evaluation tolerances): ``own_completed`` and ``own_time_ms``. The episode
+  runs on until the common criterion holds, which implies every design's own,
+  so the own time is the first tick the design would have ended the episode.
+* Bound: every run carries ``bound_ms``, the lower bound from its start to its
+  completion set (``study.bound``).
+
+The diagonal runs are reference section 6's (``sim.field``'s diagonal on the
+hardware field: (-2.9, -1.9) to (2.9, 1.9), target angle 0, target velocity
+zero): situation ``right_angle`` starts at heading 0, ``opposite_angle`` at
+pi, each run seeded (``evaluate.seed`` + i) with a small start jitter. Random
+targets: ``evaluate.random_targets`` episodes from seeded random starts with the
+stage's target-velocity mode.
 
 Writes ``eval.json`` (every run) and ``runs.mcap`` (every run step by step:
 pose, velocity, command, control target, target, reward terms; see
@@ -31,22 +49,27 @@ from typing import Any
 import numpy as np
 
 import rewards
+from sim.arrival import Tolerances, arrived
 from sim.entities import Ball, Frame, Robot, Target
-from sim.env import RELATIVE_SIZE, SSLPathPlanningEnv, relative_features
+from sim.env import SSLPathPlanningEnv
+from sim.perception import VisionNoise
+from sim.reward import RewardFunction, RewardResult
 from study import atomic, logs
 from study.actor import NumpyActor
-from study.bound import bangbang_policy, bound_ms, diagonal_limits
+from study.bound import bangbang_policy, bound_ms, envelope
 from study.config import StudyConfig
+from study.errors import DamagedInputError, MissingInputError
 from study.train import Stage, make_env
 
 Policy = Callable[[np.ndarray, SSLPathPlanningEnv], np.ndarray]
 
-DIAGONAL_START = (-2.9, -1.9)  # (-L/2 + 0.1, -W/2 + 0.1) on the 6 x 4 m field
-DIAGONAL_TARGET = Target(2.9, 1.9, 0.0)
 SITUATIONS = {"right_angle": 0.0, "opposite_angle": math.pi}
-OBSERVED_ROBOT_POSITION = (10, 11)
-OBSERVED_BALL_POSITION = (6, 7)
-OBSERVED_ROBOT_HEADING = (15, 16)
+PERCEPTION_STREAM = 1
+"""Second word of the perception generator's seed: ``default_rng([run seed, ..., PERCEPTION_STREAM])``."""
+JITTER_STREAM = 2
+"""Second word of the diagonal start jitter's seed."""
+RANDOM_TARGET_SEED_OFFSET = 10_000
+"""Random target i uses seed ``evaluate.seed + RANDOM_TARGET_SEED_OFFSET + i``, apart from the diagonal's."""
 
 
 def model_policy(model_path: Path) -> Policy:
@@ -58,11 +81,11 @@ def model_policy(model_path: Path) -> Policy:
     from stable_baselines3 import DDPG
 
     if not model_path.is_file():
-        raise FileNotFoundError(f"{model_path} not found; run `study train` for this stage first")
+        raise MissingInputError(f"{model_path} not found; run `study train` for this stage first")
     try:
         model = DDPG.load(model_path, device="cpu")
-    except Exception as error:  # SB3 raises several kinds for a damaged zip
-        raise ValueError(f"{model_path} is not a loadable stable-baselines3 model: {error}") from None
+    except Exception as error:  # noqa: BLE001 - SB3 raises several kinds for a damaged zip
+        raise DamagedInputError(f"{model_path} is not a loadable stable-baselines3 model: {error}") from None
     actor = NumpyActor.from_model(model)
 
     def act(observation: np.ndarray, env: SSLPathPlanningEnv) -> np.ndarray:
@@ -87,44 +110,56 @@ def no_rl_policy(observation: np.ndarray, env: SSLPathPlanningEnv) -> np.ndarray
 
 
 @dataclass
-class ObservationNoise:
-    """SSL-Vision-like noise on the observed positions and headings."""
+class Scored:
+    """The evaluation's reward: terminates on the common criterion, notes the design's own.
 
-    position_m: float
-    angle_rad: float
-    max_position_m: float
-    rng: np.random.Generator
-    relative: bool = False
-    """Whether the observation ends with sim.env.relative_features (recomputed after the noise)."""
+    ``design`` (None for planners without one) is the stage's reward under the
+    evaluation tolerances: its terms go into the log, and the first tick its
+    termination holds is kept in ``own_time_ms``.
+    """
 
-    def __call__(self, observation: np.ndarray) -> np.ndarray:
-        noisy = observation.copy()
-        for index in (*OBSERVED_ROBOT_POSITION, *OBSERVED_BALL_POSITION):
-            noisy[index] += self.rng.normal(0.0, self.position_m) / self.max_position_m
-        cos_i, sin_i = OBSERVED_ROBOT_HEADING
-        turn = self.rng.normal(0.0, self.angle_rad)
-        c, s = math.cos(turn), math.sin(turn)
-        noisy[cos_i], noisy[sin_i] = c * observation[cos_i] - s * observation[sin_i], s * observation[cos_i] + c * observation[sin_i]
-        noisy = np.clip(noisy, -1.2, 1.2).astype(np.float32)
-        if self.relative:  # the relative values follow from the noisy ones, as the robot would compute them
-            noisy[-RELATIVE_SIZE:] = relative_features(noisy)
-        return noisy
+    tolerances: Tolerances
+    design: RewardFunction | None = None
+    own_time_ms: float | None = None
+
+    def start_episode(self) -> None:
+        self.own_time_ms = None
+
+    def __call__(self, previous: Frame, current: Frame, target: Target) -> RewardResult:
+        done = arrived(current.blue[0], target, self.tolerances)
+        if self.design is None:
+            if done and self.own_time_ms is None:
+                self.own_time_ms = round(current.time_s * 1000.0, 3)
+            return RewardResult(0.0, done, {})
+        own = self.design(previous, current, target)
+        if own.terminated and self.own_time_ms is None:
+            self.own_time_ms = round(current.time_s * 1000.0, 3)
+        return RewardResult(own.reward, done, own.terms)
+
+
+def perception(config: StudyConfig, *seed_words: int) -> VisionNoise:
+    """The evaluation's perception for one run, on its own stream of the run's seed."""
+    evaluate = config.evaluate
+    return VisionNoise(np.random.default_rng([*seed_words, PERCEPTION_STREAM]), evaluate.position_noise_m,
+                       evaluate.angle_noise_rad, evaluate.velocity_estimate_window_s)
 
 
 def run_episode(
-    env: SSLPathPlanningEnv,
-    policy: Policy,
-    noise: ObservationNoise | None,
-    reset_kwargs: dict[str, Any],
+    env: SSLPathPlanningEnv, policy: Policy, reset_kwargs: dict[str, Any],
 ) -> tuple[dict[str, Any], logs.EpisodeLog]:
-    """One episode; returns its record and its log (the start, then robot, command, reward per step)."""
+    """One episode; returns its record and its log (the start, then robot, command, reward per step).
+
+    With a ``Scored`` reward the record also holds the design's own completion.
+    """
+    scored = env.reward_function if isinstance(env.reward_function, Scored) else None
+    if scored is not None:
+        scored.start_episode()
     observation, _ = env.reset(**reset_kwargs)
     previous = env.frame.blue[0]
     episode = logs.EpisodeLog(env.target, previous)
     path_m = 0.0
     while True:
-        seen = noise(observation) if noise is not None else observation
-        observation, _, terminated, truncated, info = env.step(policy(seen, env))
+        observation, _, terminated, truncated, info = env.step(policy(observation, env))
         robot = env.frame.blue[0]
         path_m += math.hypot(robot.x - previous.x, robot.y - previous.y)
         episode.record(robot, info)
@@ -138,7 +173,20 @@ def run_episode(
         "steps": episode.steps,
         "path_length_m": round(path_m, 4),
     }
+    if scored is not None:
+        record["own_completed"] = scored.own_time_ms is not None
+        record["own_time_ms"] = scored.own_time_ms
     return record, episode
+
+
+def _bound(config: StudyConfig, env: SSLPathPlanningEnv, start: Robot, target: Target) -> float:
+    tolerances = config.evaluation_tolerances()
+    return bound_ms(start, target, tolerances.distance_m, tolerances.speed_m_s, envelope(env))
+
+
+def diagonal_target(env: SSLPathPlanningEnv) -> Target:
+    """The diagonal's target: its end, angle 0, zero velocity (reference section 6)."""
+    return Target(*env.field.diagonal_end_m, 0.0)
 
 
 def diagonal_runs(
@@ -146,32 +194,35 @@ def diagonal_runs(
 ) -> dict[str, list]:
     """Both situations' runs; each is written to ``log`` (as ``diagonal/<situation>/<run>``) if given."""
     evaluate = config.evaluate
-    limits = diagonal_limits(env)  # measured once (cached) on the simulator
+    target = diagonal_target(env)
+    start_x, start_y = env.field.diagonal_start_m
     results: dict[str, list] = {}
-    for situation, start_theta in SITUATIONS.items():
+    for situation_index, (situation, start_theta) in enumerate(SITUATIONS.items()):
         results[situation] = []
         for run in range(evaluate.diagonal_runs):
             seed = evaluate.seed + run
-            rng = np.random.default_rng([seed, int(start_theta > 0)])
+            jitter_rng = np.random.default_rng([seed, situation_index, JITTER_STREAM])
             jitter = evaluate.start_jitter_m
             start = Robot(
                 0,
                 False,
-                DIAGONAL_START[0] + float(rng.uniform(-jitter, jitter)),
-                DIAGONAL_START[1] + float(rng.uniform(-jitter, jitter)),
-                start_theta + float(rng.uniform(-evaluate.start_jitter_rad, evaluate.start_jitter_rad)),
+                start_x + float(jitter_rng.uniform(-jitter, jitter)),
+                start_y + float(jitter_rng.uniform(-jitter, jitter)),
+                start_theta + float(jitter_rng.uniform(-evaluate.start_jitter_rad, evaluate.start_jitter_rad)),
             )
-            noise = ObservationNoise(
-                evaluate.position_noise_m, evaluate.angle_noise_rad, env.field.max_position_m, rng, env.relative_observation
-            )
+            env.perception = perception(config, seed, situation_index)
             frame = Frame(0.0, Ball(0.0, 1.5), (start,))
-            record, episode = run_episode(env, policy, noise, {"seed": seed, "options": {"frame": frame, "target": DIAGONAL_TARGET}})
-            results[situation].append({"run": run, "seed": seed, **record,
-                                       "bound_ms": bound_ms(start, DIAGONAL_TARGET, limits)})
+            record, episode = run_episode(env, policy, {"seed": seed, "options": {"frame": frame, "target": target}})
+            results[situation].append({"run": run, "seed": seed, **record, "bound_ms": _bound(config, env, start, target)})
             if log is not None:
                 log.add_run(f"diagonal/{situation}/{run}", episode, {"kind": "diagonal", "situation": situation,
                                                                      "run": run, "episode_seed": seed, **record})
     return results
+
+
+def _rate_and_mean(runs: list[dict[str, Any]], completed: str, time: str) -> tuple[float | None, float | None]:
+    times = [r[time] for r in runs if r[completed]]
+    return ((len(times) / len(runs)) if runs else None), (float(np.mean(times)) if times else None)
 
 
 def random_target_runs(
@@ -179,34 +230,46 @@ def random_target_runs(
 ) -> dict[str, Any]:
     """The random-target runs; each is written to ``log`` (as ``random/<index>``) if given."""
     evaluate = config.evaluate
-    limits = diagonal_limits(env)
     runs = []
     for index in range(evaluate.random_targets):
-        seed = evaluate.seed + 10_000 + index
-        env.reset(seed=seed)  # the episode's start and target, for its bound; run_episode resets alike
-        run_bound_ms = bound_ms(env.frame.blue[0], env.target, limits)
-        noise = ObservationNoise(
-            evaluate.position_noise_m, evaluate.angle_noise_rad, env.field.max_position_m, np.random.default_rng(seed),
-            env.relative_observation,
-        )
-        record, episode = run_episode(env, policy, noise, {"seed": seed})
-        runs.append({"run": index, "seed": seed, **record, "bound_ms": run_bound_ms})
+        seed = evaluate.seed + RANDOM_TARGET_SEED_OFFSET + index
+        env.perception = perception(config, seed)
+        record, episode = run_episode(env, policy, {"seed": seed})
+        runs.append({"run": index, "seed": seed, **record,
+                     "bound_ms": _bound(config, env, episode.start, episode.target)})
         if log is not None:
             log.add_run(f"random/{index}", episode, {"kind": "random", "run": index, "episode_seed": seed, **record})
-    times = [r["time_ms"] for r in runs if r["completed"]]
+    success, mean_ms = _rate_and_mean(runs, "completed", "time_ms")
+    own_success, own_mean_ms = _rate_and_mean(runs, "own_completed", "own_time_ms")
     return {
         "n": len(runs),
-        "success_rate": (len(times) / len(runs)) if runs else None,
-        "mean_time_ms": float(np.mean(times)) if times else None,
+        "success_rate": success,
+        "mean_time_ms": mean_ms,
+        "own_success_rate": own_success,
+        "own_mean_time_ms": own_mean_ms,
         "runs": runs,
     }
 
 
-def log_identity(config: StudyConfig, label: dict[str, Any]) -> dict[str, Any]:
-    """What every run in a stage's runs.mcap carries: the stage label, the params hash, the git revision."""
+def log_identity(config: StudyConfig, label: dict[str, Any], kind: str) -> dict[str, Any]:
+    """What every run in a stage's runs.mcap carries: the stage label and the hash of the params it reads.
+
+    Only the params the stage reads (``StudyConfig.stage_params``), and no git
+    revision: the file's bytes are a function of the stage's inputs, which
+    dvc.lock records with their hashes.
+    """
+    variant = label.get("variant") if kind == "evaluate" else None
     return {**{("stage" if k == "name" else k): v for k, v in label.items()},
-            "profile": config.profile, "params_sha256": logs.params_hash(config.to_dict()),
-            "git_revision": logs.git_revision()}
+            "profile": config.profile, "params_sha256": logs.params_hash(config.stage_params(kind, variant))}
+
+
+def evaluation_env(config: StudyConfig, stage: Stage, design: str | None, target_velocity: str,
+                   action_repeat: int | None) -> SSLPathPlanningEnv:
+    """The stage's environment at the evaluation's time limit, scored by ``Scored``."""
+    scored = Scored(config.evaluation_tolerances(),
+                    rewards.get(design, config.evaluation_reward_params(design)) if design is not None else None)
+    return make_env(config, dataclasses.replace(stage, target_velocity=target_velocity),
+                    config.evaluate.max_episode_steps, action_repeat=action_repeat, reward=scored)
 
 
 def evaluate_policy(
@@ -215,29 +278,33 @@ def evaluate_policy(
     policy: Policy,
     out_dir: Path,
     label: dict[str, Any],
+    kind: str,
+    design: str | None = None,
     write_log: bool = True,
     action_repeat: int | None = None,
+    extra: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
-    """Diagonal and random-target runs of ``policy``; writes eval.json and (unless not asked) runs.mcap.
+    """Diagonal and random-target runs of ``policy``; writes eval.json (with ``extra``) and runs.mcap.
 
-    ``action_repeat`` defaults to the trained agents' ``env.action_repeat``; the
-    baselines pass 1, as controllers at the control's own 40 Hz.
+    ``design`` names the reward whose own criterion is recorded beside the
+    common one (None for the baselines). ``action_repeat`` defaults to the
+    trained agents' ``env.action_repeat``; the baselines pass 1, as
+    controllers at the control's own 40 Hz. ``kind`` names the stage's params
+    view for the log's identity.
     """
-    limit = config.evaluate.max_episode_steps
-    diagonal_env = make_env(config, dataclasses.replace(stage, target_velocity="zero"), limit, action_repeat=action_repeat)
-    diagonal_env.reward_function = rewards.get("final", config.reward_params("final"))  # completion criterion
-    random_env = make_env(config, stage, limit, action_repeat=action_repeat)
+    diagonal_env = evaluation_env(config, stage, design, "zero", action_repeat)
+    random_env = evaluation_env(config, stage, design, stage.target_velocity, action_repeat)
     if write_log:
         with (
             atomic.replacing(out_dir / "runs.mcap") as temporary,
-            logs.LogWriter(temporary, log_identity(config, label), diagonal_env.field) as log,
+            logs.LogWriter(temporary, log_identity(config, label, kind), diagonal_env.field) as log,
         ):
             diagonal = diagonal_runs(config, diagonal_env, policy, log)
             random = random_target_runs(config, random_env, policy, log)
     else:
         diagonal = diagonal_runs(config, diagonal_env, policy)
         random = random_target_runs(config, random_env, policy)
-    summary = {"stage": label, "diagonal": diagonal, "random_targets": random}
+    summary = {"stage": label, **(extra or {}), "diagonal": diagonal, "random_targets": random}
     atomic.write_text(out_dir / "eval.json", json.dumps(summary, indent=1) + "\n")
     return summary
 
@@ -246,15 +313,19 @@ def evaluate_stage(config: StudyConfig, stage: Stage, run_dir: Path) -> dict[str
     """``study evaluate``: the trained model of ``stage`` in ``run_dir``."""
     policy = model_policy(run_dir / "model.zip")
     label = {**vars(stage), "name": stage.name, "policy": "ddpg"}
-    return evaluate_policy(config, stage, policy, run_dir, label)
+    return evaluate_policy(config, stage, policy, run_dir, label, "evaluate", design=stage.variant)
+
+
+def _planner_stage(approach: str, target_velocity: str = "zero") -> Stage:
+    # A planner without a reward design: the stage only picks the approach and target-velocity mode.
+    return Stage("final", approach, target_velocity, 0)
 
 
 def evaluate_baseline(config: StudyConfig, out_dir: Path) -> dict[str, Any]:
-    """``study baseline``: the off-field control alone on the same runs (final reward's criteria)."""
-    stage = Stage("final", "control", "zero", 0)
-    label = {"variant": "final", "approach": "control", "target_velocity": "zero", "seed": None,
+    """``study baseline``: the off-field control alone on the same runs (no RL)."""
+    label = {"variant": None, "approach": "control", "target_velocity": "zero", "seed": None,
              "name": "baseline", "policy": "no_rl"}
-    return evaluate_policy(config, stage, no_rl_policy, out_dir, label, action_repeat=1)
+    return evaluate_policy(config, _planner_stage("control"), no_rl_policy, out_dir, label, "baseline", action_repeat=1)
 
 
 def evaluate_bangbang(config: StudyConfig, out_dir: Path, target_velocity: str = "zero") -> dict[str, Any]:
@@ -264,7 +335,7 @@ def evaluate_bangbang(config: StudyConfig, out_dir: Path, target_velocity: str =
     unlike the learned planners, it also arrives at non-zero target velocities.
     The diagonal runs are the same in both (target velocity zero).
     """
-    stage = Stage("final", "direct", target_velocity, 0)
-    label = {"variant": "final", "approach": "direct", "target_velocity": target_velocity, "seed": None,
+    label = {"variant": None, "approach": "direct", "target_velocity": target_velocity, "seed": None,
              "name": f"bangbang-{target_velocity}", "policy": "bangbang"}
-    return evaluate_policy(config, stage, bangbang_policy, out_dir, label, action_repeat=1)
+    return evaluate_policy(config, _planner_stage("direct", target_velocity), bangbang_policy, out_dir, label,
+                           "bangbang", action_repeat=1)

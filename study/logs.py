@@ -33,7 +33,9 @@ outcome).
 
 :class:`LogWriter` writes (:class:`EpisodeLog` collects an episode step by step);
 :func:`read_log` reads runs back as arrays; :func:`read_summary` reads the
-metadata alone. A damaged file raises :class:`LogError` (a ValueError) naming it.
+metadata alone. A missing file raises ``study.errors.MissingInputError`` (a
+FileNotFoundError), a damaged one :class:`LogError` (a
+``study.errors.DamagedInputError``, so a ValueError), each naming it.
 """
 
 from __future__ import annotations
@@ -41,7 +43,6 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import subprocess
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -51,6 +52,7 @@ import numpy as np
 
 from sim.entities import Command, Robot, Target
 from sim.field import Field
+from study.errors import DamagedInputError, MissingInputError
 
 if TYPE_CHECKING:
     from typing_extensions import Self
@@ -81,8 +83,8 @@ STEP_SCHEMA: dict[str, Any] = {
 }
 
 
-class LogError(ValueError):
-    """A trajectory log that cannot be read (missing, truncated, not MCAP, not ours)."""
+class LogError(DamagedInputError):
+    """A trajectory log that cannot be read (truncated, not MCAP, not ours), or has no such run."""
 
 
 # ------------------------------------------------------------------ identity
@@ -90,17 +92,6 @@ def params_hash(config_dict: Mapping[str, Any]) -> str:
     """SHA-256 of the resolved params' canonical JSON (sorted keys, no spaces)."""
     canonical = json.dumps(config_dict, sort_keys=True, separators=(",", ":"), default=str)
     return hashlib.sha256(canonical.encode()).hexdigest()
-
-
-def git_revision() -> str:
-    """The code's git revision, or ``unknown`` (no git, no repository): never an error."""
-    try:
-        done = subprocess.run(["git", "rev-parse", "HEAD"], cwd=Path(__file__).resolve().parent,
-                              capture_output=True, text=True, timeout=10, check=False)
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
-    revision = done.stdout.strip()
-    return revision if done.returncode == 0 and revision else "unknown"
 
 
 # ------------------------------------------------------------------ collecting
@@ -412,7 +403,7 @@ def read_log(path: Path, runs: Iterable[str] | None = None) -> Log:
 
     path = Path(path)
     if not path.is_file():
-        raise FileNotFoundError(f"{path} not found; run the evaluation stage that writes it")
+        raise MissingInputError(f"{path} not found; run the evaluation stage that writes it")
     try:
         with path.open("rb") as handle:
             if handle.read(len(MCAP_MAGIC)) != MCAP_MAGIC:

@@ -31,11 +31,14 @@ from matplotlib.ticker import FuncFormatter
 
 from sim.field import Field, get_field
 from study import atomic, logs
-from study.evaluate import DIAGONAL_TARGET
-from study.tables import TABLES, _baseline, _pick, load_runs
+from sim.entities import Target
+from study.tables import TABLES, _column_runs, _pick, load_runs
 
-COLORS = {"no_rl": "red", "control": "magenta", "direct": "gold"}
-LABELS = {"no_rl": "direct control (no RL)", "control": "path planning for a given control", "direct": "single component"}
+COLORS = {"no_rl": "red", "control": "magenta", "direct": "gold", "bestknown": "deepskyblue", "bangbang": "white"}
+LABELS = {"no_rl": "direct control (no RL)", "control": "path planning for a given control", "direct": "single component",
+          "bestknown": "best known planner", "bangbang": "bang-bang follower"}
+FIELD = get_field("hardware")
+DIAGONAL_TARGET = Target(*FIELD.diagonal_end_m, 0.0)
 GRID_POINTS = 60
 
 
@@ -107,17 +110,19 @@ def _first_run(run: dict[str, Any], situation: str) -> logs.RunTrace:
 
 
 def route_figures(runs: list[dict[str, Any]], out_dir: Path) -> list[Path]:
-    field = get_field("hardware")
+    field = FIELD
     written = []
     for name, (title, variant, situation, columns, _, _) in TABLES.items():
         figure, axis = plt.subplots(figsize=(8, 5.6))
         draw_field(axis, field)
         for column in columns:
-            chosen = _baseline(runs) if column == "no_rl" else _pick(runs, variant, column)
+            chosen = _column_runs(runs, variant, column)
             if not chosen:
                 continue
             route = _first_run(chosen[0], situation)
-            axis.plot(route.x, route.y, color=COLORS[column], lw=2, label=LABELS[column])
+            dashed = column in ("bestknown", "bangbang")  # the planners without learning, drawn thin
+            axis.plot(route.x, route.y, "--" if dashed else "-", color=COLORS[column], lw=1.2 if dashed else 2,
+                      label=LABELS[column])
         axis.plot(DIAGONAL_TARGET.x, DIAGONAL_TARGET.y, "o", color="orange", ms=10)
         axis.arrow(DIAGONAL_TARGET.x, DIAGONAL_TARGET.y, 0.25 * math.cos(DIAGONAL_TARGET.theta),
                    0.25 * math.sin(DIAGONAL_TARGET.theta), color="red", width=0.02)

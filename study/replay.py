@@ -5,6 +5,10 @@ Reads only the log (``study.logs``): no model, no simulator run. The drawing is
 each frame of the GIF), its path so far, the target and, for the control
 approach, the control's intermediate target. The ball is not logged and is not
 drawn.
+
+Bad input raises a ``study.errors.StudyError`` naming it: a missing log
+(``MissingInputError``), a damaged one or an unknown run (``logs.LogError``),
+an output path that cannot be written.
 """
 
 from __future__ import annotations
@@ -15,6 +19,7 @@ from pathlib import Path
 from sim.entities import Ball, Frame, Robot, Target
 from sim.field import get_field
 from study import atomic, logs
+from study.errors import StudyError
 
 GIF_MAX_FRAMES = 150
 GIF_PIXELS_PER_M = 60.0
@@ -29,7 +34,7 @@ def summary_lines(log: logs.Log) -> list[str]:
         (f"{log.path}: stage {study.get('stage', '?')} (variant {study.get('variant', '?')}, approach "
          f"{study.get('approach', '?')}, target velocity {study.get('target_velocity', '?')}, seed {seed}, policy "
          f"{study.get('policy', '?')}, profile {study.get('profile', '?')})"),
-        (f"params sha256 {study.get('params_sha256', '?')}, git {study.get('git_revision', '?')}, "
+        (f"params sha256 {study.get('params_sha256', '?')}, "
          f"{len(log.runs)} runs"),
         f"{'run':<28} {'outcome':<9} {'time (ms)':>10} {'steps':>6} {'path (m)':>9}",
     ]
@@ -95,10 +100,25 @@ def render_gif(log: logs.Log, name: str, out: Path) -> Path:
     return out
 
 
+def _check_output(flag: str, out: Path) -> None:
+    if out.is_dir():
+        raise StudyError(f"{flag} {out} is a directory; name the file to write, e.g. {out / 'run'}.{flag[2:]}")
+    parent = next((p for p in out.parents if p.exists()), None)
+    if parent is not None and not parent.is_dir():
+        raise StudyError(f"{flag} {out}: {parent} is a file, not a directory; choose another path")
+
+
 def replay(path: Path, run: str | None = None, png: Path | None = None, gif: Path | None = None) -> list[str]:
     """Print-ready lines: the summary, then what was drawn. ``run`` defaults to the file's first run."""
+    for flag, out in (("--png", png), ("--gif", gif)):
+        if out is not None:
+            _check_output(flag, out)
     summary = logs.read_summary(path)
-    lines = summary_lines(summary)
+    try:
+        lines = summary_lines(summary)
+    except (KeyError, ValueError) as error:  # run metadata that is not what LogWriter writes
+        raise logs.LogError(f"{path} has damaged run metadata ({type(error).__name__}: {error}); "
+                            f"rerun the evaluation stage that writes it") from None
     if png is None and gif is None:
         return lines
     name = run if run is not None else next(iter(summary.runs), None)

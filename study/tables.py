@@ -6,12 +6,13 @@ Tables 1 to 3 show the runs of the lowest seed, as the thesis shows one
 trained model per column, with the mean over all seeds beneath; the ablation
 table aggregates every stage over its seeds.
 
-The physical limit (issue 7): every completion time is followed by its ratio to
-its run's bang-bang bound (``bound_ms`` in eval.json, see ``study.bound``), and
-Tables 1 to 3 gain the bound and the bang-bang follower's column (``study
-bangbang``), which the thesis does not have. The bound is to the target's exact
-point while a run completes within 0.10 m of it, so ratios slightly below 1 are
-possible for a planner at the limit.
+The yardsticks: every completion time is followed by its ratio to its run's
+lower bound (``bound_ms`` in eval.json, see ``study.bound``: no policy on this
+simulator completes the run sooner, so every ratio is above 1), and Tables 1 to
+3 gain the bound, the best known planner (``study bestknown``) and the bang-bang
+follower (``study bangbang``), which the thesis does not have. Every time, on the
+diagonal and on the random targets, is under the one common criterion (the
+final reward's distance, heading and speed tolerances, ``study.evaluate``).
 """
 
 from __future__ import annotations
@@ -25,30 +26,40 @@ from typing import Any
 
 from study import thesis
 from study.atomic import write_text
+from study.errors import DamagedInputError, MissingInputError
 from study.stats import mean_and_interval, steps_to_converge
 
 COLUMN_TITLES = {"no_rl": "Without RL (ms)", "control": "With aid of control (ms)", "direct": "Without aid of control (ms)",
-                 "bangbang": "Bang-bang (ms)"}
-BOUND_TITLE = "bound (ms)"
-RATIO_NOTE = ("Each time is followed by its ratio to the run's bang-bang bound (x bound): the time-optimal "
-              "time from the run's start to the target under the limits measured on the simulator "
-              "along the diagonal, to the exact point (a run completes within 0.10 m, so a ratio just "
-              "below 1 is possible). The thesis has no bang-bang column.")
+                 "bestknown": "Best known planner (ms)", "bangbang": "Bang-bang (ms)"}
+PLANNERS = {"no_rl": "baseline", "bestknown": "best known planner", "bangbang": "bang-bang"}
+"""The columns of planners that are not trained, with the stage that makes each."""
+BOUND_TITLE = "lower bound (ms)"
+RATIO_NOTE = ("Each time is followed by its ratio to the run's lower bound (x bound): the least time in which "
+              "any policy on this simulator can bring the robot from the run's start to within 0.10 m and "
+              "0.20 m/s of the target, with the largest acceleration the simulated robot reaches in any "
+              "direction, at any heading, speed and rotation (3.46 m/s^2) and the 2.5 m/s command cap "
+              "(study.bound, sim.lower_bound). A run is complete when distance, heading and speed all lie "
+              "within the evaluation's tolerances (0.10 m, 7.5 degrees, 0.20 m/s). Best known planner: the best "
+              "bang-bang follower strategy of a small search on tuning routes (study bestknown); bang-bang: the "
+              "follower holding the target angle. The thesis has neither, nor the bound.")
 
 
-class MissingResultsError(FileNotFoundError):
+class MissingResultsError(MissingInputError):
     """A run the tables need has not been evaluated."""
 
 
 CONVERGED_SUCCESS = 0.9  # issue 4: success reaches 90 %
 ABLATION_NOTE = (
-    "Success rate: the evaluate stage's random targets (SSL-Vision-like observation noise, the stage's own "
-    "termination within the evaluation time limit), mean over seeds with a 95 % bootstrap interval. Best "
+    "Success, common criterion: the evaluate stage's random targets (the evaluation's perception noise), "
+    "complete when distance, heading and speed all lie within the evaluation's tolerances (0.10 m, "
+    "7.5 degrees, 0.20 m/s) within the time limit: the one measure every design and planner is scored by, "
+    "as on the diagonal. Its time: the mean over completed runs, and its ratio to each run's lower bound. "
+    "Success, own criterion: the same runs scored by the design's own termination (for initial: the distance "
+    "alone) under the same tolerances. Both are means over seeds with a 95 % bootstrap interval. Best "
     "evaluation during training: the highest success of the periodic evaluations on the fixed noise-free "
-    "targets (evals.csv), the policy model.zip keeps, mean over seeds. Steps to converge: the first periodic "
-    "evaluation at 90 % or more. Diagonal: angle right from the start, complete only when the final reward's "
-    "tolerances all hold (distance, heading and speed), so designs that reward neither heading nor speed "
-    "seldom complete it; the time is the mean over completed runs and its ratio to each run's bang-bang bound."
+    "targets under the design's own training termination (evals.csv), the policy model.zip keeps, mean over "
+    "seeds. Steps to converge: the first periodic evaluation at 90 % or more. Diagonal: angle right from the "
+    "start, common criterion, mean time over completed runs and its ratio to each run's lower bound."
 )
 
 
@@ -61,7 +72,7 @@ def load_runs(runs_dir: Path) -> list[dict[str, Any]]:
         try:
             data = json.loads(eval_path.read_text())
         except json.JSONDecodeError as error:
-            raise ValueError(f"{eval_path} is not valid JSON ({error}); rerun its evaluate stage") from None
+            raise DamagedInputError(f"{eval_path} is not valid JSON ({error}); rerun its evaluate stage") from None
         curve_path = eval_path.parent / "curve.csv"
         if curve_path.is_file():
             with curve_path.open() as handle:
@@ -106,11 +117,17 @@ def _bangbang(runs: list[dict[str, Any]], target_velocity: str = "zero") -> list
     return [r for r in runs if r["stage"]["policy"] == "bangbang" and r["stage"]["target_velocity"] == target_velocity]
 
 
+def _bestknown(runs: list[dict[str, Any]]) -> list[dict]:
+    return [r for r in runs if r["stage"]["policy"] == "bestknown"]
+
+
 def _column_runs(runs: list[dict[str, Any]], variant: str, column: str) -> list[dict]:
     if column == "no_rl":
         return _baseline(runs)
     if column == "bangbang":
         return _bangbang(runs)
+    if column == "bestknown":
+        return _bestknown(runs)
     return _pick(runs, variant, column)
 
 
@@ -172,6 +189,7 @@ def comparison_table(
         per_column[column] = _column_runs(runs, variant, column)
         if not per_column[column]:
             missing = {"no_rl": "no baseline run; run `study baseline`",
+                       "bestknown": "no best-known-planner run; run `study bestknown`",
                        "bangbang": "no bang-bang run; run `study bangbang`"}
             raise MissingResultsError(
                 missing.get(column, f"no evaluated run for {variant}/{column}; run its train and evaluate stages")
@@ -206,7 +224,7 @@ def comparison_table(
         values = [t for run in per_column[column] for t in _times(run, situation)]
         all_ratios = [r for run in per_column[column] for r in _ratios(run, situation)]
         seeds = len(per_column[column])
-        count = "no training" if column in ("no_rl", "bangbang") else f"{seeds} seed{'s' if seeds != 1 else ''}"
+        count = "no training" if column in PLANNERS else f"{seeds} seed{'s' if seeds != 1 else ''}"
         all_seeds.append(f"{_mean_text(values, all_ratios)} [{count}]")
         if column in thesis_runs:
             all_seeds.append("")
@@ -225,9 +243,18 @@ def _steps_to_converge(run: dict[str, Any]) -> int | None:
     return None
 
 
+def _success(member: dict[str, Any], key: str) -> float | None:
+    random = member["random_targets"]
+    return random.get(key) if random["n"] else None
+
+
 def _ablation_row(label: tuple[str, str, str], members: list[dict[str, Any]], trained: bool) -> tuple[list[str], dict]:
     variant, approach, mode = label
-    successes = [m["random_targets"]["success_rate"] for m in members]
+    common = [_success(m, "success_rate") for m in members]
+    own = [_success(m, "own_success_rate") for m in members]
+    random_times = [_success(m, "mean_time_ms") for m in members]
+    random_ratios = [_mean_ratio([r["time_ms"] / r["bound_ms"] if r["completed"] else None
+                                  for r in m["random_targets"]["runs"]]) for m in members]
     converge = [_steps_to_converge(m) for m in members]
     best = [max(m["evals"]["success_rate"]) for m in members if m.get("evals", {}).get("success_rate")]
     mean_times, mean_ratios, complete, total = [], [], 0, 0
@@ -238,7 +265,10 @@ def _ablation_row(label: tuple[str, str, str], members: list[dict[str, Any]], tr
         total += len(times)
         mean_times.append(sum(done) / len(done) if done else None)
         mean_ratios.append(_mean_ratio(_ratios(m, "right_angle")))
-    s_mean, s_low, s_high = mean_and_interval(successes)
+    c_mean, c_low, c_high = mean_and_interval(common)
+    o_mean, o_low, o_high = mean_and_interval(own)
+    rt_mean, _, _ = mean_and_interval(random_times)
+    rr_mean, _, _ = mean_and_interval(random_ratios)
     t_mean, t_low, t_high = mean_and_interval(mean_times)
     r_mean, r_low, r_high = mean_and_interval(mean_ratios)
     reached = [c for c in converge if c is not None]
@@ -249,7 +279,9 @@ def _ablation_row(label: tuple[str, str, str], members: list[dict[str, Any]], tr
         converge_text = "no training"
     row = [
         variant, approach, mode, str(len(members)) if trained else "no training",
-        _interval(s_mean, s_low, s_high, "{:.2f}"),
+        _interval(c_mean, c_low, c_high, "{:.2f}"),
+        "n/a" if rt_mean is None else f"{rt_mean:.0f}" + ("" if rr_mean is None else f" ({rr_mean:.2f}x)"),
+        _interval(o_mean, o_low, o_high, "{:.2f}"),
         (f"{sum(best) / len(best):.2f}" if best else ("no training" if not trained else "n/a")),
         converge_text,
         _interval(t_mean, t_low, t_high, "{:.0f}"),
@@ -257,33 +289,37 @@ def _ablation_row(label: tuple[str, str, str], members: list[dict[str, Any]], tr
         f"{complete}/{total}",
     ]
     record = {"variant": variant, "approach": approach, "target_velocity": mode,
-              "seeds": len(members), "success_rate": s_mean,
+              "seeds": len(members), "success_rate": c_mean, "own_success_rate": o_mean,
+              "random_mean_ms": rt_mean, "random_mean_ratio_to_bound": rr_mean,
               "best_evaluation_success": (sum(best) / len(best)) if best else None,
               "steps_to_converge": converge, "diagonal_mean_ms": t_mean, "diagonal_mean_ratio_to_bound": r_mean}
     return row, record
 
 
 def ablation_table(runs: list[dict[str, Any]]) -> tuple[list[str], list[list[str]], list[dict[str, Any]]]:
-    """Every trained stage over its seeds, then the bang-bang follower's rows (zero and random target velocity)."""
+    """Every trained stage over its seeds, then the planners without training (no RL, best known, bang-bang)."""
     groups: dict[tuple[str, str, str], list[dict]] = defaultdict(list)
     for run in runs:
         stage = run["stage"]
         if stage["policy"] == "ddpg":
             groups[(stage["variant"], stage["approach"], stage["target_velocity"])].append(run)
-    header = ["variant", "approach", "target velocity", "seeds", "success rate (95% CI)",
-              "best evaluation during training", "steps to converge", "diagonal time ms (95% CI)", "diagonal time / bound (95% CI)",
-              "diagonal complete"]
+    header = ["variant", "approach", "target velocity", "seeds", "success, common criterion (95% CI)",
+              "random-target time ms (x bound)", "success, own criterion (95% CI)",
+              "best evaluation during training", "steps to converge", "diagonal time ms (95% CI)",
+              "diagonal time / bound (95% CI)", "diagonal complete"]
     rows, records = [], []
     for label, members in sorted(groups.items()):
         row, record = _ablation_row(label, members, trained=True)
         rows.append(row)
         records.append(record)
-    for mode in ("zero", "random"):
-        members = _bangbang(runs, mode)
+    planners = [("no RL", "control", "zero", _baseline(runs), "no_rl"),
+                ("best known planner", "direct", "zero", _bestknown(runs), "bestknown")]
+    planners += [("bang-bang", "direct", mode, _bangbang(runs, mode), "bangbang") for mode in ("zero", "random")]
+    for name, approach, mode, members, key in planners:
         if members:
-            row, record = _ablation_row(("bang-bang", "direct", mode), members, trained=False)
+            row, record = _ablation_row((name, approach, mode), members, trained=False)
             rows.append(row)
-            records.append({**record, "variant": "bangbang"})
+            records.append({**record, "variant": key})
     return header, rows, records
 
 
@@ -313,11 +349,13 @@ def csv_text(header: list[str], rows: list[list[str]]) -> str:
 
 TABLES = {
     "table1": ("Table 1: angle_full_path, control vs direct, angle right from the start",
-               "angle_full_path", "right_angle", ["control", "direct", "bangbang"], thesis.TABLE1, thesis.TABLE1_MEANS),
+               "angle_full_path", "right_angle", ["no_rl", "control", "direct", "bestknown", "bangbang"], thesis.TABLE1,
+               thesis.TABLE1_MEANS),
     "table2": ("Table 2: final reward, angle right from the start",
-               "final", "right_angle", ["no_rl", "control", "direct", "bangbang"], thesis.TABLE2, thesis.TABLE2_MEANS),
+               "final", "right_angle", ["no_rl", "control", "direct", "bestknown", "bangbang"], thesis.TABLE2,
+               thesis.TABLE2_MEANS),
     "table3": ("Table 3: final reward, starting with the opposite angle",
-               "final", "opposite_angle", ["no_rl", "control", "direct", "bangbang"], thesis.TABLE3,
+               "final", "opposite_angle", ["no_rl", "control", "direct", "bestknown", "bangbang"], thesis.TABLE3,
                thesis.TABLE3_MEANS),
 }
 
@@ -366,6 +404,8 @@ def write_tables(runs_dir: Path, out_dir: Path, metrics_path: Path, bench_path: 
     for record in records:
         key = f"{record['variant']}_{record['approach']}_{record['target_velocity']}"
         metrics[f"success_rate_{key}"] = record["success_rate"]
+        metrics[f"own_success_rate_{key}"] = record["own_success_rate"]
+        metrics[f"random_ratio_to_bound_{key}"] = record["random_mean_ratio_to_bound"]
         if record.get("best_evaluation_success") is not None:
             metrics[f"best_evaluation_success_{key}"] = record["best_evaluation_success"]
         metrics[f"diagonal_ratio_to_bound_{key}"] = record["diagonal_mean_ratio_to_bound"]

@@ -39,6 +39,7 @@ from stable_baselines3.common.noise import NormalActionNoise
 import rewards
 import sim
 from sim.env import SSLPathPlanningEnv
+from sim.reward import RewardFunction
 from study import atomic, checkpoint
 from study.ddpg import FastPredictDDPG
 from study.config import StudyConfig, check_approach, check_target_velocity, check_variant
@@ -82,18 +83,20 @@ def make_env(
     max_episode_steps: int | None = None,
     render_mode: str | None = None,
     action_repeat: int | None = None,
+    reward: RewardFunction | None = None,
 ) -> SSLPathPlanningEnv:
     """The stage's environment, wired from the config: reward, control and field.
 
     ``max_episode_steps`` defaults to the training limit ``env.max_episode_steps``,
     ``action_repeat`` to ``env.action_repeat`` (the baselines pass 1: they are
-    controllers at the control's own 40 Hz).
+    controllers at the control's own 40 Hz), ``reward`` to the stage's design
+    with the training reward's params (the evaluation passes its own).
     """
     env_config = config.env
     return SSLPathPlanningEnv(
         approach=stage.approach,
         field=sim.get_field(env_config.field),
-        reward=rewards.get(stage.variant, config.reward_params(stage.variant)),
+        reward=reward if reward is not None else rewards.get(stage.variant, config.reward_params(stage.variant)),
         target_velocity=stage.target_velocity,
         ball_collides=env_config.ball_collides,
         control_params=config.control,
@@ -228,7 +231,9 @@ def _resume(out_dir: Path, digest: str, env: SSLPathPlanningEnv,
 
 def train(config: StudyConfig, stage: Stage, out_dir: Path, progress_bar: bool = True) -> dict[str, Any]:
     """Train one stage (resuming its last checkpoint if one is there) and write its outputs into ``out_dir``."""
-    resolved = {"stage": vars(stage) | {"name": stage.name}, "config": config.to_dict()}
+    # Only the params this stage reads (dvc.yaml lists the same): the saved config and the resume digest
+    # then change exactly when DVC reruns the stage.
+    resolved = {"stage": vars(stage) | {"name": stage.name}, "config": config.stage_params("train", stage.variant)}
     digest = checkpoint.config_digest(resolved)
     seed_everything(stage.seed, config.train.torch_threads)
     env = make_env(config, stage)

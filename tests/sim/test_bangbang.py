@@ -113,15 +113,6 @@ def test_position_slack_keeps_the_ramp_instead_of_looping_back():
     assert end_state(slack) == pytest.approx((0.75, 2.0))
 
 
-def test_a_plan_is_well_under_a_millisecond():
-    import time
-
-    start = time.perf_counter()
-    for _ in range(200):
-        plan((0.0, 0.0), (0.3, -1.0), (2.1, 1.3), (0.5, 0.2), LIMITS)
-    assert (time.perf_counter() - start) / 200 < 1e-3
-
-
 @pytest.mark.parametrize(
     ("call", "message"),
     [

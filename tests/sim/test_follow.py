@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 
+from sim.arrival import THESIS_TOLERANCES, arrived
 from sim.bangbang import BangBangLimits
 from sim.control import Motion
 from sim.entities import Ball, Frame, Robot, Target
@@ -12,7 +13,7 @@ from sim.env import SSLPathPlanningEnv
 from sim.follow import FollowGains, follow_bangbang
 from sim.limits import measure_limits
 
-DISTANCE_TOLERANCE_M, VELOCITY_TOLERANCE_M_S, ANGLE_TOLERANCE_RAD = 0.10, 0.20, math.radians(7.5)
+VELOCITY_TOLERANCE_M_S = THESIS_TOLERANCES.speed_m_s
 
 
 def drive(start: Robot, target: Target, max_steps: int = 200) -> tuple[int, Robot]:
@@ -24,9 +25,7 @@ def drive(start: Robot, target: Target, max_steps: int = 200) -> tuple[int, Robo
         motion = follow_bangbang(env.frame.blue[0], target, limits)
         env.step(np.array([motion.v_x / 2.5, motion.v_y / 2.5, motion.omega / 10.0], dtype=np.float32))
         robot = env.frame.blue[0]
-        if (math.hypot(target.x - robot.x, target.y - robot.y) <= DISTANCE_TOLERANCE_M
-                and math.hypot(target.v_x - robot.v_x, target.v_y - robot.v_y) <= VELOCITY_TOLERANCE_M_S
-                and abs(math.remainder(target.theta - robot.theta, math.tau)) <= ANGLE_TOLERANCE_RAD):
+        if arrived(robot, target):
             return step, robot
     return max_steps + 1, env.frame.blue[0]
 

@@ -82,29 +82,55 @@ def time_to_reach(frames: list[Frame], speed: float) -> float:
     return next(f.time_s for f, s in zip(frames, speed_profile(frames)) if s >= speed)
 
 
-def test_forward_acceleration_matches_rsim_within_15_percent():
+# The README's dynamics table, as `python -m sim.bench` prints it. The simulator is deterministic, so these
+# are regression figures for our model, not bands around rSim's (the README sets the two side by side).
+# Times are frame times, multiples of the 25 ms step: 5 ms fails on a one-step shift. The peak acceleration
+# is held to rel 1e-3 (3.5 mm/s^2); speeds to half the last digit the bench prints.
+STEP_S = 0.025  # one control step: 5 substeps of 5 ms
+TIME_TOLERANCE_S = 0.005
+PEAK_FORWARD_ACCELERATION_M_S2 = 3.455  # bench: 3.4548 (the README's table rounds it to 3.45)
+TO_90_PERCENT_AHEAD_S = 0.675  # bench: 0.675 (27 steps)
+TO_90_PERCENT_SIDEWAYS_S = 0.775  # bench: 0.775 (31 steps)
+TO_90_PERCENT_AT_40_DEG_S = 1.000  # bench: 1.000 (40 steps)
+TOP_SPEED_AHEAD_M_S = 4.660  # bench: 4.65978
+SPEED_TOLERANCE_M_S = 5e-4
+ANGULAR_TOLERANCE_RAD_S = 5e-4  # bench: 10.000 rad/s commanded 10 (10.0 exactly)
+
+
+def test_forward_acceleration_is_the_benchs_figure():
     frames = run_from_rest(Command(2.5, 0.0, 0.0), 60)
     speeds = [0.0, *speed_profile(frames)]
-    peak = max((b - a) / 0.025 for a, b in zip(speeds, speeds[1:]))
-    assert peak == pytest.approx(3.45, rel=0.15)
-    assert time_to_reach(frames, 0.9 * 2.5) == pytest.approx(0.70, rel=0.15)
+    peak = max((b - a) / STEP_S for a, b in zip(speeds, speeds[1:]))
+    assert peak == pytest.approx(PEAK_FORWARD_ACCELERATION_M_S2, rel=1e-3)
+    assert time_to_reach(frames, 0.9 * 2.5) == pytest.approx(TO_90_PERCENT_AHEAD_S, abs=TIME_TOLERANCE_S)
     assert speeds[-1] == pytest.approx(2.5, abs=1e-6)
 
 
-def test_acceleration_depends_on_direction_like_rsim():
-    # rSim: 0.70 s straight ahead, 0.95 s sideways, 1.0 s at 35-45 degrees.
+def test_acceleration_depends_on_direction_as_the_bench_measures():
+    # rSim: 0.70 s straight ahead, 0.95 s sideways, 1.0 s at 35-45 degrees; ours is quicker sideways.
     ahead = time_to_reach(run_from_rest(Command(2.5, 0.0, 0.0), 60), 2.25)
     sideways = time_to_reach(run_from_rest(Command(0.0, 2.5, 0.0), 60), 2.25)
+    angle = math.radians(40.0)
     diagonal = time_to_reach(
-        run_from_rest(Command(2.5 * math.cos(0.7), 2.5 * math.sin(0.7), 0.0), 60), 2.25
+        run_from_rest(Command(2.5 * math.cos(angle), 2.5 * math.sin(angle), 0.0), 60), 2.25
     )
-    assert ahead < sideways < diagonal
-    assert diagonal == pytest.approx(1.0, rel=0.15)
+    assert ahead == pytest.approx(TO_90_PERCENT_AHEAD_S, abs=TIME_TOLERANCE_S)
+    assert sideways == pytest.approx(TO_90_PERCENT_SIDEWAYS_S, abs=TIME_TOLERANCE_S)
+    assert diagonal == pytest.approx(TO_90_PERCENT_AT_40_DEG_S, abs=TIME_TOLERANCE_S)
+
+
+def test_top_speed_is_the_busiest_wheels_limit():
+    # Flat out straight ahead the 60 and 300 degree wheels saturate first: v = omega_max r / sin(60 deg).
+    frames = run_from_rest(Command(10.0, 0.0, 0.0), 80)
+    closed_form = SPEC.motor_max_speed_rad_s * SPEC.wheel_radius_m / math.sin(math.radians(60.0))
+    assert frames[-1].blue[0].v_x == pytest.approx(TOP_SPEED_AHEAD_M_S, abs=SPEED_TOLERANCE_M_S)
+    assert frames[-1].blue[0].v_x == pytest.approx(closed_form, rel=1e-9)
+    assert frames[-1].blue[0].v_y == pytest.approx(0.0, abs=1e-9)
 
 
 def test_ten_rad_per_s_is_tracked():
     frames = run_from_rest(Command(0.0, 0.0, 10.0), 20)
-    assert frames[-1].blue[0].v_theta == pytest.approx(10.0, rel=0.01)
+    assert frames[-1].blue[0].v_theta == pytest.approx(10.0, abs=ANGULAR_TOLERANCE_RAD_S)
     assert math.hypot(frames[-1].blue[0].x + 5.0, frames[-1].blue[0].y + 3.5) < 1e-6
 
 

@@ -1,10 +1,31 @@
+import copy
+import dataclasses
+import math
+from collections.abc import Mapping
 from pathlib import Path
 
 import pytest
+import yaml
 
-from study.config import ConfigError, load, resolve
+from study.config import SECTIONS, ConfigError, StudyConfig, load, resolve
+from study.errors import StudyError
 
 PARAMS = Path(__file__).resolve().parents[2] / "params.yaml"
+RAW = yaml.safe_load(PARAMS.read_text())
+
+
+def raw_params(overrides: Mapping | None = None) -> dict:
+    """The repository's params.yaml, parsed, with ``overrides`` merged in key by key (at any depth)."""
+
+    def merge(base: dict, changes: Mapping) -> dict:
+        for key, value in changes.items():
+            if isinstance(value, Mapping) and isinstance(base.get(key), dict):
+                merge(base[key], value)
+            else:
+                base[key] = copy.deepcopy(value)
+        return base
+
+    return merge(copy.deepcopy(RAW), overrides or {})
 
 
 def test_repository_params_resolve_for_every_profile():
@@ -25,55 +46,167 @@ def test_the_thesis_profile_trains_on_the_thesis_observation_and_the_default_add
     assert make_env(load(PARAMS), stage).observation_space.shape == (24,)
 
 
+def test_config_errors_are_study_errors_and_still_value_errors():
+    assert issubclass(ConfigError, StudyError)
+    assert issubclass(ConfigError, ValueError)
+
+
+def test_the_config_classes_have_no_defaults_and_params_yaml_lists_every_key():
+    for name, cls in SECTIONS.items():
+        assert set(RAW[name]) == {f.name for f in dataclasses.fields(cls)}, name
+        if name == "control":  # sim.control.ControlParams is sim's and keeps its defaults
+            continue
+        for spec in dataclasses.fields(cls):
+            assert spec.default is dataclasses.MISSING and spec.default_factory is dataclasses.MISSING, (
+                f"{cls.__name__}.{spec.name} has a default: its one home is params.yaml")
+    for spec in dataclasses.fields(StudyConfig):
+        assert spec.default is dataclasses.MISSING and spec.default_factory is dataclasses.MISSING
+
+
+@pytest.mark.parametrize(("section", "key"), [("train", "gamma"), ("evaluate", "seed"), ("env", "field"),
+                                              ("evaluate", "velocity_estimate_window_s"),
+                                              ("control", "max_angular_velocity_rad_s")])
+def test_a_missing_key_is_named_with_the_fix(section, key):
+    raw = raw_params()
+    del raw[section][key]
+    with pytest.raises(ConfigError, match=rf"{section}\.{key} is missing; add it to params\.yaml"):
+        resolve(raw)
+
+
+def test_a_missing_section_is_named_with_its_keys():
+    raw = raw_params()
+    del raw["evaluate"]
+    with pytest.raises(ConfigError, match="no section 'evaluate'; add it to params.yaml with its keys max_episode"):
+        resolve(raw)
+
+
+@pytest.mark.parametrize("selected", [None, "default", "smoke"])
+def test_every_profile_is_validated_even_when_another_is_selected(selected):
+    raw = raw_params({"profiles": {"thesis": {"train": {"gamma": 1.5}}}})
+    with pytest.raises(ConfigError, match=r"^profiles\.thesis: train\.gamma must lie in \(0, 1\], got 1\.5"):
+        resolve(raw, selected)
+    raw = raw_params({"profiles": {"smoke": {"evaluate": {"seeed": 3}}}})
+    with pytest.raises(ConfigError, match=r"^profiles\.smoke: unknown key evaluate\.seeed; did you mean 'seed'"):
+        resolve(raw, "thesis")
+
+
+def test_a_profile_may_not_be_called_default():
+    with pytest.raises(ConfigError, match="profiles.default"):
+        resolve(raw_params({"profiles": {"default": {}}}))
+
+
 def test_reward_params_derive_bounds_and_take_the_variants_own_weights():
-    config = resolve(
-        {
-            "env": {"field": "div_a"},
-            "control": {"angle_adjust_radius_m": 0.08},
-            "reward": {"weights": {"final": {"k_angle": 0.5}}},
-        }
-    )
+    raw = raw_params({
+        "env": {"field": "div_a", "min_separation_m": 0.5},
+        "control": {"angle_adjust_radius_m": 0.08},
+        "reward": {"weights": {"final": {"k_angle": 0.5}}},
+    })
+    raw["reward"]["weights"]["angle_full_path"] = {}
+    config = resolve(raw)
     params = config.reward_params("final")
     assert params.max_position_m == pytest.approx(7.8)  # max(4.5, 6 + 1.8)
     assert params.angle_adjust_radius_m == 0.08
     assert params.k_angle == 0.5
-    assert config.reward_params("angle_full_path").k_angle == 1.0
+    assert params.k_distance == 20.0  # the repository's weight, merged
+    assert config.reward_params("angle_full_path").k_angle == 1.0  # RewardParams's weight of 1
     with pytest.raises(ConfigError, match="unknown key reward.max_position_m"):
-        resolve({"reward": {"max_position_m": 5.0}})
+        resolve(raw_params({"reward": {"max_position_m": 5.0}}))
+
+
+def test_a_variant_without_weights_is_an_error_not_a_hidden_default():
+    raw = raw_params()
+    del raw["reward"]["weights"]["initial"]
+    with pytest.raises(ConfigError, match="reward.weights has no entry for initial"):
+        resolve(raw)
+    raw["matrix"]["variants"].remove("initial")
+    config = resolve(raw)
+    with pytest.raises(ConfigError, match="no entry for variant 'initial'; add `initial: {}`"):
+        config.reward_params("initial")
+
+
+def test_evaluation_tolerances_are_independent_of_the_training_rewards():
+    config = resolve(raw_params({"reward": {"distance_tolerance_m": 0.3, "angle_tolerance_rad": 0.5,
+                                            "velocity_tolerance_m_s": 0.6}}))
+    assert config.evaluation_tolerances() == (0.10, 0.1309, 0.20)  # the thesis's, reference section 6
+    assert config.evaluation_tolerances() == load(PARAMS).evaluation_tolerances()
+    training = config.reward_params("final")
+    evaluation = config.evaluation_reward_params("final")
+    assert (training.distance_tolerance_m, training.angle_tolerance_rad, training.velocity_tolerance_m_s) == (
+        0.3, 0.5, 0.6)
+    assert (evaluation.distance_tolerance_m, evaluation.angle_tolerance_rad, evaluation.velocity_tolerance_m_s) == (
+        0.10, 0.1309, 0.20)
+    assert dataclasses.replace(evaluation, distance_tolerance_m=0.3, angle_tolerance_rad=0.5,
+                               velocity_tolerance_m_s=0.6) == training  # nothing else differs
+    tighter = resolve(raw_params({"evaluate": {"distance_tolerance_m": 0.05}}))
+    assert tighter.evaluation_tolerances().distance_m == 0.05
+    assert tighter.reward_params("final").distance_tolerance_m == 0.10
 
 
 @pytest.mark.parametrize(
-    ("raw", "message"),
+    ("overrides", "message"),
     [
         ({"trian": {}}, "unknown section 'trian'; did you mean 'train'"),
         ({"train": {"total_timestep": 5}}, r"unknown key train.total_timestep; did you mean 'total_timesteps'"),
         ({"reward": {"weights": {"final": {"k_angel": 1.0}}}}, "did you mean 'k_angle'"),
         ({"reward": {"weights": {"finale": {}}}}, "did you mean 'final'"),
+        ({"reward": {"weights": {"final": {"k_angle": -1.0}}}}, r"reward.weights.final.k_angle must be >= 0"),
         ({"matrix": {"variants": ["inital"]}}, "did you mean 'initial'"),
         ({"matrix": {"seeds": [0, 0]}}, "distinct"),
+        ({"matrix": {"seeds": [-1]}}, r"matrix.seeds\[0\] must be >= 0"),
+        ({"matrix": {"approaches": []}}, "matrix.approaches must not be empty"),
+        ({"matrix": {"approaches": ["hierarchical"]}}, "unknown approach 'hierarchical'"),
         ({"train": {"batch_size": "big"}}, "train.batch_size must be an integer"),
         ({"train": {"learning_rate": "fast"}}, "train.learning_rate must be a number"),
         ({"env": {"ball_collides": "no"}}, "env.ball_collides must be true or false"),
         ({"train": {"net_arch": 64}}, "train.net_arch must be a list"),
+        ({"train": {"net_arch": []}}, "train.net_arch must not be empty"),
+        ({"train": {"net_arch": [64, 0]}}, r"train.net_arch\[1\] must be > 0, got 0"),
         ({"train": {"total_timesteps": 0}}, "train.total_timesteps must be > 0"),
-        ({"reward": {"distance_tolerance_m": -0.1}}, "must be > 0"),
+        ({"train": {"learning_rate": 1.0}}, r"train.learning_rate must lie in \(0, 1\)"),
+        ({"train": {"gamma": 0.0}}, r"train.gamma must lie in \(0, 1\]"),
+        ({"train": {"tau": 1.01}}, r"train.tau must lie in \(0, 1\]"),
+        ({"train": {"learning_starts": -1}}, "train.learning_starts must be >= 0"),
+        ({"train": {"action_noise_sigma": -0.1}}, "train.action_noise_sigma must be >= 0"),
+        ({"train": {"batch_size": 512, "buffer_size": 256}}, "train.batch_size 512 exceeds train.buffer_size 256"),
+        ({"train": {"eval_targets": 0}}, "train.eval_targets must be >= 1"),
+        ({"train": {"stop_at_success": 1.5}}, "train.stop_at_success must lie in"),
+        ({"train": {"eval_every": 0}}, "train.eval_every must be > 0"),
+        ({"train": {"gradient_steps": -1}}, "train.gradient_steps must be > 0"),
+        ({"reward": {"distance_tolerance_m": -0.1}}, "reward.distance_tolerance_m must be > 0"),
+        ({"reward": {"angle_tolerance_rad": 3.2}}, "reward.angle_tolerance_rad must be < pi"),
+        ({"reward": {"success_bonus": -1.0}}, "reward.success_bonus must be >= 0"),
         ({"env": {"field": "moon"}}, "valid fields: div_a, div_b, hardware"),
-        ({"control": {"angle_kp": 0.0}}, "angle_kp must be positive"),
-        ({"control": {"angle_kp": "fast"}}, "control.angle_kp must be a number"),
-        ({"profile": "quick"}, "unknown profile 'quick'; valid profiles: default"),
-        ({"profiles": {"fast": {"trian": {}}}, "profile": "fast"}, "unknown section profiles.fast.trian"),
         ({"env": {"min_separation_m": 4.0}}, "does not fit on field 'hardware'"),
         ({"env": {"max_velocity_m_s": 0.0}}, "env.max_velocity_m_s must be > 0"),
         ({"env": {"action_repeat": 0}}, "env.action_repeat must be >= 1"),
-        ({"train": {"stop_at_success": 1.5}}, "train.stop_at_success must lie in"),
-        ({"train": {"eval_every": 0}}, "train.eval_every must be > 0"),
-        ({"reward": {"success_bonus": -1.0}}, "reward.success_bonus must be >= 0"),
+        ({"env": {"action_repeat": 5, "max_episode_steps": 4}}, "env.action_repeat 5 exceeds env.max_episode_steps"),
+        ({"control": {"angle_kp": 0.0}}, "control: ControlParams.angle_kp must be positive"),
+        ({"control": {"angle_kp": "fast"}}, "control.angle_kp must be a number"),
+        ({"control": {"angel_kp": 1.0}}, "unknown key control.angel_kp; did you mean 'angle_kp'"),
+        ({"profile": "quick"}, "unknown profile 'quick'; valid profiles: default, thesis, smoke"),
+        ({"profiles": {"fast": {"trian": {}}}, "profile": "fast"}, "unknown section profiles.fast.trian"),
         ({"evaluate": {"max_episode_steps": 0}}, "evaluate.max_episode_steps must be > 0"),
+        ({"evaluate": {"seed": -1}}, "evaluate.seed must be >= 0, got -1"),
+        ({"evaluate": {"diagonal_runs": 0}}, "evaluate.diagonal_runs must be > 0"),
+        ({"evaluate": {"random_targets": -1}}, "evaluate.random_targets must be >= 0"),
+        ({"evaluate": {"position_noise_m": -0.001}}, "evaluate.position_noise_m must be >= 0"),
+        ({"evaluate": {"angle_noise_rad": 4.0}}, "evaluate.angle_noise_rad must be < pi"),
+        ({"evaluate": {"start_jitter_m": -0.01}}, "evaluate.start_jitter_m must be >= 0"),
+        ({"evaluate": {"distance_tolerance_m": 0.0}}, "evaluate.distance_tolerance_m must be > 0"),
+        ({"evaluate": {"angle_tolerance_rad": math.pi}}, "evaluate.angle_tolerance_rad must be < pi"),
+        ({"evaluate": {"velocity_tolerance_m_s": -0.2}}, "evaluate.velocity_tolerance_m_s must be > 0"),
+        ({"evaluate": {"velocity_estimate_window_s": 0.0}}, "evaluate.velocity_estimate_window_s must be > 0"),
+        ({"evaluate": {"velocity_estimate_window_s": 10.0, "max_episode_steps": 400}},
+         r"velocity_estimate_window_s 10.0 s must be shorter than an evaluation run \(10 s"),
     ],
 )
-def test_bad_params_give_one_clear_message(raw, message):
+def test_bad_params_give_one_clear_message(overrides, message):
     with pytest.raises(ConfigError, match=message):
-        resolve(raw)
+        resolve(raw_params(overrides))
+
+
+def test_an_optional_value_may_be_null():
+    assert resolve(raw_params({"train": {"stop_at_success": None}})).train.stop_at_success is None
 
 
 def test_missing_and_malformed_files(tmp_path):

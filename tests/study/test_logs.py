@@ -1,5 +1,6 @@
 """Trajectory logs (study.logs): written, read back, deterministic, damaged files named; study replay."""
 
+import dataclasses
 import math
 from collections import Counter
 from pathlib import Path
@@ -8,11 +9,11 @@ import numpy as np
 import pytest
 from mcap.reader import make_reader
 
-from sim.entities import Ball, Frame, Robot
+from sim.entities import Ball, Frame, Robot, Target
 from study import logs
 from study.cli import main
 from study.config import load
-from study.evaluate import DIAGONAL_TARGET, evaluate_baseline, log_identity, no_rl_policy, run_episode
+from study.evaluate import evaluate_baseline, log_identity, no_rl_policy, run_episode
 from study.train import Stage, make_env
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -28,17 +29,17 @@ def episodes(config):
     """A control-approach diagonal run with the control alone and a direct-approach random-target run."""
     control = make_env(config, Stage("final", "control", "zero", 0), 60)
     start = Frame(0.0, Ball(0.0, 1.5), (Robot(0, False, -2.9, -1.9, 0.0),))
-    first = run_episode(control, no_rl_policy, None, {"seed": 1, "options": {"frame": start, "target": DIAGONAL_TARGET}})
+    first = run_episode(control, no_rl_policy, {"seed": 1, "options": {"frame": start, "target": Target(2.9, 1.9, 0.0)}})
     direct = make_env(config, Stage("final", "direct", "zero", 0), 40)
     rng = np.random.default_rng(0)
-    second = run_episode(direct, lambda observation, env: rng.uniform(-1, 1, 3).astype(np.float32), None, {"seed": 2})
+    second = run_episode(direct, lambda observation, env: rng.uniform(-1, 1, 3).astype(np.float32), {"seed": 2})
     return [("diagonal/right_angle/0", *first), ("random/0", *second)]
 
 
 def write(path, config, episodes):
     label = {"variant": "final", "approach": "control", "target_velocity": "zero", "seed": 0,
              "name": "final-control-zero-0", "policy": "ddpg"}
-    with logs.LogWriter(path, log_identity(config, label), make_env(config, Stage("final", "control", "zero", 0)).field) as log:
+    with logs.LogWriter(path, log_identity(config, label, "evaluate"), make_env(config, Stage("final", "control", "zero", 0)).field) as log:
         for index, (name, record, episode) in enumerate(episodes):
             log.add_run(name, episode, {"run": index, **record})
     return path
@@ -48,7 +49,8 @@ def test_read_back_gives_the_episode_exactly(tmp_path, config, episodes):
     log = logs.read_log(write(tmp_path / "runs.mcap", config, episodes))
     assert list(log.runs) == ["diagonal/right_angle/0", "random/0"]
     assert log.study["variant"] == "final" and log.study["runs"] == "2" and log.study["field"] == "hardware"
-    assert log.study["params_sha256"] == logs.params_hash(config.to_dict())
+    assert log.study["params_sha256"] == logs.params_hash(config.stage_params("evaluate", "final"))
+    assert "git_revision" not in log.study  # the bytes are a function of the stage's inputs alone
     for name, record, episode in episodes:
         trace, robots = log.traces[name], (episode.start, *episode.robots)
         assert len(trace.x) == episode.steps + 1 == record["steps"] + 1
@@ -131,11 +133,6 @@ def test_unknown_run_and_missing_file(tmp_path, config, episodes):
         logs.read_log(tmp_path / "nowhere.mcap")
 
 
-def test_identity_never_fails_without_git(monkeypatch):
-    monkeypatch.setenv("PATH", "")
-    assert logs.git_revision() == "unknown"
-
-
 def test_params_hash_is_canonical(config):
     as_dict = config.to_dict()
     assert logs.params_hash(as_dict) == logs.params_hash(dict(reversed(list(as_dict.items()))))
@@ -148,6 +145,14 @@ def smoke_log(tmp_path_factory, config):
     out = tmp_path_factory.mktemp("baseline")
     evaluate_baseline(config, out)
     return out / "runs.mcap"
+
+
+def test_a_param_the_stage_does_not_read_leaves_its_outputs_byte_identical(smoke_log, config, tmp_path):
+    """The baseline reads no train.* key (dvc.yaml does not list one): changing one changes none of its bytes."""
+    other = dataclasses.replace(config, train=dataclasses.replace(config.train, gamma=0.5))
+    evaluate_baseline(other, tmp_path)
+    for name in ("runs.mcap", "eval.json"):
+        assert (tmp_path / name).read_bytes() == (smoke_log.parent / name).read_bytes(), name
 
 
 def test_baseline_writes_every_run(smoke_log, config):

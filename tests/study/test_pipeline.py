@@ -28,6 +28,7 @@ def workdir(tmp_path_factory):
     assert main(["baseline", *params, "--out", str(runs / "baseline")]) == 0
     for mode in ("zero", "random"):
         assert main(["bangbang", *params, "--target-velocity", mode, "--out", str(runs / f"bangbang-{mode}")]) == 0
+    assert main(["bestknown", *params, "--out", str(runs / "bestknown")]) == 0
     assert main(["tables", "--runs", str(runs), "--out", str(work / "tables"), "--metrics", str(work / "metrics.json")]) == 0
     assert main(["plots", "--runs", str(runs), "--out", str(work / "plots")]) == 0
     return work
@@ -75,11 +76,20 @@ def test_baseline_reproduces_the_thesis_no_rl_times_within_5_percent(workdir):
 
 
 def test_evaluation_reports_timeouts_instead_of_dropping_runs(workdir):
+    """A 300-step smoke policy does not cross the diagonal: its runs are reported as timeouts, all of them."""
     summary = json.loads((workdir / "runs" / "final-direct-zero-0" / "eval.json").read_text())
-    runs = summary["diagonal"]["right_angle"]
-    assert len(runs) == 2  # the smoke profile's diagonal_runs
-    for run in runs:
-        assert run["timeout"] == (run["time_ms"] is None)
+    for situation in ("right_angle", "opposite_angle"):
+        runs = summary["diagonal"][situation]
+        assert len(runs) == 2  # the smoke profile's diagonal_runs
+        for run in runs:
+            assert run["timeout"] and not run["completed"] and run["time_ms"] is None
+            assert run["steps"] * 25 * 4 >= 400 * 25  # it ran to the evaluation's time limit (4 ticks a step)
+    random = summary["random_targets"]
+    assert random["n"] == 3 and len(random["runs"]) == 3
+    assert random["success_rate"] == sum(r["completed"] for r in random["runs"]) / 3
+    assert random["own_success_rate"] == sum(r["own_completed"] for r in random["runs"]) / 3
+    baseline = json.loads((workdir / "runs" / "baseline" / "eval.json").read_text())
+    assert all(r["completed"] and not r["timeout"] and r["time_ms"] > 0 for r in baseline["diagonal"]["right_angle"])
 
 
 def test_tables_have_the_thesis_layout(workdir):
@@ -103,7 +113,7 @@ def test_every_run_carries_its_bound_and_the_tables_show_ratios_to_it(workdir):
         assert 1000.0 < run["bound_ms"] < 6000.0
     table2 = (workdir / "tables" / "table2.md").read_text().splitlines()
     header = next(line for line in table2 if line.startswith("| run"))
-    assert "| bound (ms) |" in header and header.rstrip().endswith("| Bang-bang (ms) |")
+    assert "| lower bound (ms) |" in header and header.rstrip().endswith("| Best known planner (ms) | Bang-bang (ms) |")
     body = [line for line in table2 if line.startswith("| ")][1:]
     cells = body[0].split(" | ")
     assert cells[2].endswith("x)") and "(1." in cells[2]  # the no-RL time and its ratio, e.g. "4525 (1.18x)"
@@ -111,10 +121,17 @@ def test_every_run_carries_its_bound_and_the_tables_show_ratios_to_it(workdir):
     ablation = (workdir / "tables" / "ablation.md").read_text()
     assert "diagonal time / bound" in ablation
     assert "| bang-bang | direct | zero |" in ablation and "| bang-bang | direct | random |" in ablation
+    assert "| no RL | control | zero |" in ablation and "| best known planner | direct | zero |" in ablation
+    assert "success, common criterion" in ablation and "success, own criterion" in ablation
     metrics = json.loads((workdir / "metrics.json").read_text())
     assert metrics["table2_bound_mean_ms"] < metrics["table2_no_rl_mean_ms"]
     assert metrics["table2_bangbang_mean_ms"] < metrics["table2_no_rl_mean_ms"]
-    assert 0.9 < metrics["table2_bangbang_mean_ratio_to_bound"] < metrics["table2_no_rl_mean_ratio_to_bound"]
+    assert metrics["table2_bestknown_mean_ms"] <= metrics["table2_bangbang_mean_ms"] * 1.05
+    # a true lower bound: every planner's ratio is above 1
+    assert 1.0 < metrics["table2_bestknown_mean_ratio_to_bound"] < metrics["table2_no_rl_mean_ratio_to_bound"]
+    assert 1.0 < metrics["table2_bangbang_mean_ratio_to_bound"] < metrics["table2_no_rl_mean_ratio_to_bound"]
+    for key in ("success_rate", "own_success_rate"):
+        assert metrics[f"{key}_final_direct_zero"] is not None and metrics[f"{key}_no_rl_control_zero"] == 1.0
     assert metrics["success_rate_bangbang_direct_random"] is not None
 
 
@@ -178,7 +195,10 @@ def test_bad_input_exits_2_with_one_clear_message(argv, message, capsys, monkeyp
     ],
 )
 def test_bad_params_file_exits_2_before_anything_runs(params, message, tmp_path, capsys):
-    (tmp_path / "params.yaml").write_text(params)
+    full = yaml.safe_load((ROOT / "params.yaml").read_text())
+    for section, values in yaml.safe_load(params).items():  # the bad value on top of a complete file
+        full[section] = {**full[section], **values}
+    (tmp_path / "params.yaml").write_text(yaml.safe_dump(full))
     out = tmp_path / "run"
     argv = ["train", "--variant", "final", "--approach", "direct", "--params", str(tmp_path / "params.yaml"),
             "--out", str(out), "--no-progress"]
