@@ -10,9 +10,11 @@ env:
   ball_collides: false       # the thesis removed every obstacle
   max_velocity_m_s: 2.5
   max_angular_velocity_rad_s: 10.0
-  action_repeat: 4           # each learned action holds for 4 ticks (a 10 Hz planner over the 40 Hz
-                             # control): a decision then moves the robot enough for the critic to tell
-                             # actions apart; in probes, 2-3x fewer steps to the same success
+  action_repeat: 8           # each learned action holds for 8 ticks (a 5 Hz planner over the 40 Hz
+                             # control), with train.gamma 0.95. A/B (python -m study.probe, `final`,
+                             # both approaches, seeds 0 and 1, 90k steps; README "Choosing the default"):
+                             # study-selected success on the noisy random targets 0.97 and 80 of 80
+                             # diagonal runs complete, against 0.24 and 15 of 80 at 4 ticks and 0.98
   relative_observation: true # append the target relative to the robot (7 values computed from the
                              # thesis's 17, sim.env.relative_features). Probes at 100k steps: `initial`
                              # reached 95 % with both approaches and seeds 0 and 1 (the previous study, without: 1 of 4);
@@ -59,7 +61,7 @@ train:                       # stable-baselines3 DDPG names; the whole default s
   learning_starts: 2000
   batch_size: 256
   tau: 0.005
-  gamma: 0.98
+  gamma: 0.95                # per 0.2 s decision: 4.5 s discount to 0.31 (0.98 per 0.1 s: 0.40); see env.action_repeat
   train_freq: 4              # one gradient step every 4 env steps: in short probes this
   gradient_steps: 1          # reached higher success sooner in wall time than 2 or 4
   n_steps: 1                 # 5-step returns trained no better in probes
