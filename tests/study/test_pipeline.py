@@ -2,6 +2,7 @@
 
 import csv
 import json
+import math
 import shutil
 from pathlib import Path
 
@@ -11,6 +12,7 @@ import yaml
 from study.cli import main
 
 ROOT = Path(__file__).resolve().parents[2]
+ACTION_REPEAT = yaml.safe_load((ROOT / "params.yaml").read_text())["env"]["action_repeat"]  # the smoke profile's too
 TABLE_STAGES = [("angle_full_path", "control"), ("angle_full_path", "direct"), ("final", "control"), ("final", "direct")]
 
 
@@ -83,7 +85,8 @@ def test_evaluation_reports_timeouts_instead_of_dropping_runs(workdir):
         assert len(runs) == 2  # the smoke profile's diagonal_runs
         for run in runs:
             assert run["timeout"] and not run["completed"] and run["time_ms"] is None
-            assert run["steps"] * 25 * 4 >= 400 * 25  # it ran to the evaluation's time limit (4 ticks a step)
+            # it ran to the evaluation's time limit (400 ticks in the smoke profile), one step per action
+            assert run["steps"] == math.ceil(400 / ACTION_REPEAT)
     random = summary["random_targets"]
     assert random["n"] == 3 and len(random["runs"]) == 3
     assert random["success_rate"] == sum(r["completed"] for r in random["runs"]) / 3

@@ -16,11 +16,11 @@ RAW = yaml.safe_load((ROOT / "params.yaml").read_text())
 
 
 def test_an_arm_overrides_dotted_keys_and_names_its_algorithm():
-    name, overrides = parse_arm("td3-r8:algorithm=td3;env.action_repeat=8;train.gamma=0.95")
-    assert name == "td3-r8" and overrides == {"algorithm": "td3", "env.action_repeat": 8, "train.gamma": 0.95}
+    name, overrides = parse_arm("td3-r2:algorithm=td3;env.action_repeat=2;train.gamma=0.9")
+    assert name == "td3-r2" and overrides == {"algorithm": "td3", "env.action_repeat": 2, "train.gamma": 0.9}
     config, algorithm = arm_config(RAW, overrides)
-    assert algorithm == "td3" and config.env.action_repeat == 8 and config.train.gamma == 0.95
-    assert RAW["env"]["action_repeat"] == 4  # the parsed params are not modified
+    assert algorithm == "td3" and config.env.action_repeat == 2 and config.train.gamma == 0.9
+    assert RAW["env"]["action_repeat"] != 2  # the parsed params are not modified
 
 
 @pytest.mark.parametrize("arm", ["x:train.gama=0.9", "x:algorithm=ppo", "x:gamma=0.9"])
