@@ -85,11 +85,3 @@ class VisionNoise:
         seen_ball = Ball(ball.x + p * nx, ball.y + p * ny, ball.v_x + p * (nx - mx) / w, ball.v_y + p * (ny - my) / w)
         n_blue = len(frame.blue)
         return frame._replace(ball=seen_ball, blue=tuple(perceived[:n_blue]), yellow=tuple(perceived[n_blue:]))
-
-
-def exact(frame: Frame) -> Frame:
-    """Perfect perception: the frame itself (training, and the simulator's own tests)."""
-    return frame
-
-
-__all__ = ["VisionNoise", "exact"]

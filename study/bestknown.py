@@ -37,8 +37,8 @@ from study.bound import follower_policy
 from study.config import StudyConfig
 from study.evaluate import (
     SITUATIONS,
-    _bound,
-    _planner_stage,
+    run_bound_ms,
+    planner_stage,
     diagonal_target,
     evaluate_policy,
     evaluation_env,
@@ -85,7 +85,7 @@ def strategies() -> list[Strategy]:
 
 def tuning_runs(config: StudyConfig, strategy: Strategy, n_random: int = TUNING_RANDOM_ROUTES) -> list[dict[str, Any]]:
     """The strategy on the tuning routes: each run's completion, time and bound."""
-    stage = _planner_stage("direct")
+    stage = planner_stage("direct")
     env = evaluation_env(config, stage, None, "zero", action_repeat=1)
     policy = strategy.policy(env.max_velocity_m_s)
     runs = []
@@ -96,12 +96,12 @@ def tuning_runs(config: StudyConfig, strategy: Strategy, n_random: int = TUNING_
         env.perception = perception(config, TUNING_SEED, index)
         record, _ = run_episode(env, policy, {"options": {"frame": Frame(0.0, Ball(0.0, 1.5), (start,)),
                                                           "target": target}})
-        runs.append({"route": f"diagonal/{situation}", **record, "bound_ms": _bound(config, env, start, target)})
+        runs.append({"route": f"diagonal/{situation}", **record, "bound_ms": run_bound_ms(config, env, start, target)})
     for index in range(n_random):
         seed = TUNING_SEED + 100 + index
         env.perception = perception(config, seed)
         record, episode = run_episode(env, policy, {"seed": seed})
-        runs.append({"route": f"random/{index}", **record, "bound_ms": _bound(config, env, episode.start, episode.target)})
+        runs.append({"route": f"random/{index}", **record, "bound_ms": run_bound_ms(config, env, episode.start, episode.target)})
     return runs
 
 
@@ -130,5 +130,5 @@ def evaluate_bestknown(config: StudyConfig, out_dir: Path) -> dict[str, Any]:
     policy = best.policy(config.env.max_velocity_m_s)
     extra = {"search": {"best": asdict(best), "strategies": [{k: v for k, v in row.items() if k != "runs"}
                                                              for row in table]}}
-    return evaluate_policy(config, _planner_stage("direct"), policy, out_dir, label, "bestknown",
+    return evaluate_policy(config, planner_stage("direct"), policy, out_dir, label, "bestknown",
                            action_repeat=1, extra=extra)

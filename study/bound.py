@@ -76,9 +76,9 @@ def follower_policy(limits: BangBangLimits | None, gains: FollowGains | None = N
     planners continue their previous trajectory: the drive reaches a commanded
     velocity within a tick unless it is torque-limited, while a vision
     estimate's noise (0.057 m/s per axis in the study's perception), fed
-    straight back into a time-optimal plan, cost the follower 1.5 s on the
-    diagonal (3800 against 5300-5850 ms, seeds 0-2), and with its own command
-    it lost nothing. An action held for ``action_repeat`` ticks looks that far
+    straight back into a time-optimal plan, made the follower take 5325 to
+    5850 ms on the diagonal (noise seeds 0-2) against 3800 with exact
+    perception; planning from its own command it took 3775 under the same noise. An action held for ``action_repeat`` ticks looks that far
     ahead. The returned policy keeps that one velocity between calls and so
     serves one environment at a time.
     """

@@ -179,7 +179,8 @@ def run_episode(
     return record, episode
 
 
-def _bound(config: StudyConfig, env: SSLPathPlanningEnv, start: Robot, target: Target) -> float:
+def run_bound_ms(config: StudyConfig, env: SSLPathPlanningEnv, start: Robot, target: Target) -> float:
+    """The run's lower bound under the evaluation's tolerances and the env's measured envelope."""
     tolerances = config.evaluation_tolerances()
     return bound_ms(start, target, tolerances.distance_m, tolerances.speed_m_s, envelope(env))
 
@@ -213,7 +214,7 @@ def diagonal_runs(
             env.perception = perception(config, seed, situation_index)
             frame = Frame(0.0, Ball(0.0, 1.5), (start,))
             record, episode = run_episode(env, policy, {"seed": seed, "options": {"frame": frame, "target": target}})
-            results[situation].append({"run": run, "seed": seed, **record, "bound_ms": _bound(config, env, start, target)})
+            results[situation].append({"run": run, "seed": seed, **record, "bound_ms": run_bound_ms(config, env, start, target)})
             if log is not None:
                 log.add_run(f"diagonal/{situation}/{run}", episode, {"kind": "diagonal", "situation": situation,
                                                                      "run": run, "episode_seed": seed, **record})
@@ -236,7 +237,7 @@ def random_target_runs(
         env.perception = perception(config, seed)
         record, episode = run_episode(env, policy, {"seed": seed})
         runs.append({"run": index, "seed": seed, **record,
-                     "bound_ms": _bound(config, env, episode.start, episode.target)})
+                     "bound_ms": run_bound_ms(config, env, episode.start, episode.target)})
         if log is not None:
             log.add_run(f"random/{index}", episode, {"kind": "random", "run": index, "episode_seed": seed, **record})
     success, mean_ms = _rate_and_mean(runs, "completed", "time_ms")
@@ -316,8 +317,8 @@ def evaluate_stage(config: StudyConfig, stage: Stage, run_dir: Path) -> dict[str
     return evaluate_policy(config, stage, policy, run_dir, label, "evaluate", design=stage.variant)
 
 
-def _planner_stage(approach: str, target_velocity: str = "zero") -> Stage:
-    # A planner without a reward design: the stage only picks the approach and target-velocity mode.
+def planner_stage(approach: str, target_velocity: str = "zero") -> Stage:
+    """The stage of a planner without a reward design: only its approach and target-velocity mode count."""
     return Stage("final", approach, target_velocity, 0)
 
 
@@ -325,7 +326,7 @@ def evaluate_baseline(config: StudyConfig, out_dir: Path) -> dict[str, Any]:
     """``study baseline``: the off-field control alone on the same runs (no RL)."""
     label = {"variant": None, "approach": "control", "target_velocity": "zero", "seed": None,
              "name": "baseline", "policy": "no_rl"}
-    return evaluate_policy(config, _planner_stage("control"), no_rl_policy, out_dir, label, "baseline", action_repeat=1)
+    return evaluate_policy(config, planner_stage("control"), no_rl_policy, out_dir, label, "baseline", action_repeat=1)
 
 
 def evaluate_bangbang(config: StudyConfig, out_dir: Path, target_velocity: str = "zero") -> dict[str, Any]:
@@ -337,5 +338,5 @@ def evaluate_bangbang(config: StudyConfig, out_dir: Path, target_velocity: str =
     """
     label = {"variant": None, "approach": "direct", "target_velocity": target_velocity, "seed": None,
              "name": f"bangbang-{target_velocity}", "policy": "bangbang"}
-    return evaluate_policy(config, _planner_stage("direct", target_velocity), bangbang_policy, out_dir, label,
+    return evaluate_policy(config, planner_stage("direct", target_velocity), bangbang_policy, out_dir, label,
                            "bangbang", action_repeat=1)
