@@ -34,7 +34,7 @@ stages:
       - study/checkpoint.py
       - study/cli.py
       - study/config.py
-      - study/ddpg.py
+      - study/algorithms.py
       - study/errors.py
       - study/paths.py
       - study/solve.py
@@ -112,7 +112,7 @@ stages:
       - study/checkpoint.py
       - study/cli.py
       - study/config.py
-      - study/ddpg.py
+      - study/algorithms.py
       - study/errors.py
       - study/evaluate.py
       - study/logs.py
@@ -175,7 +175,7 @@ stages:
       - study/checkpoint.py
       - study/cli.py
       - study/config.py
-      - study/ddpg.py
+      - study/algorithms.py
       - study/errors.py
       - study/evaluate.py
       - study/logs.py
@@ -218,7 +218,7 @@ stages:
       - study/checkpoint.py
       - study/cli.py
       - study/config.py
-      - study/ddpg.py
+      - study/algorithms.py
       - study/errors.py
       - study/evaluate.py
       - study/logs.py
@@ -282,7 +282,7 @@ stages:
       - study/checkpoint.py
       - study/cli.py
       - study/config.py
-      - study/ddpg.py
+      - study/algorithms.py
       - study/errors.py
       - study/evaluate.py
       - study/logs.py

@@ -11,14 +11,16 @@ env:
   max_velocity_m_s: 2.5
   max_angular_velocity_rad_s: 10.0
   action_repeat: 8           # each learned action holds for 8 ticks (a 5 Hz planner over the 40 Hz
-                             # control), with train.gamma 0.95. A/B (python -m study.probe, `final`,
-                             # both approaches, seeds 0 and 1, 90k steps; README "Choosing the default"):
-                             # study-selected success on the noisy random targets 0.97 and 80 of 80
-                             # diagonal runs complete, against 0.24 and 15 of 80 at 4 ticks and 0.98
+                             # control). A/B (python -m study.probe, `final`, both approaches, seeds 0
+                             # and 1, 90k steps; README "Choosing the default"): 80 of 80 diagonal runs
+                             # complete, against 15 of 80 at 4 ticks and gamma 0.98
   relative_observation: true # append the target relative to the robot (7 values computed from the
                              # thesis's 17, sim.env.relative_features). Probes at 100k steps: `initial`
                              # reached 95 % with both approaches and seeds 0 and 1 (the previous study, without: 1 of 4);
                              # `final` best success 0.37-0.40 against 0.20-0.27 (seed 0)
+  control_action_origin: target # control approach: the intermediate target as offsets from the final
+                             # target (action 0 = no RL), or `field`: field coordinates (the thesis's).
+                             # A/B: diagonal 4198-4440 ms, all complete, against 5482-5680 with `field`
 
 control:                     # thesis Algorithm 1, RobôCIn's constants
   max_velocity_m_s: 2.5
@@ -54,14 +56,16 @@ reward:                      # the training reward; MAX_POSITION, MAX_VELOCITY a
     velocity_terminal: {k_distance: 20.0, terminal_velocity_penalty: 8.0}
     final: {k_distance: 20.0, k_angle: 4.0, k_velocity: 4.0}
 
-train:                       # stable-baselines3 DDPG names; the whole default study: about 50 min here
+train:                       # stable-baselines3 names; the whole default study: about 50 min here
+  algorithm: ddpg            # ddpg (the thesis's), td3 or sac (study/algorithms.py)
   total_timesteps: 90000     # agent steps (x action_repeat ticks: 9,000 s of simulated driving)
   learning_rate: 0.001
   buffer_size: 100000
   learning_starts: 2000
   batch_size: 256
   tau: 0.005
-  gamma: 0.95                # per 0.2 s decision: 4.5 s discount to 0.31 (0.98 per 0.1 s: 0.40); see env.action_repeat
+  gamma: 0.90                # per 0.2 s decision: a 4.5 s trip discounted to 0.09. A/B: faster than 0.95 on
+                             # the diagonal with both approaches (direct 4345-4540 ms against 4637-5132)
   train_freq: 4              # one gradient step every 4 env steps: in short probes this
   gradient_steps: 1          # reached higher success sooner in wall time than 2 or 4
   n_steps: 1                 # 5-step returns trained no better in probes
@@ -70,8 +74,9 @@ train:                       # stable-baselines3 DDPG names; the whole default s
   torch_threads: 1           # one per core: `study repro --jobs 2` runs two stages at once
   checkpoint_every: 10000    # model snapshot and resume checkpoint
   eval_every: 5000           # deterministic success on fixed random targets (study/solve.py);
-  eval_targets: 20           # model.zip keeps the best evaluation's policy
-  stop_at_success: 0.95      # solved: stop the stage early
+  eval_targets: 20           # model.zip keeps the best evaluation's policy: success, then mean time
+  stop_at_success: null      # never stop early: success comes at 50-85k steps, speed keeps improving after
+  patience: 4                # with stop_at_success set: evaluations in a row without a better policy
 
 evaluate:
   max_episode_steps: 1200    # 30 s, the thesis's time limit
@@ -103,9 +108,11 @@ profiles:
       max_episode_steps: 1200
       action_repeat: 1
       relative_observation: false
+      control_action_origin: field
     reward:
       success_bonus: 0.0
     train:                   # 2 million steps with SB3's DDPG defaults, as the thesis
+      algorithm: ddpg
       total_timesteps: 2000000
       buffer_size: 1000000
       learning_starts: 100

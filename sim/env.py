@@ -18,6 +18,7 @@ from sim.robot import RobotSpec
 from sim.world import BALL_RADIUS_M, World
 
 APPROACHES = ("control", "direct")
+CONTROL_ACTION_ORIGINS = ("field", "target")
 TARGET_VELOCITY_MODES = ("zero", "random")
 OBSERVATION_CLIP = 1.2
 MAX_BALL_SPEED_M_S = 6.5  # SSL rules: the ball may not be kicked faster
@@ -67,7 +68,10 @@ class SSLPathPlanningEnv(gym.Env):
       an intermediate target <s_x, s_y, v_x, v_y, theta> handed to the off-field
       control (thesis Algorithm 1, ``sim.control.go_to_point``). Positions scale
       by the half field length and width (so the box covers the field),
-      velocities by ``max_velocity_m_s``, the angle by pi.
+      velocities by ``max_velocity_m_s``, the angle by pi. With
+      ``control_action_origin="target"`` (not the thesis's) the same five
+      values are offsets from the final target, on the same scales: action 0
+      hands the control the target itself, as the no-RL baseline does.
     * ``approach="direct"`` (single component): shape (3,), the command
       <v_x, v_y, omega> in the field frame, scaled by ``max_velocity_m_s`` and
       ``max_angular_velocity_rad_s``; a linear speed above ``max_velocity_m_s``
@@ -161,6 +165,8 @@ class SSLPathPlanningEnv(gym.Env):
     * ``action_repeat``: control ticks per action (1, the thesis's, by default).
     * ``relative_observation``: append the 7 relative values (False, the thesis's, by default).
     * ``perception``: None (exact) or a callable from the true frame to the perceived one.
+    * ``control_action_origin``: ``"field"`` (the thesis's: the intermediate target in field
+      coordinates) or ``"target"`` (offsets from the final target); control approach only.
     * ``render_mode``: None or ``"rgb_array"``.
     """
 
@@ -185,6 +191,7 @@ class SSLPathPlanningEnv(gym.Env):
         action_repeat: int = 1,
         relative_observation: bool = False,
         perception: Callable[[Frame], Frame] | None = None,
+        control_action_origin: Literal["field", "target"] = "field",
     ) -> None:
         if approach not in APPROACHES:
             raise ValueError(f"unknown approach {approach!r}; valid approaches: {', '.join(APPROACHES)}")
@@ -192,6 +199,9 @@ class SSLPathPlanningEnv(gym.Env):
             raise ValueError(
                 f"unknown target_velocity {target_velocity!r}; valid modes: {', '.join(TARGET_VELOCITY_MODES)}"
             )
+        if control_action_origin not in CONTROL_ACTION_ORIGINS:
+            raise ValueError(f"unknown control_action_origin {control_action_origin!r}; "
+                             f"valid: {', '.join(CONTROL_ACTION_ORIGINS)}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"unknown render_mode {render_mode!r}; valid: None, 'rgb_array'")
         for label, value in (
@@ -206,6 +216,7 @@ class SSLPathPlanningEnv(gym.Env):
         if isinstance(action_repeat, bool) or not isinstance(action_repeat, int) or action_repeat < 1:
             raise ValueError(f"action_repeat must be an integer >= 1, got {action_repeat!r}")
         self.action_repeat = action_repeat
+        self.control_action_origin = control_action_origin
         self.relative_observation = bool(relative_observation)
         self.perception = perception
         self.approach = approach
@@ -333,6 +344,11 @@ class SSLPathPlanningEnv(gym.Env):
                 values[2] * self.max_velocity_m_s,
                 values[3] * self.max_velocity_m_s,
             )
+            if self.control_action_origin == "target":
+                goal = self._target
+                control_target = Target(goal.x + control_target.x, goal.y + control_target.y,
+                                        goal.theta + control_target.theta,
+                                        goal.v_x + control_target.v_x, goal.v_y + control_target.v_y)
         total = 0.0
         terms: dict[str, float] = {}
         terminated = truncated = False

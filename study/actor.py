@@ -1,9 +1,9 @@
-"""The deployed actor: a trained DDPG policy as a numpy forward pass, for the robot's computer.
+"""The deployed actor: a trained policy (DDPG, TD3, SAC) as a numpy forward pass, for the robot's computer.
 
 SB3's ``predict`` costs 160-210 µs per action here (reference section 5),
 mostly torch's per-call overhead on a tiny network; the same weights in numpy
 take a few microseconds. ``NumpyActor.from_model`` copies the actor's weights
-out of a stable-baselines3 DDPG model; ``save``/``load`` keep them as an
+out of a stable-baselines3 DDPG, TD3 or SAC model; ``save``/``load`` keep them as an
 ``.npz`` that needs neither torch nor SB3.
 """
 
@@ -26,7 +26,12 @@ class NumpyActor:
 
     @classmethod
     def from_model(cls, model) -> NumpyActor:
-        """The actor of an SB3 DDPG/TD3 model (``model.policy.actor.mu``: Linear, ReLU, ..., Linear, Tanh).
+        """The deterministic actor of an SB3 DDPG, TD3 or SAC model.
+
+        DDPG and TD3: ``policy.actor.mu`` (Linear, ReLU, ..., Linear, Tanh).
+        SAC: ``policy.actor.latent_pi`` (Linear, ReLU, ...) then the mean layer
+        ``mu``; its deterministic action is tanh of the mean (the squashed
+        Gaussian's mode), so the layout is the same.
 
         On the CPU the arrays are views of the torch parameters, not copies:
         the actor follows the model's in-place updates (optimiser steps,
@@ -35,7 +40,12 @@ class NumpyActor:
         """
         import torch
 
-        linears = [m for m in model.policy.actor.mu if isinstance(m, torch.nn.Linear)]
+        actor = model.policy.actor
+        if isinstance(actor.mu, torch.nn.Linear):  # SAC: the mean head after the latent layers
+            modules = [*actor.latent_pi, actor.mu]
+        else:
+            modules = list(actor.mu)
+        linears = [m for m in modules if isinstance(m, torch.nn.Linear)]
         layers = [(m.weight.detach().cpu().numpy(), m.bias.detach().cpu().numpy()) for m in linears]
         space = model.action_space
         return cls(layers, space.low, space.high)

@@ -20,7 +20,7 @@ with the direct approach, both with target velocity zero. The configs are
 trained it: net 400-300, one gradient step per agent step, batch 256, lr 1e-3,
 gamma 0.99, action repeat 1, Gaussian noise 0.1, the thesis's observation) and
 ``default`` (params.yaml's default profile, trained as the study trains:
-study/ddpg.py's numpy ``predict``). Both use the default profile's reward weights, so the
+study/algorithms.py's numpy ``predict``). Both use the default profile's reward weights, so the
 comparison is of the training set-up alone. Ratios are default over
 sb3_defaults from the same run. ``--out`` writes the figures as JSON (``study
 tables`` copies the default config's time-to-solve into results/metrics.json).
@@ -48,7 +48,6 @@ from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 
 from study import atomic
 from study.config import StudyConfig, load
-from study.ddpg import FastPredictDDPG
 from study.solve import PeriodicEvaluation
 from study.train import Stage, build_model, make_env, seed_everything
 
@@ -108,7 +107,7 @@ def _timed(owner: Any, name: str, totals: dict[str, float], key: str) -> None:
 
 
 def bench_training(config: StudyConfig, stage: Stage, budget_s: float, solve_at: float,
-                   algorithm: type[DDPG] = FastPredictDDPG) -> dict[str, Any]:
+                   algorithm: type[DDPG] | None = None) -> dict[str, Any]:
     """One training run of ``stage`` under ``config``: throughput, time split, time to solve."""
     seed_everything(stage.seed, config.train.torch_threads)
     env = make_env(config, stage)
@@ -153,7 +152,7 @@ def train_main(args: argparse.Namespace) -> int:
         results[task] = {}
         for name in args.configs:
             print(f"{task} / {name}: training up to {args.budget_s:.0f} s ...", file=sys.stderr, flush=True)
-            algorithm = DDPG if name == "sb3_defaults" else FastPredictDDPG
+            algorithm = DDPG if name == "sb3_defaults" else None  # None: train.algorithm's class
             figures = bench_training(configs[name], stage, args.budget_s, args.solve_at, algorithm)
             results[task][name] = figures
             print(f"{task} / {name}: {json.dumps(figures)}", flush=True)
@@ -187,12 +186,13 @@ def inference_main(args: argparse.Namespace) -> int:
     from stable_baselines3 import DDPG
 
     from study.actor import NumpyActor
+    from study.algorithms import load_model
 
     torch.set_num_threads(1)
     config = load(args.params, None)
     stage = Stage("final", "direct", "zero", 0)
     if args.model is not None:
-        model = DDPG.load(args.model, device="cpu")
+        model = load_model(args.model)
     else:
         model = build_model(config, make_env(config, stage), 0, DDPG)
     actor = NumpyActor.from_model(model)

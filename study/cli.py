@@ -50,9 +50,12 @@ def _train(args: argparse.Namespace) -> int:
     stage = _stage(args)
     out = args.out if args.out is not None else paths.RUNS / stage.name
     summary = train(config, stage, out, progress_bar=not args.no_progress)
+    mean = summary["best_mean_time_ms"]
     print(
-        f"{summary['stage']}: {summary['timesteps']} steps, {summary['episodes']} episodes; best evaluated "
-        f"success {summary['best_success_rate']:.2f} at step {summary['best_timestep']}; wrote {out}"
+        f"{summary['stage']} ({summary['algorithm']}): {summary['timesteps']} steps, {summary['episodes']} episodes; "
+        f"kept the evaluation at step {summary['best_timestep']}: success {summary['best_success_rate']:.2f}"
+        + ("" if mean is None else f", mean time {mean:.0f} ms")
+        + f" (last 3 evaluations {summary['last3_success_rate']:.2f}); wrote {out}"
     )
     return 0
 
@@ -166,7 +169,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="study", description="The reward-ablation study of the thesis.")
     commands = parser.add_subparsers(dest="command", required=True)
 
-    train = commands.add_parser("train", help="train one stage with DDPG")
+    train = commands.add_parser("train", help="train one stage (train.algorithm: ddpg, td3, sac)")
     _stage_flags(train)
     _common(train)
     train.add_argument("--out", type=Path, default=None, help="run directory (default results/runs/<stage>)")

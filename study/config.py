@@ -37,7 +37,7 @@ import rewards
 from rewards.params import RewardParams, RewardParamsError
 from sim.arrival import Tolerances
 from sim.control import ControlParams
-from sim.env import APPROACHES, START_INSET_M, TARGET_VELOCITY_MODES
+from sim.env import APPROACHES, CONTROL_ACTION_ORIGINS, START_INSET_M, TARGET_VELOCITY_MODES
 from sim.field import FIELDS
 from sim.world import SUBSTEP_S, SUBSTEPS_PER_STEP
 from study.errors import StudyError
@@ -121,6 +121,8 @@ class EnvConfig:
     """Control ticks of 25 ms per learned action (1 is the thesis's 40 Hz planner); at most max_episode_steps."""
     relative_observation: bool = _key()
     """Append the target relative to the robot to the thesis's observation (sim.env.relative_features)."""
+    control_action_origin: str = _key(choices=lambda: list(CONTROL_ACTION_ORIGINS), noun="control action origin")
+    """Control approach's intermediate target: in field coordinates (the thesis's) or as offsets from the target."""
 
 
 WEIGHT_NAMES = ("k_distance", "k_angle", "k_velocity", "terminal_velocity_penalty")
@@ -203,8 +205,10 @@ class MatrixConfig:
 
 @dataclass(frozen=True)
 class TrainConfig:
-    """DDPG hyperparameters, named as stable-baselines3 names them, and the run's budget."""
+    """The learning algorithm and its hyperparameters, named as stable-baselines3 names them; the run's budget."""
 
+    algorithm: str = _key(choices=lambda: list(ALGORITHM_NAMES), noun="algorithm")
+    """ddpg (the thesis's), td3 or sac: stable-baselines3's classes (study/algorithms.py)."""
     total_timesteps: int = _key(POSITIVE)
     """Environment steps per training stage."""
     learning_rate: float = _key(Bounds(0, 1, low_open=True, high_open=True))
@@ -228,7 +232,7 @@ class TrainConfig:
     net_arch: list[int] = _key(POSITIVE, non_empty=True)
     """Hidden layer sizes of actor and critic."""
     action_noise_sigma: float = _key(NON_NEGATIVE)
-    """Standard deviation of the Gaussian exploration noise, in normalised action units."""
+    """Standard deviation of the Gaussian exploration noise, in normalised action units (DDPG, TD3; SAC has its own)."""
     torch_threads: int = _key(POSITIVE)
     """torch intra-op threads per stage (one per core when stages run in parallel)."""
     checkpoint_every: int = _key(POSITIVE)
@@ -238,8 +242,14 @@ class TrainConfig:
     eval_targets: int = _key(AT_LEAST_ONE)
     """Fixed random targets per periodic evaluation (study/solve.py)."""
     stop_at_success: float | None = _key(UNIT_OPEN_CLOSED)
-    """Stop the stage once a periodic evaluation reaches this success rate (null: never)."""
+    """Stop once the kept policy's success reaches this and ``patience`` evaluations did not beat it (null: never)."""
+    patience: int = _key(AT_LEAST_ONE)
+    """Evaluations in a row without a better policy (success, then mean time) before a solved stage stops."""
 
+
+ALGORITHM_NAMES = ("ddpg", "td3", "sac")
+"""``train.algorithm``'s values: the keys of study.algorithms.ALGORITHMS (kept here so reading params
+needs no torch)."""
 
 SECTIONS: dict[str, type] = {
     "env": EnvConfig,

@@ -72,18 +72,18 @@ RANDOM_TARGET_SEED_OFFSET = 10_000
 """Random target i uses seed ``evaluate.seed + RANDOM_TARGET_SEED_OFFSET + i``, apart from the diagonal's."""
 
 
-def model_policy(model_path: Path) -> Policy:
-    """The trained model's deterministic action, from its actor as the robot runs it (study/actor.py).
+def model_policy(model_path: Path) -> tuple[Policy, str]:
+    """The trained model's deterministic action, from its actor as the robot runs it (study/actor.py); its algorithm.
 
     The numpy forward pass gives SB3's ``predict(deterministic=True)`` to float32
     rounding at a few microseconds instead of 120-200.
     """
-    from stable_baselines3 import DDPG
+    from study.algorithms import load_model
 
     if not model_path.is_file():
         raise MissingInputError(f"{model_path} not found; run `study train` for this stage first")
     try:
-        model = DDPG.load(model_path, device="cpu")
+        model = load_model(model_path)
     except Exception as error:  # noqa: BLE001 - SB3 raises several kinds for a damaged zip
         raise DamagedInputError(f"{model_path} is not a loadable stable-baselines3 model: {error}") from None
     actor = NumpyActor.from_model(model)
@@ -91,7 +91,7 @@ def model_policy(model_path: Path) -> Policy:
     def act(observation: np.ndarray, env: SSLPathPlanningEnv) -> np.ndarray:
         return actor(observation)
 
-    return act
+    return act, model.algorithm_name
 
 
 def no_rl_policy(observation: np.ndarray, env: SSLPathPlanningEnv) -> np.ndarray:
@@ -265,12 +265,13 @@ def log_identity(config: StudyConfig, label: dict[str, Any], kind: str) -> dict[
 
 
 def evaluation_env(config: StudyConfig, stage: Stage, design: str | None, target_velocity: str,
-                   action_repeat: int | None) -> SSLPathPlanningEnv:
+                   action_repeat: int | None, control_action_origin: str | None = None) -> SSLPathPlanningEnv:
     """The stage's environment at the evaluation's time limit, scored by ``Scored``."""
     scored = Scored(config.evaluation_tolerances(),
                     rewards.get(design, config.evaluation_reward_params(design)) if design is not None else None)
     return make_env(config, dataclasses.replace(stage, target_velocity=target_velocity),
-                    config.evaluate.max_episode_steps, action_repeat=action_repeat, reward=scored)
+                    config.evaluate.max_episode_steps, action_repeat=action_repeat, reward=scored,
+                    control_action_origin=control_action_origin)
 
 
 def evaluate_policy(
@@ -284,6 +285,7 @@ def evaluate_policy(
     write_log: bool = True,
     action_repeat: int | None = None,
     extra: dict[str, Any] | None = None,
+    control_action_origin: str | None = None,
 ) -> dict[str, Any]:
     """Diagonal and random-target runs of ``policy``; writes eval.json (with ``extra``) and runs.mcap.
 
@@ -291,10 +293,11 @@ def evaluate_policy(
     common one (None for the baselines). ``action_repeat`` defaults to the
     trained agents' ``env.action_repeat``; the baselines pass 1, as
     controllers at the control's own 40 Hz. ``kind`` names the stage's params
-    view for the log's identity.
+    view for the log's identity. ``control_action_origin`` defaults to
+    ``env.control_action_origin``; the no-RL baseline passes "field".
     """
-    diagonal_env = evaluation_env(config, stage, design, "zero", action_repeat)
-    random_env = evaluation_env(config, stage, design, stage.target_velocity, action_repeat)
+    diagonal_env = evaluation_env(config, stage, design, "zero", action_repeat, control_action_origin)
+    random_env = evaluation_env(config, stage, design, stage.target_velocity, action_repeat, control_action_origin)
     if write_log:
         with (
             atomic.replacing(out_dir / "runs.mcap") as temporary,
@@ -312,8 +315,8 @@ def evaluate_policy(
 
 def evaluate_stage(config: StudyConfig, stage: Stage, run_dir: Path) -> dict[str, Any]:
     """``study evaluate``: the trained model of ``stage`` in ``run_dir``."""
-    policy = model_policy(run_dir / "model.zip")
-    label = {**vars(stage), "name": stage.name, "policy": "ddpg"}
+    policy, algorithm = model_policy(run_dir / "model.zip")
+    label = {**vars(stage), "name": stage.name, "policy": "learned", "algorithm": algorithm}
     return evaluate_policy(config, stage, policy, run_dir, label, "evaluate", design=stage.variant)
 
 
@@ -326,7 +329,8 @@ def evaluate_baseline(config: StudyConfig, out_dir: Path) -> dict[str, Any]:
     """``study baseline``: the off-field control alone on the same runs (no RL)."""
     label = {"variant": None, "approach": "control", "target_velocity": "zero", "seed": None,
              "name": "baseline", "policy": "no_rl"}
-    return evaluate_policy(config, planner_stage("control"), no_rl_policy, out_dir, label, "baseline", action_repeat=1)
+    return evaluate_policy(config, planner_stage("control"), no_rl_policy, out_dir, label, "baseline", action_repeat=1,
+                           control_action_origin="field")
 
 
 def evaluate_bangbang(config: StudyConfig, out_dir: Path, target_velocity: str = "zero") -> dict[str, Any]:

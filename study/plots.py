@@ -61,7 +61,7 @@ def _binned(curve: dict[str, list], key: str, grid: np.ndarray) -> np.ndarray:
 
 def learning_curves(runs: list[dict[str, Any]], out_dir: Path) -> list[Path]:
     written = []
-    variants = sorted({r["stage"]["variant"] for r in runs if r["stage"]["policy"] == "ddpg" and "curve" in r})
+    variants = sorted({r["stage"]["variant"] for r in runs if r["stage"]["policy"] == "learned" and "curve" in r})
     for variant in variants:
         figure, axes = plt.subplots(1, 2, figsize=(11, 4))
         for approach in ("control", "direct"):

@@ -4,8 +4,8 @@ Not a DVC stage and imported by none (so it is in no stage's deps): a tool for
 the evidence the project asks for before a training choice goes into the
 default profile, at least two seeds per arm, every arm in one go on the same
 machine. Each arm is the default profile with overrides (any dotted params key,
-validated as params.yaml is, plus ``algorithm`` = ``ddpg`` or ``td3``, SB3's
-classes with the project's numpy ``predict``); each (arm, approach, seed)
+validated as params.yaml is; ``algorithm=td3`` is short for
+``train.algorithm=td3``); each (arm, approach, seed)
 trains one stage without early stopping, with the periodic evaluation of
 ``study/solve.py`` every ``train.eval_every`` steps, and then the study's own
 evaluation (``study.evaluate``: 20 diagonal runs and 30 random targets
@@ -13,15 +13,16 @@ through the evaluation's perception, the common criterion, each run's lower
 bound) scores three policies of the run:
 
 * ``best``: the first evaluation with the best success, what ``model.zip``
-  keeps today;
+  kept before issue 13;
 * ``fastest``: among the evaluations with the best success, the one with the
-  lowest mean time to the fixed targets;
+  lowest mean time to the fixed targets: what ``model.zip`` keeps now
+  (``study.solve.selection_key``);
 * ``last``: the policy at the end of training.
 
 Prints one row per run and writes them with ``--out`` (JSON). Runs go
 ``--jobs`` at a time, one torch thread each; wall times are shared-machine
-figures. TD3 uses SB3's defaults for its own parameters (policy delay 2, target
-noise 0.2 clipped at 0.5).
+figures. TD3 and SAC use SB3's defaults for their own parameters (TD3: policy
+delay 2, target noise 0.2 clipped at 0.5; SAC: automatic entropy coefficient).
 """
 
 from __future__ import annotations
@@ -37,34 +38,13 @@ from typing import Any
 
 import numpy as np
 import yaml
-from gymnasium import spaces
-from stable_baselines3 import TD3
 
 from study import atomic
 from study.actor import NumpyActor
 from study.config import resolve
-from study.ddpg import FastPredictDDPG
 from study.evaluate import diagonal_runs, evaluation_env, random_target_runs
-from study.solve import PeriodicEvaluation
+from study.solve import PeriodicEvaluation, selection_key
 from study.train import Stage, build_model, make_env, seed_everything
-
-
-class FastPredictTD3(TD3):
-    """SB3's TD3 with the numpy ``predict`` of ``study.ddpg`` (the same actor layout)."""
-
-    _numpy_actor: NumpyActor | None = None
-    _numpy_actor_key: tuple[int, ...] = ()
-    _live_actor = FastPredictDDPG._live_actor
-
-    def predict(self, observation, state=None, episode_start=None, deterministic=False):
-        space = self.observation_space
-        if not (isinstance(observation, np.ndarray) and isinstance(space, spaces.Box)
-                and observation.shape[-len(space.shape):] == space.shape and self.device.type == "cpu"):
-            return TD3.predict(self, observation, state, episode_start, deterministic)
-        return self._live_actor()(observation), state
-
-
-ALGORITHMS = {"ddpg": FastPredictDDPG, "td3": FastPredictTD3}
 
 
 class EveryEvaluation(PeriodicEvaluation):
@@ -95,23 +75,23 @@ def parse_arm(text: str) -> tuple[str, dict[str, Any]]:
 def arm_config(raw: dict[str, Any], overrides: dict[str, Any]):
     """The default profile with the arm's overrides, validated; and the algorithm's name."""
     raw = json.loads(json.dumps(raw))  # a deep copy
-    algorithm = overrides.pop("algorithm", "ddpg")
-    if algorithm not in ALGORITHMS:
-        raise SystemExit(f"unknown algorithm {algorithm!r}; valid: {', '.join(ALGORITHMS)}")
+    if "algorithm" in overrides:  # shorthand for train.algorithm
+        overrides["train.algorithm"] = overrides.pop("algorithm")
     for key, value in overrides.items():
         section, _, name = key.partition(".")
         if section not in raw or not name:
             raise SystemExit(f"unknown params key {key!r}; use section.key, e.g. train.gamma")
         raw[section][name] = value
-    return resolve(raw, "default"), algorithm
+    config = resolve(raw, "default")
+    return config, config.train.algorithm
 
 
 def _selected(records, states, rule: str) -> int:
-    best = max(r.success_rate for r in records)
-    candidates = [i for i, r in enumerate(records) if r.success_rate == best]
-    if rule == "best":
-        return candidates[0]
-    return min(candidates, key=lambda i: records[i].mean_time_ms if records[i].mean_time_ms is not None else np.inf)
+    if rule == "best":  # the rule before issue 13: the first evaluation with the best success
+        best = max(r.success_rate for r in records)
+        return next(i for i, r in enumerate(records) if r.success_rate == best)
+    # study/solve.py's rule: the best success, then the lowest mean time; the earliest among exact ties
+    return max(range(len(records)), key=lambda i: (selection_key(records[i]), -i))
 
 
 def _score(config, stage: Stage, actor: NumpyActor) -> dict[str, Any]:
@@ -137,7 +117,7 @@ def probe_run(job: tuple[str, dict[str, Any], dict[str, Any], str, str, int]) ->
     stage = Stage(variant, approach, "zero", seed)
     seed_everything(seed, config.train.torch_threads)
     env = make_env(config, stage)
-    model = build_model(config, env, seed, ALGORITHMS[algorithm])
+    model = build_model(config, env, seed)
     evaluations = EveryEvaluation(make_env(config, stage), config.train.eval_every, config.train.eval_targets)
     began = time.perf_counter()
     model.learn(total_timesteps=config.train.total_timesteps, callback=evaluations)
@@ -145,7 +125,7 @@ def probe_run(job: tuple[str, dict[str, Any], dict[str, Any], str, str, int]) ->
     if evaluations.records[-1].timestep != model.num_timesteps:
         evaluations.evaluate()
     records = evaluations.records
-    row: dict[str, Any] = {"arm": arm, "algorithm": algorithm, "variant": variant, "approach": approach, "seed": seed,
+    row: dict[str, Any] = {"arm": arm, "overrides": overrides, "algorithm": algorithm, "variant": variant, "approach": approach, "seed": seed,
                            "steps": model.num_timesteps, "wall_s": round(wall_s, 1),
                            "best_eval_success": max(r.success_rate for r in records),
                            "first_eval_at_95": next((r.timestep for r in records if r.success_rate >= 0.95), None),
@@ -169,16 +149,59 @@ def _line(row: dict[str, Any]) -> str:
     return "\n".join(parts)
 
 
+def _ms(value: float | None) -> str:
+    return "-" if value is None else f"{value:.0f}"
+
+
+def report(paths: list[Path], rule: str = "fastest") -> str:
+    """A Markdown table of probe rows (``--out`` files), scored by ``rule``'s policy, with each arm's means."""
+    rows = [row for path in paths for row in json.loads(path.read_text())["rows"]]
+    lines = ["| arm | overrides | run | best evaluation (mean of last 3) | kept at step | noisy random-target success "
+             "| diagonal complete, right / opposite | diagonal mean ms, right / opposite | wall s |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    arms: dict[str, list[dict[str, Any]]] = {}
+    for row in rows:
+        arms.setdefault(row["arm"], []).append(row)
+        r = row[rule]
+        overrides = "; ".join(f"{k}={v}" for k, v in row.get("overrides", {}).items()) or "-"
+        lines.append(f"| {row['arm']} | {overrides} | {row['variant']} {row['approach']} {row['seed']} "
+                     f"| {row['best_eval_success']:.2f} ({row['last3_eval_success']:.2f}) | {r['timestep']} "
+                     f"| {r['random_success']:.2f} | {r['right_angle_complete']} / {r['opposite_angle_complete']} "
+                     f"| {_ms(r['right_angle_mean_ms'])} / {_ms(r['opposite_angle_mean_ms'])} | {row['wall_s']:.0f} |")
+    lines += ["", "| arm | runs | noisy random-target success | diagonal runs complete | diagonal mean ms, right / opposite "
+              "(runs with all complete) |", "|---|---|---|---|---|"]
+    for arm, members in arms.items():
+        complete = sum(int(m[rule][f"{s}_complete"].split("/")[0]) for m in members for s in ("right_angle", "opposite_angle"))
+        total = sum(int(m[rule][f"{s}_complete"].split("/")[1]) for m in members for s in ("right_angle", "opposite_angle"))
+        means = []
+        for situation in ("right_angle", "opposite_angle"):
+            values = [m[rule][f"{situation}_mean_ms"] for m in members
+                      if m[rule][f"{situation}_complete"].split("/")[0] == m[rule][f"{situation}_complete"].split("/")[1]]
+            means.append(f"{np.mean(values):.0f} ({len(values)})" if values else "-")
+        success = np.mean([m[rule]["random_success"] for m in members])
+        lines.append(f"| {arm} | {len(members)} | {success:.2f} | {complete}/{total} | {means[0]} / {means[1]} |")
+    return "\n".join(lines) + "\n"
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m study.probe", description=__doc__.splitlines()[0])
     parser.add_argument("--params", type=Path, default=Path("params.yaml"))
-    parser.add_argument("--arm", action="append", required=True, help="name[:key=value;...], repeatable")
+    parser.add_argument("--report", type=Path, nargs="+", default=None,
+                        help="print a Markdown table of earlier --out files instead of training")
+    parser.add_argument("--rule", choices=["best", "fastest", "last"], default="fastest",
+                        help="which policy of each run --report scores (fastest: the one model.zip keeps)")
+    parser.add_argument("--arm", action="append", help="name[:key=value;...], repeatable")
     parser.add_argument("--variant", nargs="+", default=["final"])
     parser.add_argument("--approach", nargs="+", default=["control", "direct"])
     parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1])
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--out", type=Path, default=None, help="write every row as JSON")
     args = parser.parse_args(argv)
+    if args.report is not None:
+        print(report(args.report, args.rule), end="")
+        return 0
+    if not args.arm:
+        parser.error("--arm is required (or --report FILE...)")
     raw = yaml.safe_load(args.params.read_text())
     arms = [parse_arm(text) for text in args.arm]
     for _, overrides in arms:  # fail on a bad arm before anything trains

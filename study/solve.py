@@ -5,9 +5,11 @@ Every ``train.eval_every`` environment steps the deterministic policy drives
 same for every stage and every evaluation, no observation noise) with the
 evaluation time limit. The success rate there is the convergence measure: the
 training episodes' own success includes exploration noise, and a policy's
-success swings between evaluations as DDPG's actor moves, so the stage keeps
-the best evaluated model (as SB3's ``EvalCallback`` does) and may stop once it
-is solved (``train.stop_at_success``).
+success swings between evaluations as the actor moves, so the stage keeps
+the best evaluated model (as SB3's ``EvalCallback`` does): the highest
+success, then the lowest mean time to the targets (``selection_key``). It may
+stop once that policy is good enough and no longer improving
+(``train.stop_at_success``, ``train.patience``).
 
 Everything recorded is a function of the seed (steps, success), except the
 wall-clock seconds, which are kept apart (``wall_s``) and never written to a
@@ -57,15 +59,31 @@ class EvaluationRecord:
     wall_s: float  # training wall time so far, evaluation time excluded; not written to evals.csv
 
 
-class PeriodicEvaluation(BaseCallback):
-    """Evaluates every ``every`` steps; keeps the best policy's parameters; stops when solved."""
+def selection_key(record: EvaluationRecord) -> tuple[float, float]:
+    """Larger is better: success first, then the sooner mean arrival on the fixed targets."""
+    mean = record.mean_time_ms
+    return record.success_rate, -(mean if mean is not None else float("inf"))
 
-    def __init__(self, env: gym.Env, every: int, n_targets: int, stop_at_success: float | None = None) -> None:
+
+class PeriodicEvaluation(BaseCallback):
+    """Evaluates every ``every`` steps; keeps the policy that arrives most often, then soonest.
+
+    The kept policy is the evaluation with the highest success rate and, among
+    those, the lowest mean time to the fixed targets (the earliest among exact
+    ties): arriving at all is learned long before arriving fast, and keeping
+    the first policy that arrives keeps a slow one. With ``stop_at_success``
+    set, training stops once the kept policy's success is at least that and
+    ``patience`` evaluations in a row have not improved on it.
+    """
+
+    def __init__(self, env: gym.Env, every: int, n_targets: int, stop_at_success: float | None = None,
+                 patience: int = 1) -> None:
         super().__init__()
         self.env = env
         self.every = every
         self.n_targets = n_targets
         self.stop_at_success = stop_at_success
+        self.patience = patience
         self.records: list[EvaluationRecord] = []
         self.best_success = -1.0
         self.best_state: dict | None = None
@@ -82,6 +100,11 @@ class PeriodicEvaluation(BaseCallback):
             return True
         return self.evaluate()
 
+    @property
+    def best(self) -> EvaluationRecord | None:
+        """The record of the kept policy."""
+        return next((r for r in self.records if r.timestep == self.best_timestep), None)
+
     def evaluate(self) -> bool:
         """Run one evaluation now; False when the stage is solved and should stop."""
         began = time.perf_counter()
@@ -89,13 +112,27 @@ class PeriodicEvaluation(BaseCallback):
 
         # The deployed actor (study/actor.py): predict's per-call overhead was most of an evaluation's time.
         success, mean_ms = success_on_targets(NumpyActor.from_model(self.model), self.env, self.n_targets)
-        self.records.append(EvaluationRecord(self.num_timesteps, success, mean_ms, wall_s))
-        if success > self.best_success:
+        record = EvaluationRecord(self.num_timesteps, success, mean_ms, wall_s)
+        best = self.best
+        self.records.append(record)
+        if best is None or selection_key(record) > selection_key(best):
             self.best_success = success
             self.best_timestep = self.num_timesteps
             self.best_state = {k: v.detach().clone() for k, v in self.model.policy.state_dict().items()}
         self._evaluation_s += time.perf_counter() - began
-        return not (self.stop_at_success is not None and success >= self.stop_at_success)
+        return not self.should_stop()
+
+    def should_stop(self) -> bool:
+        """The kept policy reached ``stop_at_success`` and the last ``patience`` evaluations did not beat it."""
+        if self.stop_at_success is None or self.best_success < self.stop_at_success:
+            return False
+        since = sum(1 for r in self.records if r.timestep > self.best_timestep)
+        return since >= self.patience
+
+    def last_mean_success(self, n: int = 3) -> float | None:
+        """Mean success of the last ``n`` evaluations: beside the best, it shows whether the best was a lucky peak."""
+        tail = self.records[-n:]
+        return float(np.mean([r.success_rate for r in tail])) if tail else None
 
     def solved_at(self, threshold: float) -> EvaluationRecord | None:
         """The first evaluation whose success reached ``threshold``."""

@@ -33,6 +33,8 @@ COLUMN_TITLES = {"no_rl": "Without RL (ms)", "control": "With aid of control (ms
                  "bestknown": "Best known planner (ms)", "bangbang": "Bang-bang (ms)"}
 PLANNERS = {"no_rl": "baseline", "bestknown": "best known planner", "bangbang": "bang-bang"}
 """The columns of planners that are not trained, with the stage that makes each."""
+DISPLAY_NAMES = {"ddpg": "DDPG", "td3": "TD3", "sac": "SAC"}
+"""How the tables spell train.algorithm's values."""
 BOUND_TITLE = "lower bound (ms)"
 RATIO_NOTE = ("Each time is followed by its ratio to the run's lower bound (x bound): the least time in which "
               "any policy on this simulator can bring the robot from the run's start to within 0.10 m and "
@@ -90,6 +92,7 @@ def load_runs(runs_dir: Path) -> list[dict[str, Any]]:
             data["evals"] = {
                 "timestep": [int(r["timestep"]) for r in rows],
                 "success_rate": [float(r["success_rate"]) for r in rows],
+                "mean_time_ms": [float(r["mean_time_ms"]) if r["mean_time_ms"] else None for r in rows],
             }
         data["dir"] = str(eval_path.parent)
         runs.append(data)
@@ -103,7 +106,7 @@ def _times(run: dict[str, Any], situation: str) -> list[float | None]:
 def _pick(runs: list[dict[str, Any]], variant: str, approach: str, target_velocity: str = "zero") -> list[dict]:
     chosen = [
         r for r in runs
-        if r["stage"]["policy"] == "ddpg" and r["stage"]["variant"] == variant
+        if r["stage"]["policy"] == "learned" and r["stage"]["variant"] == variant
         and r["stage"]["approach"] == approach and r["stage"]["target_velocity"] == target_velocity
     ]
     return sorted(chosen, key=lambda r: r["stage"]["seed"])
@@ -174,6 +177,19 @@ def _mean_ratio(ratios: list[float | None]) -> float | None:
     return round(sum(done) / len(done), 4) if done else None
 
 
+def _algorithm(run: dict[str, Any]) -> str:
+    return run["stage"].get("algorithm", "")
+
+
+def _column_title(column: str, runs: list[dict[str, Any]]) -> str:
+    """The column's title; a learned column names its algorithm(s), e.g. "Without aid of control, DDPG (ms)"."""
+    title = COLUMN_TITLES[column]
+    if column in PLANNERS:
+        return title
+    names = sorted({DISPLAY_NAMES.get(_algorithm(r), _algorithm(r)) for r in runs} - {""})
+    return title.replace(" (ms)", f", {'/'.join(names)} (ms)") if names else title
+
+
 def comparison_table(
     runs: list[dict[str, Any]], variant: str, situation: str, columns: list[str],
     thesis_runs: dict[str, list[int]], thesis_means: dict[str, float],
@@ -200,7 +216,7 @@ def comparison_table(
     n_runs = len(next(iter(first.values())))
     header = ["run", BOUND_TITLE]
     for column in columns:
-        header.append(COLUMN_TITLES[column])
+        header.append(_column_title(column, per_column[column]))
         if column in thesis_runs:
             header.append(f"thesis {COLUMN_TITLES[column]}")
     rows = []
@@ -249,7 +265,7 @@ def _success(member: dict[str, Any], key: str) -> float | None:
 
 
 def _ablation_row(label: tuple[str, str, str], members: list[dict[str, Any]], trained: bool) -> tuple[list[str], dict]:
-    variant, approach, mode = label
+    algorithm, variant, approach, mode = label
     common = [_success(m, "success_rate") for m in members]
     own = [_success(m, "own_success_rate") for m in members]
     random_times = [_success(m, "mean_time_ms") for m in members]
@@ -257,6 +273,8 @@ def _ablation_row(label: tuple[str, str, str], members: list[dict[str, Any]], tr
                                   for r in m["random_targets"]["runs"]]) for m in members]
     converge = [_steps_to_converge(m) for m in members]
     best = [max(m["evals"]["success_rate"]) for m in members if m.get("evals", {}).get("success_rate")]
+    last3 = [sum(m["evals"]["success_rate"][-3:]) / len(m["evals"]["success_rate"][-3:])
+             for m in members if m.get("evals", {}).get("success_rate")]
     mean_times, mean_ratios, complete, total = [], [], 0, 0
     for m in members:
         times = _times(m, "right_angle")
@@ -278,37 +296,40 @@ def _ablation_row(label: tuple[str, str, str], members: list[dict[str, Any]], tr
     else:
         converge_text = "no training"
     row = [
-        variant, approach, mode, str(len(members)) if trained else "no training",
+        variant, approach, mode, DISPLAY_NAMES.get(algorithm, algorithm) if trained else "none",
+        str(len(members)) if trained else "no training",
         _interval(c_mean, c_low, c_high, "{:.2f}"),
         "n/a" if rt_mean is None else f"{rt_mean:.0f}" + ("" if rr_mean is None else f" ({rr_mean:.2f}x)"),
         _interval(o_mean, o_low, o_high, "{:.2f}"),
         (f"{sum(best) / len(best):.2f}" if best else ("no training" if not trained else "n/a")),
+        (f"{sum(last3) / len(last3):.2f}" if last3 else ("no training" if not trained else "n/a")),
         converge_text,
         _interval(t_mean, t_low, t_high, "{:.0f}"),
         _interval(r_mean, r_low, r_high, "{:.2f}x"),
         f"{complete}/{total}",
     ]
-    record = {"variant": variant, "approach": approach, "target_velocity": mode,
+    record = {"variant": variant, "approach": approach, "target_velocity": mode, "algorithm": algorithm,
               "seeds": len(members), "success_rate": c_mean, "own_success_rate": o_mean,
               "random_mean_ms": rt_mean, "random_mean_ratio_to_bound": rr_mean,
               "best_evaluation_success": (sum(best) / len(best)) if best else None,
+              "last3_evaluation_success": (sum(last3) / len(last3)) if last3 else None,
               "steps_to_converge": converge, "diagonal_mean_ms": t_mean, "diagonal_mean_ratio_to_bound": r_mean}
     return row, record
 
 
 def ablation_table(runs: list[dict[str, Any]]) -> tuple[list[str], list[list[str]], list[dict[str, Any]]]:
     """Every trained stage over its seeds, then the planners without training (no RL, best known, bang-bang)."""
-    groups: dict[tuple[str, str, str], list[dict]] = defaultdict(list)
+    groups: dict[tuple[str, str, str, str], list[dict]] = defaultdict(list)
     for run in runs:
         stage = run["stage"]
-        if stage["policy"] == "ddpg":
-            groups[(stage["variant"], stage["approach"], stage["target_velocity"])].append(run)
-    header = ["variant", "approach", "target velocity", "seeds", "success, common criterion (95% CI)",
+        if stage["policy"] == "learned":
+            groups[(_algorithm(run), stage["variant"], stage["approach"], stage["target_velocity"])].append(run)
+    header = ["variant", "approach", "target velocity", "algorithm", "seeds", "success, common criterion (95% CI)",
               "random-target time ms (x bound)", "success, own criterion (95% CI)",
-              "best evaluation during training", "steps to converge", "diagonal time ms (95% CI)",
+              "best evaluation during training", "last 3 evaluations", "steps to converge", "diagonal time ms (95% CI)",
               "diagonal time / bound (95% CI)", "diagonal complete"]
     rows, records = [], []
-    for label, members in sorted(groups.items()):
+    for label, members in sorted(groups.items(), key=lambda item: (item[0][1:], item[0][0])):
         row, record = _ablation_row(label, members, trained=True)
         rows.append(row)
         records.append(record)
@@ -317,7 +338,7 @@ def ablation_table(runs: list[dict[str, Any]]) -> tuple[list[str], list[list[str
     planners += [("bang-bang", "direct", mode, _bangbang(runs, mode), "bangbang") for mode in ("zero", "random")]
     for name, approach, mode, members, key in planners:
         if members:
-            row, record = _ablation_row((name, approach, mode), members, trained=False)
+            row, record = _ablation_row(("", name, approach, mode), members, trained=False)
             rows.append(row)
             records.append({**record, "variant": key})
     return header, rows, records
@@ -408,6 +429,7 @@ def write_tables(runs_dir: Path, out_dir: Path, metrics_path: Path, bench_path: 
         metrics[f"random_ratio_to_bound_{key}"] = record["random_mean_ratio_to_bound"]
         if record.get("best_evaluation_success") is not None:
             metrics[f"best_evaluation_success_{key}"] = record["best_evaluation_success"]
+            metrics[f"last3_evaluation_success_{key}"] = record["last3_evaluation_success"]
         metrics[f"diagonal_ratio_to_bound_{key}"] = record["diagonal_mean_ratio_to_bound"]
     for filename, text in outputs.items():
         write_text(out_dir / filename, text)

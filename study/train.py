@@ -1,9 +1,9 @@
-"""``study train``: stable-baselines3 DDPG on SSLPathPlanning-v0 for one stage.
+"""``study train``: stable-baselines3 (``train.algorithm``: DDPG, TD3, SAC) on SSLPathPlanning-v0 for one stage.
 
 A stage is (reward variant, approach, target-velocity mode, seed). It writes,
 each file atomically, into its run directory:
 
-* ``model.zip``: the trained DDPG model (SB3's format);
+* ``model.zip``: the trained model (SB3's format; study/algorithms.py);
 * ``config.yaml``: the resolved config and the stage's identity;
 * ``curve.csv``: one row per finished episode: timestep, steps, total reward, success;
 * ``evals.csv``: the periodic evaluations on fixed random targets (study/solve.py):
@@ -11,11 +11,12 @@ each file atomically, into its run directory:
 * ``checkpoints/``: the model every ``train.checkpoint_every`` steps (with stable bytes);
 * ``resume/`` while it runs: the checkpoint a killed stage resumes from (study/checkpoint.py).
 
-``model.zip`` holds the policy of the best periodic evaluation (the earliest
-among equals), as SB3's ``EvalCallback`` keeps ``best_model``: DDPG's success
-swings between evaluations, and the study compares what each design can
-reach. Training stops early once an evaluation reaches
-``train.stop_at_success``.
+``model.zip`` holds the policy of the best periodic evaluation, as SB3's
+``EvalCallback`` keeps ``best_model``: the highest success, then the lowest
+mean time to the fixed targets (study/solve.py), because the policy that
+first arrives is seldom the one that arrives fast. Training stops early once
+the kept policy reaches ``train.stop_at_success`` and ``train.patience``
+evaluations in a row have not beaten it.
 """
 
 from __future__ import annotations
@@ -32,16 +33,17 @@ import gymnasium as gym
 import numpy as np
 import torch
 import yaml
-from stable_baselines3 import DDPG
+from stable_baselines3 import SAC
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from stable_baselines3.common.noise import NormalActionNoise
+from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 
 import rewards
 import sim
 from sim.env import SSLPathPlanningEnv
 from sim.reward import RewardFunction
 from study import atomic, checkpoint
-from study.ddpg import FastPredictDDPG
+from study.algorithms import ALGORITHMS
 from study.config import StudyConfig, check_approach, check_target_velocity, check_variant
 from study.solve import PeriodicEvaluation
 
@@ -84,13 +86,16 @@ def make_env(
     render_mode: str | None = None,
     action_repeat: int | None = None,
     reward: RewardFunction | None = None,
+    control_action_origin: str | None = None,
 ) -> SSLPathPlanningEnv:
     """The stage's environment, wired from the config: reward, control and field.
 
     ``max_episode_steps`` defaults to the training limit ``env.max_episode_steps``,
     ``action_repeat`` to ``env.action_repeat`` (the baselines pass 1: they are
     controllers at the control's own 40 Hz), ``reward`` to the stage's design
-    with the training reward's params (the evaluation passes its own).
+    with the training reward's params (the evaluation passes its own),
+    ``control_action_origin`` to ``env.control_action_origin`` (the no-RL
+    baseline passes "field": it hands the control the target's coordinates).
     """
     env_config = config.env
     return SSLPathPlanningEnv(
@@ -107,6 +112,7 @@ def make_env(
         render_mode=render_mode,
         action_repeat=action_repeat or env_config.action_repeat,
         relative_observation=env_config.relative_observation,
+        control_action_origin=control_action_origin or env_config.control_action_origin,
     )
 
 
@@ -140,12 +146,22 @@ class LearningCurve(BaseCallback):
         return buffer.getvalue()
 
 
-def build_model(config: StudyConfig, env: gym.Env, seed: int, algorithm: type[DDPG] = FastPredictDDPG) -> DDPG:
-    """The stage's DDPG; ``algorithm=DDPG`` gives plain stable-baselines3 (study/ddpg.py says what differs)."""
+def build_model(config: StudyConfig, env: gym.Env, seed: int,
+                algorithm: type[OffPolicyAlgorithm] | None = None) -> OffPolicyAlgorithm:
+    """The stage's model, of ``train.algorithm``'s class unless ``algorithm`` names another.
+
+    DDPG and TD3 explore with Gaussian action noise (``train.action_noise_sigma``);
+    SAC explores by sampling its own policy and gets none. Each algorithm's own
+    parameters (TD3's policy delay and target smoothing, SAC's entropy
+    coefficient) are stable-baselines3's defaults.
+    """
     train = config.train
+    cls = algorithm or ALGORITHMS[train.algorithm]
     size = env.action_space.shape[0]
-    noise = NormalActionNoise(np.zeros(size), np.full(size, train.action_noise_sigma))
-    return algorithm(
+    extra = {}
+    if not issubclass(cls, SAC):
+        extra["action_noise"] = NormalActionNoise(np.zeros(size), np.full(size, train.action_noise_sigma))
+    return cls(
         "MlpPolicy",
         env,
         learning_rate=train.learning_rate,
@@ -157,11 +173,11 @@ def build_model(config: StudyConfig, env: gym.Env, seed: int, algorithm: type[DD
         train_freq=(train.train_freq, "step"),
         gradient_steps=train.gradient_steps,
         n_steps=train.n_steps,
-        action_noise=noise,
         policy_kwargs={"net_arch": list(train.net_arch)},
         seed=seed,
         device="cpu",
         verbose=0,
+        **extra,
     )
 
 
@@ -197,8 +213,8 @@ class Checkpoints(BaseCallback):
         return True
 
 
-def _resume(out_dir: Path, digest: str, env: SSLPathPlanningEnv,
-            curve: LearningCurve, evaluations: PeriodicEvaluation) -> DDPG | None:
+def _resume(out_dir: Path, digest: str, env: SSLPathPlanningEnv, curve: LearningCurve,
+            evaluations: PeriodicEvaluation, algorithm: type[OffPolicyAlgorithm]) -> OffPolicyAlgorithm | None:
     """The model of the stage's last checkpoint with every other state restored, or None."""
     directory = checkpoint.latest_checkpoint(out_dir)
     if directory is None:
@@ -210,7 +226,7 @@ def _resume(out_dir: Path, digest: str, env: SSLPathPlanningEnv,
         checkpoint.remove_checkpoints(out_dir)
         return None
     try:
-        model = FastPredictDDPG.load(directory / "model.zip", env=env, device="cpu")
+        model = algorithm.load(directory / "model.zip", env=env, device="cpu")
         model.load_replay_buffer(directory / "replay_buffer.pkl")
     except Exception as error:  # noqa: BLE001 - SB3 raises several kinds for a damaged file
         raise checkpoint.CheckpointError(
@@ -243,16 +259,14 @@ def train(config: StudyConfig, stage: Stage, out_dir: Path, progress_bar: bool =
         config.train.eval_every,
         config.train.eval_targets,
         config.train.stop_at_success,
+        config.train.patience,
     )
-    model = _resume(out_dir, digest, env, curve, evaluations)
+    model = _resume(out_dir, digest, env, curve, evaluations, ALGORITHMS[config.train.algorithm])
     resumed = model is not None
     if model is None:
         model = build_model(config, env, stage.seed)
     remaining = config.train.total_timesteps - model.num_timesteps
-    solved = resumed and any(
-        config.train.stop_at_success is not None and r.success_rate >= config.train.stop_at_success
-        for r in evaluations.records
-    )
+    solved = resumed and evaluations.should_stop()
     if remaining > 0 and not solved:
         model.learn(
             total_timesteps=remaining,
@@ -272,10 +286,13 @@ def train(config: StudyConfig, stage: Stage, out_dir: Path, progress_bar: bool =
     checkpoint.remove_checkpoints(out_dir)
     return {
         "stage": stage.name,
+        "algorithm": config.train.algorithm,
         "episodes": len(curve.rows),
         "timesteps": model.num_timesteps,
         "best_success_rate": evaluations.best_success,
         "best_timestep": evaluations.best_timestep,
+        "best_mean_time_ms": evaluations.best.mean_time_ms,
+        "last3_success_rate": evaluations.last_mean_success(3),
         "evaluations": evaluations.records,
         "resumed": resumed,
     }

@@ -136,6 +136,32 @@ def test_control_approach_drives_to_its_action_target():
     assert info["reward_reached"] == 1.0
 
 
+def test_control_action_origin_target_reads_the_action_as_offsets_from_the_target():
+    start = Frame(0.0, Ball(0.0, 1.5), (Robot(0, False, -2.0, 0.5, 0.3),))
+    target = Target(1.5, -0.5, 1.0, 0.4, -0.2)
+    field_env = SSLPathPlanningEnv(approach="control")
+    target_env = SSLPathPlanningEnv(approach="control", control_action_origin="target")
+    offset = np.array([0.1, -0.25, 0.2, 0.0, -0.1], dtype=np.float32)
+    target_env.reset(options={"frame": start, "target": target})
+    info = target_env.step(offset)[4]
+    assert info["control_target"] == pytest.approx(
+        Target(1.5 + 0.1 * 3.0, -0.5 - 0.25 * 2.0, 1.0 - 0.1 * math.pi, 0.4 + 0.2 * 2.5, -0.2))
+    # Action 0 is the no-RL baseline: the control handed the target itself drives the same ticks.
+    field_env.reset(options={"frame": start, "target": target})
+    target_env.reset(options={"frame": start, "target": target})
+    absolute = np.array([target.x / 3.0, target.y / 2.0, target.v_x / 2.5, target.v_y / 2.5, target.theta / math.pi],
+                        dtype=np.float32)
+    for _ in range(40):
+        a = field_env.step(absolute)[0]
+        b = target_env.step(np.zeros(5, dtype=np.float32))[0]
+        np.testing.assert_allclose(a, b, atol=1e-5)
+
+
+def test_unknown_control_action_origin_is_refused():
+    with pytest.raises(ValueError, match="control_action_origin"):
+        SSLPathPlanningEnv(approach="control", control_action_origin="robot")
+
+
 def test_out_of_range_actions_are_clipped():
     env = SSLPathPlanningEnv(approach="direct")
     env.reset(seed=1)

@@ -33,6 +33,9 @@ def test_repository_params_resolve_for_every_profile():
     assert default.profile == "default"
     thesis = load(PARAMS, "thesis")
     assert thesis.train.total_timesteps == 2_000_000
+    # The thesis's set-up: DDPG, a 40 Hz agent, the intermediate target in field coordinates.
+    assert thesis.train.algorithm == "ddpg" and thesis.env.action_repeat == 1
+    assert thesis.env.control_action_origin == "field" and thesis.train.gamma == 0.99
     smoke = load(PARAMS, "smoke")
     assert smoke.train.total_timesteps < 1000
     assert smoke.env.field == default.env.field  # untouched sections keep the defaults
@@ -44,6 +47,15 @@ def test_the_thesis_profile_trains_on_the_thesis_observation_and_the_default_add
     stage = Stage("final", "direct", "zero", 0)
     assert make_env(load(PARAMS, "thesis"), stage).observation_space.shape == (17,)
     assert make_env(load(PARAMS), stage).observation_space.shape == (24,)
+
+
+@pytest.mark.parametrize(("key", "value", "message"), [
+    ("algorithm", "ppo", r"unknown algorithm 'ppo' in train\.algorithm \(valid algorithms: ddpg, td3, sac\)"),
+    ("patience", 0, r"train\.patience"),
+])
+def test_bad_algorithm_and_patience_are_named(key, value, message):
+    with pytest.raises(ConfigError, match=message):
+        resolve(raw_params({"train": {key: value}}))
 
 
 def test_config_errors_are_study_errors_and_still_value_errors():

@@ -38,7 +38,7 @@ def episodes(config):
 
 def write(path, config, episodes):
     label = {"variant": "final", "approach": "control", "target_velocity": "zero", "seed": 0,
-             "name": "final-control-zero-0", "policy": "ddpg"}
+             "name": "final-control-zero-0", "policy": "learned", "algorithm": "ddpg"}
     with logs.LogWriter(path, log_identity(config, label, "evaluate"), make_env(config, Stage("final", "control", "zero", 0)).field) as log:
         for index, (name, record, episode) in enumerate(episodes):
             log.add_run(name, episode, {"run": index, **record})

@@ -105,7 +105,8 @@ def test_tables_have_the_thesis_layout(workdir):
     for name in ("table1", "table2", "table3", "ablation"):
         assert (workdir / "tables" / f"{name}.csv").is_file()
     ablation = (workdir / "tables" / "ablation.md").read_text()
-    assert "| final | direct | zero | 1 |" in ablation
+    assert "| final | direct | zero | DDPG | 1 |" in ablation  # the ablation names the algorithm
+    assert "Without aid of control, DDPG (ms)" in table2[2]  # and so do Tables 1-3
     metrics = json.loads((workdir / "metrics.json").read_text())
     assert metrics["table2_no_rl_mean_ms"] > 4000
 

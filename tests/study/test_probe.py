@@ -1,15 +1,12 @@
-"""The A/B probe tool (study.probe): arms are validated params overrides; TD3 acts as SB3's."""
+"""The A/B probe tool (study.probe): arms are validated params overrides (the algorithms: test_algorithms.py)."""
 
 from pathlib import Path
 
-import numpy as np
 import pytest
 import yaml
-from stable_baselines3 import TD3
 
-from study.config import ConfigError, load
-from study.probe import FastPredictTD3, arm_config, parse_arm
-from study.train import Stage, build_model, make_env
+from study.config import ConfigError
+from study.probe import arm_config, parse_arm
 
 ROOT = Path(__file__).resolve().parents[2]
 RAW = yaml.safe_load((ROOT / "params.yaml").read_text())
@@ -29,10 +26,23 @@ def test_a_bad_arm_is_refused_before_anything_trains(arm):
         arm_config(RAW, parse_arm(arm)[1])
 
 
-def test_td3_fast_predict_matches_sb3():
-    config = load(ROOT / "params.yaml", "smoke")
-    env = make_env(config, Stage("final", "direct", "zero", 0))
-    model = build_model(config, env, seed=3, algorithm=FastPredictTD3)
-    model.learn(200)
-    batch = np.random.default_rng(0).uniform(-1.2, 1.2, (8, *env.observation_space.shape)).astype(np.float32)
-    np.testing.assert_allclose(model.predict(batch)[0], TD3.predict(model, batch, deterministic=True)[0], atol=1e-5)
+def test_report_tabulates_the_kept_policy_and_each_arms_means(tmp_path):
+    import json
+
+    from study.probe import report
+
+    def scored(ms):
+        return {"timestep": 90000, "eval_mean_ms": 2000.0, "random_success": 0.9, "random_own_success": 1.0,
+                "random_mean_ms": 1800.0, "right_angle_complete": "10/10", "right_angle_mean_ms": ms,
+                "opposite_angle_complete": "9/10", "opposite_angle_mean_ms": ms + 100}
+
+    rows = [{"arm": "a", "overrides": {"train.gamma": 0.9}, "variant": "final", "approach": "direct", "seed": seed,
+             "wall_s": 100.0, "best_eval_success": 1.0, "last3_eval_success": 0.95,
+             "best": scored(9000.0), "fastest": scored(4000.0 + seed * 200), "last": scored(5000.0)}
+            for seed in (0, 1)]
+    path = tmp_path / "probe.json"
+    path.write_text(json.dumps({"argv": [], "rows": rows}))
+    text = report([path])
+    assert "| a | train.gamma=0.9 | final direct 0 | 1.00 (0.95) | 90000 | 0.90 | 10/10 / 9/10 | 4000 / 4100 | 100 |" in text
+    assert "| a | 2 | 0.90 | 38/40 | 4100 (2) / - |" in text  # opposite: no run with all ten complete
+    assert "| 9000 / 9100 |" in report([path], "best") and "| 9000 / 9100 |" not in text
