@@ -154,7 +154,7 @@ def _ms(value: float | None) -> str:
 
 
 def report(paths: list[Path], rule: str = "fastest") -> str:
-    """A Markdown table of probe rows (``--out`` files), scored by ``rule``'s policy, with each arm's means."""
+    """A Markdown table of probe rows (``--out`` files), scored by ``rule``'s policy, with each arm's means per approach."""
     rows = [row for path in paths for row in json.loads(path.read_text())["rows"]]
     lines = ["| arm | overrides | run | best evaluation (mean of last 3) | kept at step | noisy random-target success "
              "| diagonal complete, right / opposite | diagonal mean ms, right / opposite | wall s |",
@@ -168,9 +168,11 @@ def report(paths: list[Path], rule: str = "fastest") -> str:
                      f"| {row['best_eval_success']:.2f} ({row['last3_eval_success']:.2f}) | {r['timestep']} "
                      f"| {r['random_success']:.2f} | {r['right_angle_complete']} / {r['opposite_angle_complete']} "
                      f"| {_ms(r['right_angle_mean_ms'])} / {_ms(r['opposite_angle_mean_ms'])} | {row['wall_s']:.0f} |")
-    lines += ["", "| arm | runs | noisy random-target success | diagonal runs complete | diagonal mean ms, right / opposite "
-              "(runs with all complete) |", "|---|---|---|---|---|"]
-    for arm, members in arms.items():
+    lines += ["", "| arm | approach | runs | noisy random-target success | diagonal runs complete "
+              "| diagonal mean ms, right / opposite (runs with all complete) |", "|---|---|---|---|---|---|"]
+    groups = {(arm, m["approach"]): [r for r in members if r["approach"] == m["approach"]]
+              for arm, members in arms.items() for m in members}
+    for (arm, approach), members in groups.items():
         complete = sum(int(m[rule][f"{s}_complete"].split("/")[0]) for m in members for s in ("right_angle", "opposite_angle"))
         total = sum(int(m[rule][f"{s}_complete"].split("/")[1]) for m in members for s in ("right_angle", "opposite_angle"))
         means = []
@@ -179,7 +181,7 @@ def report(paths: list[Path], rule: str = "fastest") -> str:
                       if m[rule][f"{situation}_complete"].split("/")[0] == m[rule][f"{situation}_complete"].split("/")[1]]
             means.append(f"{np.mean(values):.0f} ({len(values)})" if values else "-")
         success = np.mean([m[rule]["random_success"] for m in members])
-        lines.append(f"| {arm} | {len(members)} | {success:.2f} | {complete}/{total} | {means[0]} / {means[1]} |")
+        lines.append(f"| {arm} | {approach} | {len(members)} | {success:.2f} | {complete}/{total} | {means[0]} / {means[1]} |")
     return "\n".join(lines) + "\n"
 
 
