@@ -57,10 +57,12 @@ ABLATION_NOTE = (
     "7.5 degrees, 0.20 m/s) within the time limit: the one measure every design and planner is scored by, "
     "as on the diagonal. Its time: the mean over completed runs, and its ratio to each run's lower bound. "
     "Success, own criterion: the same runs scored by the design's own termination (for initial: the distance "
-    "alone) under the same tolerances. Both are means over seeds with a 95 % bootstrap interval. Best "
-    "evaluation during training: the highest success of the periodic evaluations on the fixed noise-free "
-    "targets under the design's own training termination (evals.csv), the policy model.zip keeps, mean over "
-    "seeds. Steps to converge: the first periodic evaluation at 90 % or more. Diagonal: angle right from the "
+    "alone) under the same tolerances. Both are means over seeds with a 95 % bootstrap interval. Algorithm: "
+    "train.algorithm of the stage's model. Best evaluation during training: the highest success of the "
+    "periodic evaluations on the fixed noise-free targets under the design's own training termination "
+    "(evals.csv), mean over seeds; model.zip keeps that evaluation's policy (the soonest on those targets "
+    "among equals). Last 3 evaluations: the mean success of the last three, which shows whether the best was "
+    "a lucky peak. Steps to converge: the first periodic evaluation at 90 % or more. Diagonal: angle right from the "
     "start, common criterion, mean time over completed runs and its ratio to each run's lower bound."
 )
 
