@@ -1,4 +1,4 @@
-"""Training speed and inference latency: ``python -m study.bench train|inference``.
+"""Training speed and inference latency: ``python -m study.bench train|algorithms|inference``.
 
 ``train`` trains two tasks with two configs in the same run, one after the
 other on one core each time, and prints, per run:
@@ -24,6 +24,14 @@ study/algorithms.py's numpy ``predict``). Both use the default profile's reward 
 comparison is of the training set-up alone. Ratios are default over
 sb3_defaults from the same run. ``--out`` writes the figures as JSON (``study
 tables`` copies the default config's time-to-solve into results/metrics.json).
+
+``algorithms`` compares the cost of an agent step of ``train.algorithm``'s
+choices (DDPG, TD3, SAC) on the default profile, ``final`` with the direct
+approach: each trains ``--steps`` agent steps after ``learning_starts``, the
+algorithms interleaved in ``--repeats`` rounds (so a noisy neighbour hits them
+alike), one thread; it prints each one's median agent steps per second, its
+ratio to DDPG's in the same run, and where the time goes (gradient updates,
+``predict``, the environment, the rest of SB3's loop).
 
 ``inference`` times one action of a trained model (``--model``, or a freshly
 initialised one of the default net) three ways: SB3's ``predict``, the torch
@@ -171,6 +179,56 @@ def train_main(args: argparse.Namespace) -> int:
     return 0
 
 
+def _algorithm_round(config: StudyConfig, stage: Stage, algorithm: str, steps: int) -> dict[str, float]:
+    """One timed training run of ``algorithm``: seconds per agent step and the share of each part."""
+    config = dataclasses.replace(config, train=dataclasses.replace(
+        config.train, algorithm=algorithm, total_timesteps=config.train.learning_starts + steps))
+    seed_everything(stage.seed, config.train.torch_threads)
+    env = make_env(config, stage)
+    model = build_model(config, env, stage.seed)
+    model.learn(total_timesteps=config.train.learning_starts)  # the replay buffer's warm-up, not timed
+    totals = {"gradient_updates_s": 0.0, "predict_s": 0.0, "environment_s": 0.0}
+    _timed(model, "train", totals, "gradient_updates_s")
+    _timed(model, "predict", totals, "predict_s")
+    _timed(env, "step", totals, "environment_s")
+    _timed(env, "reset", totals, "environment_s")
+    began = time.perf_counter()
+    model.learn(total_timesteps=steps, reset_num_timesteps=False)
+    wall_s = time.perf_counter() - began
+    figures = {"agent_steps_per_s": steps / wall_s}
+    figures |= {key.replace("_s", "_share"): value / wall_s for key, value in totals.items()}
+    figures["rest_share"] = 1.0 - sum(totals.values()) / wall_s  # SB3's loop: buffer, noise, bookkeeping
+    return figures
+
+
+def algorithms_main(args: argparse.Namespace) -> int:
+    from study.algorithms import ALGORITHMS
+
+    config = load(args.params, None)
+    stage = Stage("final", "direct", "zero", 0)
+    names = list(ALGORITHMS)
+    rounds: dict[str, list[dict[str, float]]] = {name: [] for name in names}
+    for index in range(args.repeats):
+        for name in names:
+            rounds[name].append(_algorithm_round(config, stage, name, args.steps))
+            print(f"round {index + 1}/{args.repeats} {name}: {rounds[name][-1]['agent_steps_per_s']:.0f} steps/s",
+                  file=sys.stderr, flush=True)
+    report: dict[str, Any] = {"steps": args.steps, "repeats": args.repeats, "algorithms": {}}
+    medians = {name: statistics.median(r["agent_steps_per_s"] for r in rounds[name]) for name in names}
+    print(f"{args.steps} agent steps after the warm-up, median of {args.repeats} interleaved rounds, one thread:")
+    for name in names:
+        shares = {key: round(statistics.median(r[key] for r in rounds[name]), 3)
+                  for key in rounds[name][0] if key.endswith("_share")}
+        figures = {"agent_steps_per_s": round(medians[name], 1),
+                   "ratio_to_ddpg": round(medians[name] / medians["ddpg"], 2), **shares}
+        report["algorithms"][name] = figures
+        print(f"  {name}: {json.dumps(figures)}")
+    if args.out is not None:
+        atomic.write_text(args.out, json.dumps(report, indent=1) + "\n")
+        print(f"wrote {args.out}", file=sys.stderr)
+    return 0
+
+
 def _median_us(call, observation: np.ndarray, repeats: int, calls: int) -> float:
     samples = []
     for _ in range(repeats):
@@ -226,6 +284,12 @@ def main(argv: list[str] | None = None) -> int:
     train.add_argument("--solve-at", type=float, default=0.95, help="success rate that counts as solved")
     train.add_argument("--out", type=Path, default=None, help="write the figures as JSON here")
     train.set_defaults(handler=train_main)
+    algorithms = commands.add_parser("algorithms", help="cost of an agent step: DDPG, TD3, SAC, interleaved")
+    algorithms.add_argument("--params", type=Path, default=Path("params.yaml"))
+    algorithms.add_argument("--steps", type=int, default=5000, help="timed agent steps per run (default 5000)")
+    algorithms.add_argument("--repeats", type=int, default=3, help="interleaved rounds (default 3)")
+    algorithms.add_argument("--out", type=Path, default=None, help="write the figures as JSON here")
+    algorithms.set_defaults(handler=algorithms_main)
     inference = commands.add_parser("inference", help="microseconds per action: SB3, torch, numpy actor")
     inference.add_argument("--params", type=Path, default=Path("params.yaml"))
     inference.add_argument("--model", type=Path, default=None, help="a trained model.zip (default: untrained)")

@@ -1,0 +1,23 @@
+"""The benchmarks run and report what they promise (their figures are measured, not tested: see the README)."""
+
+import json
+from pathlib import Path
+
+from study.bench import main
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def test_the_algorithms_benchmark_reports_every_algorithm_against_ddpg(tmp_path, capsys):
+    out = tmp_path / "algorithms.json"
+    assert main(["algorithms", "--params", str(ROOT / "params.yaml"), "--steps", "40", "--repeats", "1",
+                 "--out", str(out)]) == 0
+    report = json.loads(out.read_text())
+    assert set(report["algorithms"]) == {"ddpg", "td3", "sac"}
+    assert report["algorithms"]["ddpg"]["ratio_to_ddpg"] == 1.0
+    for figures in report["algorithms"].values():
+        assert figures["agent_steps_per_s"] > 0
+        shares = [v for k, v in figures.items() if k.endswith("_share")]
+        assert len(shares) == 4 and all(-0.01 <= v <= 1.01 for v in shares)
+        assert abs(sum(shares) - 1.0) < 0.01
+    assert "ratio_to_ddpg" in capsys.readouterr().out
