@@ -303,6 +303,7 @@ stages:
       - study/atomic.py
       - study/cli.py
       - study/errors.py
+      - study/findings.py
       - study/paths.py
       - study/stats.py
       - study/tables.py
@@ -330,6 +331,7 @@ stages:
       - study/atomic.py
       - study/cli.py
       - study/errors.py
+      - study/findings.py
       - study/logs.py
       - study/paths.py
       - study/plots.py

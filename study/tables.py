@@ -1,4 +1,4 @@
-"""``study tables``: the thesis's Tables 1 to 3, the ablation table and metrics.json.
+"""``study tables``: the thesis's Tables 1 to 3, the ablation table, the findings and metrics.json.
 
 Reads every run directory under ``--runs`` (``eval.json``, ``curve.csv``,
 ``config.yaml``) and writes Markdown and CSV into ``--out``, each atomically.
@@ -24,7 +24,7 @@ from collections import defaultdict
 from pathlib import Path
 from typing import Any
 
-from study import thesis
+from study import findings, thesis
 from study.atomic import write_text
 from study.errors import DamagedInputError, MissingInputError
 from study.stats import mean_and_interval, steps_to_converge
@@ -433,6 +433,9 @@ def write_tables(runs_dir: Path, out_dir: Path, metrics_path: Path, bench_path: 
             metrics[f"best_evaluation_success_{key}"] = record["best_evaluation_success"]
             metrics[f"last3_evaluation_success_{key}"] = record["last3_evaluation_success"]
         metrics[f"diagonal_ratio_to_bound_{key}"] = record["diagonal_mean_ratio_to_bound"]
+    finding_rows = findings.findings_rows(records, metrics)
+    outputs["findings.md"] = markdown("The thesis's findings, checked", findings.HEADER, finding_rows, findings.NOTE)
+    outputs["findings.csv"] = csv_text(findings.HEADER, finding_rows)
     for filename, text in outputs.items():
         write_text(out_dir / filename, text)
     write_text(metrics_path, json.dumps(metrics, indent=1, sort_keys=True) + "\n")

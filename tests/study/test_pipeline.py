@@ -102,7 +102,7 @@ def test_tables_have_the_thesis_layout(workdir):
     body = [line for line in table2 if line.startswith("| ")][1:]
     assert [row.split(" | ")[0] for row in body] == ["| 1", "| 2", "| mean", "| mean, all seeds"]
     assert "4454.6" in body[2]  # the thesis's mean beside ours
-    for name in ("table1", "table2", "table3", "ablation"):
+    for name in ("table1", "table2", "table3", "ablation", "findings"):
         assert (workdir / "tables" / f"{name}.csv").is_file()
     ablation = (workdir / "tables" / "ablation.md").read_text()
     assert "| final | direct | zero | DDPG | 1 |" in ablation  # the ablation names the algorithm
