@@ -94,7 +94,6 @@ def load_runs(runs_dir: Path) -> list[dict[str, Any]]:
             data["evals"] = {
                 "timestep": [int(r["timestep"]) for r in rows],
                 "success_rate": [float(r["success_rate"]) for r in rows],
-                "mean_time_ms": [float(r["mean_time_ms"]) if r["mean_time_ms"] else None for r in rows],
             }
         data["dir"] = str(eval_path.parent)
         runs.append(data)
@@ -266,7 +265,7 @@ def _success(member: dict[str, Any], key: str) -> float | None:
     return random.get(key) if random["n"] else None
 
 
-def _ablation_row(label: tuple[str, str, str], members: list[dict[str, Any]], trained: bool) -> tuple[list[str], dict]:
+def _ablation_row(label: tuple[str, str, str, str], members: list[dict[str, Any]], trained: bool) -> tuple[list[str], dict]:
     algorithm, variant, approach, mode = label
     common = [_success(m, "success_rate") for m in members]
     own = [_success(m, "own_success_rate") for m in members]
@@ -274,9 +273,9 @@ def _ablation_row(label: tuple[str, str, str], members: list[dict[str, Any]], tr
     random_ratios = [_mean_ratio([r["time_ms"] / r["bound_ms"] if r["completed"] else None
                                   for r in m["random_targets"]["runs"]]) for m in members]
     converge = [_steps_to_converge(m) for m in members]
-    best = [max(m["evals"]["success_rate"]) for m in members if m.get("evals", {}).get("success_rate")]
-    last3 = [sum(m["evals"]["success_rate"][-3:]) / len(m["evals"]["success_rate"][-3:])
-             for m in members if m.get("evals", {}).get("success_rate")]
+    curves = [m["evals"]["success_rate"] for m in members if m.get("evals", {}).get("success_rate")]
+    best = [max(curve) for curve in curves]
+    last3 = [sum(curve[-3:]) / len(curve[-3:]) for curve in curves]
     mean_times, mean_ratios, complete, total = [], [], 0, 0
     for m in members:
         times = _times(m, "right_angle")
