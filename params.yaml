@@ -65,7 +65,7 @@ train:                       # stable-baselines3 names; the whole default study:
   batch_size: 256
   tau: 0.005
   gamma: 0.90                # per 0.2 s decision: a 4.5 s trip discounted to 0.09. A/B: faster than 0.95 on
-                             # the diagonal with both approaches (direct 4345-4540 ms against 4637-5132)
+                             # the diagonal with both approaches (direct 4345-4540 ms against 4638-5132)
   train_freq: 4              # one gradient step every 4 env steps: in short probes this
   gradient_steps: 1          # reached higher success sooner in wall time than 2 or 4
   n_steps: 1                 # 5-step returns trained no better in probes
@@ -75,7 +75,7 @@ train:                       # stable-baselines3 names; the whole default study:
   checkpoint_every: 10000    # model snapshot and resume checkpoint
   eval_every: 5000           # deterministic success on fixed random targets (study/solve.py);
   eval_targets: 20           # model.zip keeps the best evaluation's policy: success, then mean time
-  stop_at_success: null      # never stop early: success comes at 50-85k steps, speed keeps improving after
+  stop_at_success: null      # never stop early: 95 % came at 50-90k steps in the A/B, speed kept improving after
   patience: 4                # with stop_at_success set: evaluations in a row without a better policy
 
 evaluate:
