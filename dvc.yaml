@@ -19,11 +19,14 @@ stages:
       - rewards/variants.py
       - sim/__init__.py
       - sim/arrival.py
+      - sim/bangbang.py
       - sim/control.py
       - sim/entities.py
       - sim/env.py
       - sim/field.py
       - sim/geometry.py
+      - sim/limits.py
+      - sim/reachable.py
       - sim/render.py
       - sim/reward.py
       - sim/robot.py
@@ -36,6 +39,7 @@ stages:
       - study/config.py
       - study/algorithms.py
       - study/errors.py
+      - study/hindsight.py
       - study/paths.py
       - study/solve.py
       - study/train.py
@@ -101,6 +105,7 @@ stages:
       - sim/limits.py
       - sim/lower_bound.py
       - sim/perception.py
+      - sim/reachable.py
       - sim/render.py
       - sim/reward.py
       - sim/robot.py
@@ -114,8 +119,10 @@ stages:
       - study/config.py
       - study/algorithms.py
       - study/errors.py
+      - study/hindsight.py
       - study/evaluate.py
       - study/logs.py
+      - study/passes.py
       - study/paths.py
       - study/solve.py
       - study/train.py
@@ -129,6 +136,8 @@ stages:
       - env.max_angular_velocity_rad_s
       - env.action_repeat
       - env.relative_observation
+      - env.control_action_origin
+      - env.reachable_targets
       - control
       - reward.success_bonus
       - reward.weights.${item.variant}
@@ -164,6 +173,7 @@ stages:
       - sim/limits.py
       - sim/lower_bound.py
       - sim/perception.py
+      - sim/reachable.py
       - sim/render.py
       - sim/reward.py
       - sim/robot.py
@@ -177,8 +187,10 @@ stages:
       - study/config.py
       - study/algorithms.py
       - study/errors.py
+      - study/hindsight.py
       - study/evaluate.py
       - study/logs.py
+      - study/passes.py
       - study/paths.py
       - study/solve.py
       - study/train.py
@@ -207,6 +219,7 @@ stages:
       - sim/limits.py
       - sim/lower_bound.py
       - sim/perception.py
+      - sim/reachable.py
       - sim/render.py
       - sim/reward.py
       - sim/robot.py
@@ -220,8 +233,10 @@ stages:
       - study/config.py
       - study/algorithms.py
       - study/errors.py
+      - study/hindsight.py
       - study/evaluate.py
       - study/logs.py
+      - study/passes.py
       - study/paths.py
       - study/solve.py
       - study/train.py
@@ -234,6 +249,7 @@ stages:
       - env.max_velocity_m_s
       - env.max_angular_velocity_rad_s
       - env.relative_observation
+      - env.reachable_targets
       - control
       - evaluate
     outs:
@@ -270,6 +286,7 @@ stages:
       - sim/limits.py
       - sim/lower_bound.py
       - sim/perception.py
+      - sim/reachable.py
       - sim/render.py
       - sim/reward.py
       - sim/robot.py
@@ -284,8 +301,10 @@ stages:
       - study/config.py
       - study/algorithms.py
       - study/errors.py
+      - study/hindsight.py
       - study/evaluate.py
       - study/logs.py
+      - study/passes.py
       - study/paths.py
       - study/solve.py
       - study/train.py

@@ -21,6 +21,8 @@ env:
   control_action_origin: target # control approach: the intermediate target as offsets from the final
                              # target (action 0 = no RL), or `field`: field coordinates (the thesis's).
                              # A/B: diagonal 4198-4440 ms, all complete, against 5482-5680 with `field`
+  reachable_targets: true    # random targets only where the time-optimal trajectory from the start stays
+                             # on the field and in time (sim/reachable.py); rejects about 8 % of draws
 
 control:                     # thesis Algorithm 1, RobôCIn's constants
   max_velocity_m_s: 2.5
@@ -77,11 +79,13 @@ train:                       # stable-baselines3 names; the whole default study:
   eval_targets: 20           # model.zip keeps the best evaluation's policy: success, then mean time
   stop_at_success: null      # never stop early: 95 % came at 50-90k steps in the A/B, speed kept improving after
   patience: 4                # with stop_at_success set: evaluations in a row without a better policy
+  moving_hindsight_goals: 0  # random target velocities: relabelled copies per transition (study/hindsight.py)
 
 evaluate:
   max_episode_steps: 1200    # 30 s, the thesis's time limit
   diagonal_runs: 10          # per situation: angle right from the start; opposite angle
   random_targets: 30
+  pass_runs: 10              # stages with random target velocities: Table 4's pass-like runs (study/passes.py)
   position_noise_m: 0.002    # SSL-Vision-like observation noise
   angle_noise_rad: 0.005
   start_jitter_m: 0.02
@@ -109,6 +113,7 @@ profiles:
       action_repeat: 1
       relative_observation: false
       control_action_origin: field
+      reachable_targets: false
     reward:
       success_bonus: 0.0
     train:                   # 2 million steps with SB3's DDPG defaults, as the thesis
@@ -124,6 +129,7 @@ profiles:
       checkpoint_every: 100000
       eval_every: 50000
       stop_at_success: null
+      moving_hindsight_goals: 0
   smoke:
     env:
       max_episode_steps: 100
@@ -140,3 +146,4 @@ profiles:
       max_episode_steps: 400
       diagonal_runs: 2
       random_targets: 3
+      pass_runs: 2

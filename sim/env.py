@@ -24,6 +24,7 @@ OBSERVATION_CLIP = 1.2
 MAX_BALL_SPEED_M_S = 6.5  # SSL rules: the ball may not be kicked faster
 START_INSET_M = 0.2  # random starts and targets keep this far inside the field lines
 RELATIVE_SIZE = 7  # values relative_features appends
+MAX_TARGET_DRAWS = 1000  # a target_filter rejecting this many in a row is an error, not bad luck
 
 
 def relative_features(observation: np.ndarray) -> np.ndarray:
@@ -116,9 +117,15 @@ class SSLPathPlanningEnv(gym.Env):
     angle, and a velocity of zero (``target_velocity="zero"``) or of uniform
     direction and uniform magnitude up to ``max_velocity_m_s``
     (``target_velocity="random"``); the ball at rest and the other robots at
-    rest, uniform, not overlapping. ``reset(options={"frame": Frame, "target":
-    Target})`` starts from an explicit frame and target instead (either may be
-    given alone).
+    rest, uniform, not overlapping. With ``target_filter`` (for example
+    ``sim.reachable.ReachableTargets``: the time-optimal trajectory stays on
+    the field and arrives in time) a drawn target the filter rejects is drawn
+    again, position, angle and velocity alike, all from ``self.np_random``, so
+    the same seed gives the same targets; ``targets_drawn`` and
+    ``targets_rejected`` count the draws since construction.
+    ``reset(options={"frame": Frame, "target": Target})`` starts from an
+    explicit frame and target instead (either may be given alone; an explicit
+    target is not filtered).
 
     ## Action Repeat
     With ``action_repeat=n`` each action is held for n control ticks of 25 ms:
@@ -147,8 +154,9 @@ class SSLPathPlanningEnv(gym.Env):
     ## Info
     ``elapsed_ms`` (simulated time since reset), ``is_success`` (terminated by
     the reward), ``reward_<term>`` for each reward term, ``command`` (the
-    robot-frame ``Command`` sent to the wheels) and ``control_target`` (the
-    control approach's intermediate ``Target``; None for ``direct``).
+    robot-frame ``Command`` sent to the wheels), ``control_target`` (the
+    control approach's intermediate ``Target``; None for ``direct``) and
+    ``frames`` (the true frame before the step, then after each of its ticks).
 
     ## Arguments
     * ``approach``: ``"control"`` or ``"direct"``.
@@ -167,6 +175,8 @@ class SSLPathPlanningEnv(gym.Env):
     * ``perception``: None (exact) or a callable from the true frame to the perceived one.
     * ``control_action_origin``: ``"field"`` (the thesis's: the intermediate target in field
       coordinates) or ``"target"`` (offsets from the final target); control approach only.
+    * ``target_filter``: None (every drawn target) or a predicate of (start robot, target)
+      that a random target must pass.
     * ``render_mode``: None or ``"rgb_array"``.
     """
 
@@ -192,6 +202,7 @@ class SSLPathPlanningEnv(gym.Env):
         relative_observation: bool = False,
         perception: Callable[[Frame], Frame] | None = None,
         control_action_origin: Literal["field", "target"] = "field",
+        target_filter: Callable[[Robot, Target], bool] | None = None,
     ) -> None:
         if approach not in APPROACHES:
             raise ValueError(f"unknown approach {approach!r}; valid approaches: {', '.join(APPROACHES)}")
@@ -217,6 +228,9 @@ class SSLPathPlanningEnv(gym.Env):
             raise ValueError(f"action_repeat must be an integer >= 1, got {action_repeat!r}")
         self.action_repeat = action_repeat
         self.control_action_origin = control_action_origin
+        self.target_filter = target_filter
+        self.targets_drawn = 0
+        self.targets_rejected = 0
         self.relative_observation = bool(relative_observation)
         self.perception = perception
         self.approach = approach
@@ -316,6 +330,16 @@ class SSLPathPlanningEnv(gym.Env):
         return Frame(0.0, Ball(bx, by), tuple(robots[: world.n_blue]), tuple(robots[world.n_blue :]))
 
     def _random_target(self, robot: Robot) -> Target:
+        for _ in range(MAX_TARGET_DRAWS):
+            target = self._draw_target(robot)
+            self.targets_drawn += 1
+            if self.target_filter is None or self.target_filter(robot, target):
+                return target
+            self.targets_rejected += 1
+        raise RuntimeError(f"target_filter {self.target_filter!r} rejected {MAX_TARGET_DRAWS} targets in a row "
+                           f"from {robot}; loosen it or pass the target with reset(options={{'target': ...}})")
+
+    def _draw_target(self, robot: Robot) -> Target:
         for _ in range(1000):
             x, y = self._uniform_point(START_INSET_M)
             if math.hypot(x - robot.x, y - robot.y) >= self.min_separation_m:
@@ -352,6 +376,7 @@ class SSLPathPlanningEnv(gym.Env):
         total = 0.0
         terms: dict[str, float] = {}
         terminated = truncated = False
+        frames = [self._frame]
         for _ in range(self.action_repeat):
             previous = self._frame
             robot = self._perceived.blue[0]  # what the planner and the control see of it
@@ -361,6 +386,7 @@ class SSLPathPlanningEnv(gym.Env):
                 command = to_robot_command(go_to_point(robot, control_target, self.control_params), robot.theta)
             frame = self.world.step((command,))
             self._frame = frame
+            frames.append(frame)
             self._perceived = self._perceive(frame)
             self._steps += 1
             result = self.reward_function(previous, frame, self._target)
@@ -378,6 +404,7 @@ class SSLPathPlanningEnv(gym.Env):
             "is_success": terminated,
             "command": command,
             "control_target": control_target,
+            "frames": tuple(frames),
         }
         for name, value in terms.items():
             info["reward_" + name] = value
@@ -441,6 +468,22 @@ class SSLPathPlanningEnv(gym.Env):
         if self.relative_observation:
             observation = np.concatenate([observation, relative_features(observation)])
         return observation
+
+    def retarget(self, observation: np.ndarray, target: Target) -> np.ndarray:
+        """``observation`` as it would read with ``target`` as the episode's target (a new array).
+
+        The target's six values are replaced and the relative features
+        recomputed; everything else is the robot's, ball's and other robots'
+        and stays. Hindsight relabelling (``study.hindsight``) uses it.
+        """
+        retargeted = np.array(observation, dtype=np.float32, copy=True)
+        p, v = self._inv_position, self._inv_velocity
+        retargeted[:6] = (target.x * p, target.y * p, target.v_x * v, target.v_y * v,
+                          math.cos(target.theta), math.sin(target.theta))
+        np.clip(retargeted[:6], -OBSERVATION_CLIP, OBSERVATION_CLIP, out=retargeted[:6])
+        if self.relative_observation:
+            retargeted[-RELATIVE_SIZE:] = relative_features(retargeted[:-RELATIVE_SIZE])
+        return retargeted
 
     # ---------------------------------------------------------------- access
     @property

@@ -7,6 +7,7 @@ spot, x along the length towards the yellow goal, y along the width.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 
@@ -87,6 +88,12 @@ class Field:
     def diagonal_end_m(self) -> tuple[float, float]:
         """Where the diagonal runs end: ``DIAGONAL_INSET_M`` inside the (+x, +y) corner."""
         return (self.half_length_m - DIAGONAL_INSET_M, self.half_width_m - DIAGONAL_INSET_M)
+
+    @property
+    def diagonal_direction_rad(self) -> float:
+        """The diagonal's direction in the field frame: about 33.2 degrees on the 6 x 4 m field."""
+        (x0, y0), (x1, y1) = self.diagonal_start_m, self.diagonal_end_m
+        return math.atan2(y1 - y0, x1 - x0)
 
     def contains(self, x_m: float, y_m: float, inset_m: float = 0.0) -> bool:
         """Whether a point lies inside the field lines, ``inset_m`` away from them."""

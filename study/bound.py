@@ -57,8 +57,7 @@ def bound_ms(start: Robot, target: Target, distance_tolerance_m: float, speed_to
 
 def diagonal_direction_rad(field: Field) -> float:
     """The diagonal's direction as a robot at heading 0 sees it: about 33.2 degrees on the 6 x 4 m field."""
-    (x0, y0), (x1, y1) = field.diagonal_start_m, field.diagonal_end_m
-    return math.atan2(y1 - y0, x1 - x0)
+    return field.diagonal_direction_rad
 
 
 def diagonal_limits(env: SSLPathPlanningEnv) -> BangBangLimits:

@@ -94,6 +94,8 @@ class RunState:
     numpy_global: Any
     torch_rng: torch.Tensor
     env_rng: dict
+    hindsight_rng: dict | None = None
+    """The hindsight goal sampler's generator state (study/hindsight.py); None without relabelling."""
 
 
 def capture_rng(env_rng: np.random.Generator) -> dict[str, Any]:

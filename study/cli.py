@@ -15,7 +15,6 @@ torch.
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 from pathlib import Path
 
@@ -55,7 +54,10 @@ def _train(args: argparse.Namespace) -> int:
         f"{summary['stage']} ({summary['algorithm']}): {summary['timesteps']} steps, {summary['episodes']} episodes; "
         f"kept the evaluation at step {summary['best_timestep']}: success {summary['best_success_rate']:.2f}"
         + ("" if mean is None else f", mean time {mean:.0f} ms")
-        + f" (last 3 evaluations {summary['last3_success_rate']:.2f}); wrote {out}"
+        + f" (last 3 evaluations {summary['last3_success_rate']:.2f}); "
+        f"{summary['targets_rejected']} of {summary['targets_drawn']} drawn training targets rejected as unreachable"
+        + (f", {summary['hindsight_transitions']} relabelled transitions" if summary["hindsight_transitions"] else "")
+        + f"; wrote {out}"
     )
     return 0
 
@@ -68,7 +70,11 @@ def _print_summary(name: str, summary: dict) -> None:
     random = summary["random_targets"]
     if random["n"]:
         print(f"{name} random targets: success {random['success_rate']:.2f} (common criterion), "
-              f"{random['own_success_rate']:.2f} (own) over {random['n']}")
+              f"{random['own_success_rate']:.2f} (own) over {random['n']}; "
+              f"{random['targets_rejected']} of {random['targets_drawn']} drawn targets rejected as unreachable")
+    passes = summary.get("passes")
+    if passes is not None and passes["n"]:
+        print(f"{name} pass-like runs (Table 4): {round(passes['success_rate'] * passes['n'])}/{passes['n']} complete")
 
 
 def _evaluate(args: argparse.Namespace) -> int:
@@ -134,9 +140,11 @@ def _replay(args: argparse.Namespace) -> int:
 
 
 def _repro(args: argparse.Namespace) -> int:
+    # study/repro.py parses its own flags, so they can grow without editing this file, which every
+    # stage's command runs (a change here reruns the whole study).
     from study.repro import main as repro
 
-    return repro(args.jobs)
+    return repro(args.repro_args)
 
 
 def _common(parser: argparse.ArgumentParser) -> None:
@@ -225,14 +233,19 @@ def build_parser() -> argparse.ArgumentParser:
     replay.add_argument("--gif", type=Path, default=None, help="animate the run into this GIF")
     replay.set_defaults(handler=_replay)
 
-    repro = commands.add_parser("repro", help="dvc repro with independent stages in parallel")
-    repro.add_argument("--jobs", type=_int_at_least(1), default=os.cpu_count() or 1, help="parallel stage chains (default: cores)")
-    repro.set_defaults(handler=_repro)
+    repro = commands.add_parser("repro", help="dvc repro with independent stages in parallel (study repro --help)",
+                                add_help=False)
+    repro.set_defaults(handler=_repro)  # main() hands it every argument after "repro"
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args, rest = parser.parse_known_args(argv)
+    if args.command == "repro":
+        args.repro_args = rest
+    elif rest:
+        parser.error(f"unrecognized arguments: {' '.join(rest)}")
     try:
         return args.handler(args)
     except StudyError as error:  # bad input: a params key, a missing or damaged file; the message says the fix

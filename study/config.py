@@ -123,6 +123,8 @@ class EnvConfig:
     """Append the target relative to the robot to the thesis's observation (sim.env.relative_features)."""
     control_action_origin: str = _key(choices=lambda: list(CONTROL_ACTION_ORIGINS), noun="control action origin")
     """Control approach's intermediate target: in field coordinates (the thesis's) or as offsets from the target."""
+    reachable_targets: bool = _key()
+    """Draw only random targets whose time-optimal trajectory from the start stays on the field and in time (sim.reachable)."""
 
 
 WEIGHT_NAMES = ("k_distance", "k_angle", "k_velocity", "terminal_velocity_penalty")
@@ -167,6 +169,8 @@ class EvaluateConfig:
     """Runs per diagonal situation (angle right from the start; opposite angle)."""
     random_targets: int = _key(NON_NEGATIVE)
     """Random targets for the success rate (0: none)."""
+    pass_runs: int = _key(NON_NEGATIVE)
+    """Stages with random target velocities: fixed runs like receiving a pass (study/passes.py, Table 4; 0: none)."""
     position_noise_m: float = _key(NON_NEGATIVE)
     """Standard deviation of the observed positions, SSL-Vision-like (millimetres)."""
     angle_noise_rad: float = _key(NON_NEGATIVE, BELOW_PI)
@@ -245,6 +249,8 @@ class TrainConfig:
     """Stop once the kept policy's success reaches this and ``patience`` evaluations did not beat it (null: never)."""
     patience: int = _key(AT_LEAST_ONE)
     """Evaluations in a row without a better policy (success, then mean time) before a solved stage stops."""
+    moving_hindsight_goals: int = _key(NON_NEGATIVE)
+    """Stages with random target velocities: relabelled copies of each transition (study/hindsight.py; 0: none)."""
 
 
 ALGORITHM_NAMES = ("ddpg", "td3", "sac")
@@ -261,12 +267,14 @@ SECTIONS: dict[str, type] = {
 }
 
 _BASELINE_PARAMS = ("env.field", "env.min_separation_m", "env.ball_collides", "env.max_velocity_m_s",
-                    "env.max_angular_velocity_rad_s", "env.relative_observation", "control", "evaluate")
+                    "env.max_angular_velocity_rad_s", "env.relative_observation", "env.reachable_targets", "control",
+                    "evaluate")
 STAGE_PARAMS: dict[str, tuple[str, ...]] = {
     "train": ("env", "control", "reward.distance_tolerance_m", "reward.angle_tolerance_rad",
               "reward.velocity_tolerance_m_s", "reward.success_bonus", "reward.weights.{variant}", "train"),
     "evaluate": ("env.field", "env.min_separation_m", "env.ball_collides", "env.max_velocity_m_s",
-                 "env.max_angular_velocity_rad_s", "env.action_repeat", "env.relative_observation", "control",
+                 "env.max_angular_velocity_rad_s", "env.action_repeat", "env.relative_observation",
+                 "env.control_action_origin", "env.reachable_targets", "control",
                  "reward.success_bonus", "reward.weights.{variant}", "evaluate"),
     "baseline": _BASELINE_PARAMS,  # controllers at the control's own 40 Hz: no env.action_repeat
     "bangbang": _BASELINE_PARAMS,

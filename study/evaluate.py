@@ -59,7 +59,8 @@ from study.actor import NumpyActor
 from study.bound import bangbang_policy, bound_ms, envelope
 from study.config import StudyConfig
 from study.errors import DamagedInputError, MissingInputError
-from study.train import Stage, make_env
+from study.passes import PASS_SEED_OFFSET, pass_run
+from study.train import Stage, make_env, reachable_targets
 
 Policy = Callable[[np.ndarray, SSLPathPlanningEnv], np.ndarray]
 
@@ -232,6 +233,7 @@ def random_target_runs(
     """The random-target runs; each is written to ``log`` (as ``random/<index>``) if given."""
     evaluate = config.evaluate
     runs = []
+    drawn, rejected = env.targets_drawn, env.targets_rejected
     for index in range(evaluate.random_targets):
         seed = evaluate.seed + RANDOM_TARGET_SEED_OFFSET + index
         env.perception = perception(config, seed)
@@ -248,8 +250,40 @@ def random_target_runs(
         "mean_time_ms": mean_ms,
         "own_success_rate": own_success,
         "own_mean_time_ms": own_mean_ms,
+        "targets_drawn": env.targets_drawn - drawn,
+        "targets_rejected": env.targets_rejected - rejected,  # by env.reachable_targets' filter
         "runs": runs,
     }
+
+
+def pass_target_runs(
+    config: StudyConfig, env: SSLPathPlanningEnv, policy: Policy, log: logs.LogWriter | None = None
+) -> dict[str, Any]:
+    """Table 4's pass-like runs (``study.passes``); each is written to ``log`` (as ``pass/<index>``) if given.
+
+    Each run records, beside the completion and time, its lower bound
+    (``bound_ms``) and the time-optimal bang-bang plan's duration at the
+    follower's limits (``plan_ms``), the reception speed and direction.
+    """
+    evaluate = config.evaluate
+    reachable = reachable_targets(config, evaluate.max_episode_steps)
+    runs = []
+    for index in range(evaluate.pass_runs):
+        seed = evaluate.seed + PASS_SEED_OFFSET + index
+        run = pass_run(seed, index, env.field, reachable)
+        env.perception = perception(config, seed)
+        frame = Frame(0.0, Ball(0.0, 0.0), (run.start,))
+        record, episode = run_episode(env, policy, {"seed": seed, "options": {"frame": frame, "target": run.target}})
+        target = run.target
+        runs.append({"run": index, "seed": seed, "direction": run.direction,
+                     "target_speed_m_s": round(math.hypot(target.v_x, target.v_y), 4), **record,
+                     "bound_ms": run_bound_ms(config, env, run.start, target),
+                     "plan_ms": round(reachable.arrival_s(run.start, target) * 1000.0, 3)})
+        if log is not None:
+            log.add_run(f"pass/{index}", episode, {"kind": "pass", "run": index, "episode_seed": seed,
+                                                   "direction": run.direction, **record})
+    success, mean_ms = _rate_and_mean(runs, "completed", "time_ms")
+    return {"n": len(runs), "success_rate": success, "mean_time_ms": mean_ms, "runs": runs}
 
 
 def log_identity(config: StudyConfig, label: dict[str, Any], kind: str) -> dict[str, Any]:
@@ -298,6 +332,7 @@ def evaluate_policy(
     """
     diagonal_env = evaluation_env(config, stage, design, "zero", action_repeat, control_action_origin)
     random_env = evaluation_env(config, stage, design, stage.target_velocity, action_repeat, control_action_origin)
+    moving = stage.target_velocity == "random" and config.evaluate.pass_runs > 0
     if write_log:
         with (
             atomic.replacing(out_dir / "runs.mcap") as temporary,
@@ -305,10 +340,14 @@ def evaluate_policy(
         ):
             diagonal = diagonal_runs(config, diagonal_env, policy, log)
             random = random_target_runs(config, random_env, policy, log)
+            passes = pass_target_runs(config, random_env, policy, log) if moving else None
     else:
         diagonal = diagonal_runs(config, diagonal_env, policy)
         random = random_target_runs(config, random_env, policy)
+        passes = pass_target_runs(config, random_env, policy) if moving else None
     summary = {"stage": label, **(extra or {}), "diagonal": diagonal, "random_targets": random}
+    if passes is not None:
+        summary["passes"] = passes
     atomic.write_text(out_dir / "eval.json", json.dumps(summary, indent=1) + "\n")
     return summary
 

@@ -8,7 +8,11 @@
   (no RL) red, the control approach magenta, single component yellow
   (figures 15, 20, 21);
 * ``heading_near_target.png``: heading error against distance to the target on
-  the last metre of the diagonal, for the angle variants (figure 17).
+  the last metre of the diagonal, for the angle variants (figure 17);
+* ``pass_run.png`` (with Table 4's runs): pass-like run 1 of the bang-bang
+  follower and of each approach's ``final`` planner trained with random target
+  velocities: the routes with the target's position, heading and motion, and
+  the speed profiles against the target's speed.
 
 The routes and headings are read from each run directory's ``runs.mcap``
 (``study.logs``): no model is loaded and no episode is rerun.
@@ -156,6 +160,60 @@ def heading_figure(runs: list[dict[str, Any]], out_dir: Path) -> Path:
     return path
 
 
+PASS_RUN = "pass/0"
+PASS_VARIANT = "final"
+
+
+def pass_figure(runs: list[dict[str, Any]], out_dir: Path) -> Path | None:
+    """Pass-like run 1 (``pass/0`` in runs.mcap): routes and speed profiles; None without such runs."""
+    chosen = [("bangbang", r) for r in runs if r["stage"]["policy"] == "bangbang"
+              and r["stage"]["target_velocity"] == "random" and "passes" in r]
+    chosen += [(approach, members[0]) for approach in ("control", "direct")
+               if (members := [m for m in _pick(runs, PASS_VARIANT, approach, "random") if "passes" in m])]
+    if not chosen:
+        return None
+    traces = [(column, run, logs.read_log(Path(run["dir"]) / "runs.mcap", runs=[PASS_RUN]).traces[PASS_RUN])
+              for column, run in chosen]
+    target = traces[0][2].target[0]
+    x, y, theta, v_x, v_y = target
+    speed = math.hypot(v_x, v_y)
+    figure, (field_axis, speed_axis) = plt.subplots(1, 2, figsize=(14, 5), gridspec_kw={"width_ratios": [1.4, 1]})
+    draw_field(field_axis, FIELD)
+    ux, uy = v_x / speed, v_y / speed
+    reach = 2 * FIELD.wall_half_length_m
+    field_axis.plot([x - reach * ux, x + reach * ux], [y - reach * uy, y + reach * uy], ":", color="orange", lw=1,
+                    label="the target's line of motion")
+    for column, run, trace in traces:
+        label = LABELS[column] if column == "bangbang" else f"{LABELS[column]}, {PASS_VARIANT}"
+        outcome = f"{float(trace.metadata['time_ms']):.0f} ms" if trace.completed else "timeout"
+        dashed = column == "bangbang"
+        field_axis.plot(trace.x, trace.y, "--" if dashed else "-", color=COLORS[column], lw=1.2 if dashed else 2,
+                        label=f"{label} ({outcome})")
+        speed_axis.plot(trace.time_ms, np.hypot(trace.v_x, trace.v_y), "--" if dashed else "-", color=COLORS[column]
+                        if column != "bangbang" else "black", label=label)
+        speed_axis.plot(trace.time_ms, trace.v_x * ux + trace.v_y * uy, ":", color=COLORS[column]
+                        if column != "bangbang" else "black", lw=1)
+    start = traces[0][2]
+    field_axis.plot(start.x[0], start.y[0], "s", color="white", ms=7, label="start (at rest)")
+    field_axis.plot(x, y, "o", color="orange", ms=10)
+    field_axis.arrow(x, y, 0.4 * ux * speed, 0.4 * uy * speed, color="yellow", width=0.025,
+                     label=f"target velocity ({speed:.2f} m/s)")
+    field_axis.arrow(x, y, 0.25 * math.cos(theta), 0.25 * math.sin(theta), color="red", width=0.015,
+                     label="target heading")
+    field_axis.legend(loc="lower right", fontsize=7)
+    field_axis.set_title("Route of pass-like run 1 (Table 4)")
+    speed_axis.axhline(speed, color="orange", ls="--", lw=1, label="target speed")
+    speed_axis.set_xlabel("time (ms)")
+    speed_axis.set_ylabel("speed (m/s); dotted: along the target's motion")
+    speed_axis.set_title("Speed profile")
+    speed_axis.legend(fontsize=7)
+    path = out_dir / "pass_run.png"
+    _save(figure, path)
+    return path
+
+
 def write_plots(runs_dir: Path, out_dir: Path) -> list[Path]:
     runs = load_runs(runs_dir)
-    return [*learning_curves(runs, out_dir), *route_figures(runs, out_dir), heading_figure(runs, out_dir)]
+    passes = pass_figure(runs, out_dir)
+    return [*learning_curves(runs, out_dir), *route_figures(runs, out_dir), heading_figure(runs, out_dir),
+            *([passes] if passes is not None else [])]

@@ -38,13 +38,14 @@ from typing import Any
 
 import numpy as np
 import yaml
+from stable_baselines3.common.callbacks import CallbackList
 
 from study import atomic
 from study.actor import NumpyActor
 from study.config import resolve
 from study.evaluate import diagonal_runs, evaluation_env, random_target_runs
 from study.solve import PeriodicEvaluation, selection_key
-from study.train import Stage, build_model, make_env, seed_everything
+from study.train import Stage, build_model, hindsight_goals, make_env, seed_everything
 
 
 class EveryEvaluation(PeriodicEvaluation):
@@ -111,21 +112,24 @@ def _score(config, stage: Stage, actor: NumpyActor) -> dict[str, Any]:
 
 def probe_run(job: tuple[str, dict[str, Any], dict[str, Any], str, str, int]) -> dict[str, Any]:
     """One (arm, variant, approach, seed): train without stopping, then score best, fastest and last."""
-    arm, raw, overrides, variant, approach, seed = job
+    arm, raw, overrides, variant, approach, target_velocity, seed = job
     config, algorithm = arm_config(raw, dict(overrides))
     config = dataclasses.replace(config, train=dataclasses.replace(config.train, stop_at_success=None))
-    stage = Stage(variant, approach, "zero", seed)
+    stage = Stage(variant, approach, target_velocity, seed)
     seed_everything(seed, config.train.torch_threads)
     env = make_env(config, stage)
     model = build_model(config, env, seed)
     evaluations = EveryEvaluation(make_env(config, stage), config.train.eval_every, config.train.eval_targets)
+    hindsight = hindsight_goals(config, stage, env)
     began = time.perf_counter()
-    model.learn(total_timesteps=config.train.total_timesteps, callback=evaluations)
+    model.learn(total_timesteps=config.train.total_timesteps,
+                callback=CallbackList([evaluations, *([hindsight] if hindsight is not None else [])]))
     wall_s = time.perf_counter() - began
     if evaluations.records[-1].timestep != model.num_timesteps:
         evaluations.evaluate()
     records = evaluations.records
-    row: dict[str, Any] = {"arm": arm, "overrides": overrides, "algorithm": algorithm, "variant": variant, "approach": approach, "seed": seed,
+    row: dict[str, Any] = {"arm": arm, "overrides": overrides, "algorithm": algorithm, "variant": variant, "approach": approach,
+                           "target_velocity": target_velocity, "seed": seed,
                            "steps": model.num_timesteps, "wall_s": round(wall_s, 1),
                            "best_eval_success": max(r.success_rate for r in records),
                            "first_eval_at_95": next((r.timestep for r in records if r.success_rate >= 0.95), None),
@@ -195,6 +199,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--arm", action="append", help="name[:key=value;...], repeatable")
     parser.add_argument("--variant", nargs="+", default=["final"])
     parser.add_argument("--approach", nargs="+", default=["control", "direct"])
+    parser.add_argument("--target-velocity", choices=["zero", "random"], default="zero")
     parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1])
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--out", type=Path, default=None, help="write every row as JSON")
@@ -208,7 +213,7 @@ def main(argv: list[str] | None = None) -> int:
     arms = [parse_arm(text) for text in args.arm]
     for _, overrides in arms:  # fail on a bad arm before anything trains
         arm_config(raw, dict(overrides))
-    jobs = [(name, raw, overrides, variant, approach, seed) for name, overrides in arms
+    jobs = [(name, raw, overrides, variant, approach, args.target_velocity, seed) for name, overrides in arms
             for variant in args.variant for approach in args.approach for seed in args.seeds]
     rows = []
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:

@@ -15,6 +15,7 @@ Each stage's output goes to ``results/logs/<stage>.log``.
 
 from __future__ import annotations
 
+import argparse
 import os
 import subprocess
 import sys
@@ -60,10 +61,27 @@ def run_chain(chain: list[str], env: dict[str, str]) -> tuple[list[str], int]:
     return chain, 0
 
 
-def main(jobs: int) -> int:
-    if jobs < 1:
-        print("study repro: --jobs must be at least 1", file=sys.stderr)
-        return 2
+def _jobs(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {value}")
+    return value
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """``study repro``'s flags (study/cli.py hands every argument after ``repro`` to ``main``)."""
+    parser = argparse.ArgumentParser(prog="study repro", description="dvc repro with each train-and-evaluate chain as one job, "
+                                     "--jobs chains at a time, then the remaining stages")
+    parser.add_argument("--jobs", type=_jobs, default=os.cpu_count() or 1,
+                        help="parallel stage chains (default: cores)")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    jobs = build_parser().parse_args(argv).jobs
     # The stages call `study`: find it beside this interpreter even in a venv that is not activated.
     scripts = str(Path(sys.executable).parent)
     env = {**os.environ, "DVC_NO_ANALYTICS": "1", "PATH": scripts + os.pathsep + os.environ.get("PATH", "")}

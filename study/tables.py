@@ -382,6 +382,103 @@ TABLES = {
 }
 
 
+PASS_GOAL_RATIO = 1.15  # issue 15: the learned final within 1.15x of the bang-bang plan on every run
+PASS_NOTE = ("Moving targets like receiving a pass (study/passes.py): the robot starts at rest and must be at the "
+             "reception point moving at the given speed along (x) or across (y) the field, facing a passer, within "
+             "the evaluation's tolerances (0.10 m, 7.5 degrees, 0.20 m/s of the target velocity), through the "
+             "evaluation's perception noise; the same 10 seeded runs for every planner, each reachable under "
+             "sim.reachable. Bang-bang plan: the time-optimal bang-bang trajectory's duration at the follower's "
+             "limits (2.35 m/s^2, 2.5 m/s), the bang-bang bound each time is divided by (x plan); a planner may "
+             "beat it by facing where it drives. Lower bound: the study's bound (no policy on this simulator is "
+             "faster; study.bound). Bang-bang: the follower of that plan. Learned columns: every stage trained "
+             "with random target velocities, its lowest seed; the rows beneath give every seed.")
+
+
+def _pass_runs(run: dict[str, Any]) -> list[dict[str, Any]]:
+    return run.get("passes", {}).get("runs", [])
+
+
+def _pass_cell(record: dict[str, Any]) -> str:
+    if not record["completed"]:
+        return "timeout"
+    return f"{record['time_ms']:.0f} ({record['time_ms'] / record['plan_ms']:.2f}x)"
+
+
+def _pass_summary(members: list[dict[str, Any]]) -> dict[str, Any]:
+    records = [r for m in members for r in _pass_runs(m)]
+    done = [r for r in records if r["completed"]]
+    plan_ratios = [r["time_ms"] / r["plan_ms"] for r in done]
+    bound_ratios = [r["time_ms"] / r["bound_ms"] for r in done]
+    return {"runs": len(records), "complete": len(done),
+            "mean_ms": round(sum(r["time_ms"] for r in done) / len(done), 1) if done else None,
+            "mean_ratio_to_plan": round(sum(plan_ratios) / len(plan_ratios), 3) if done else None,
+            "worst_ratio_to_plan": round(max(plan_ratios), 3) if done else None,
+            "mean_ratio_to_bound": round(sum(bound_ratios) / len(bound_ratios), 3) if done else None}
+
+
+def pass_table(runs: list[dict[str, Any]]) -> tuple[list[str], list[list[str]], dict[str, Any]] | None:
+    """Table 4: the pass-like runs of the bang-bang follower and every planner trained with random velocities.
+
+    None when no evaluated run has them (no stage with random target velocities, or ``evaluate.pass_runs`` 0).
+    """
+    follower = [r for r in _bangbang(runs, "random") if _pass_runs(r)]
+    learned = [r for r in runs if r["stage"]["policy"] == "learned" and r["stage"]["target_velocity"] == "random"
+               and _pass_runs(r)]
+    if not follower and not learned:
+        return None
+    groups: dict[tuple[str, str], list[dict[str, Any]]] = defaultdict(list)
+    for run in sorted(learned, key=lambda r: (r["stage"]["variant"], r["stage"]["approach"], r["stage"]["seed"])):
+        groups[(run["stage"]["variant"], run["stage"]["approach"])].append(run)
+    columns: list[tuple[str, list[dict[str, Any]]]] = [("bang-bang", follower)] if follower else []
+    columns += [(f"{variant} {approach}, {DISPLAY_NAMES.get(_algorithm(ms[0]), _algorithm(ms[0]))}", ms)
+                for (variant, approach), ms in groups.items()]
+    reference = _pass_runs(columns[0][1][0])
+    header = ["run", "direction", "speed (m/s)", BOUND_TITLE, "bang-bang plan (ms)"]
+    header += [f"{name} (ms, x plan)" for name, _ in columns]
+    rows = []
+    for i, record in enumerate(reference):
+        row = [str(i + 1), record["direction"], f"{record['target_speed_m_s']:.2f}", f"{record['bound_ms']:.0f}",
+               f"{record['plan_ms']:.0f}"]
+        for _, members in columns:
+            member_runs = _pass_runs(members[0])
+            row.append(_pass_cell(member_runs[i]) if i < len(member_runs) else "")
+        rows.append(row)
+    summaries = {name: (_pass_summary(members[:1]), _pass_summary(members)) for name, members in columns}
+    n_plan = sum(r["plan_ms"] for r in reference) / len(reference)
+    n_bound = sum(r["bound_ms"] for r in reference) / len(reference)
+
+    def summary_row(label: str, first: bool, cell) -> list[str]:
+        return [label, "", "", f"{n_bound:.1f}" if first else "", f"{n_plan:.1f}" if first else ""] + [
+            cell(summaries[name][0 if first else 1]) for name, _ in columns]
+
+    def ratio(value: float | None) -> str:
+        return "-" if value is None else f"{value:.2f}x"
+
+    rows.append(summary_row("complete", True, lambda s: f"{s['complete']}/{s['runs']}"))
+    rows.append(summary_row("mean", True, lambda s: "-" if s["mean_ms"] is None
+                            else f"{s['mean_ms']:.1f} ({s['mean_ratio_to_plan']:.2f}x)"))
+    rows.append(summary_row("worst x plan", True, lambda s: ratio(s["worst_ratio_to_plan"])))
+    rows.append(summary_row("mean x lower bound", True, lambda s: ratio(s["mean_ratio_to_bound"])))
+    seeds = {name: len(members) for name, members in columns}
+    rows.append(["all seeds: complete, mean (x plan), worst", "", "", "", ""] + [
+        f"{summaries[name][1]['complete']}/{summaries[name][1]['runs']}, "
+        + ("-" if summaries[name][1]["mean_ms"] is None else
+           f"{summaries[name][1]['mean_ms']:.1f} ({summaries[name][1]['mean_ratio_to_plan']:.2f}x), "
+           f"{summaries[name][1]['worst_ratio_to_plan']:.2f}x")
+        + (f" [{seeds[name]} seeds]" if name != "bang-bang" else " [no training]")
+        for name, _ in columns])
+    metrics: dict[str, Any] = {}
+    for (name, members) in columns:
+        key = "bangbang" if name == "bang-bang" else "_".join(name.split(",")[0].split())
+        summary = summaries[name][1]
+        metrics[f"table4_{key}_complete"] = summary["complete"] / summary["runs"] if summary["runs"] else None
+        metrics[f"table4_{key}_mean_ms"] = summary["mean_ms"]
+        metrics[f"table4_{key}_worst_ratio_to_plan"] = summary["worst_ratio_to_plan"]
+        metrics[f"table4_{key}_mean_ratio_to_bound"] = summary["mean_ratio_to_bound"]
+    metrics["table4_plan_mean_ms"] = round(n_plan, 1)
+    return header, rows, metrics
+
+
 def bench_metrics(bench_path: Path | None) -> dict[str, Any]:
     """The default config's time-to-solve figures from ``python -m study.bench train --out`` (if run)."""
     if bench_path is None or not bench_path.is_file():
@@ -420,6 +517,12 @@ def write_tables(runs_dir: Path, out_dir: Path, metrics_path: Path, bench_path: 
         firsts = [_column_runs(runs, variant, column)[0] for column in columns]
         bounds = [b for b in _first_bounds(firsts, situation) if b is not None]
         metrics[f"{name}_bound_mean_ms"] = round(sum(bounds) / len(bounds), 1) if bounds else None
+    passes = pass_table(runs)
+    if passes is not None:
+        header, rows, pass_metrics = passes
+        outputs["table4.md"] = markdown("Table 4: moving targets like receiving a pass", header, rows, PASS_NOTE)
+        outputs["table4.csv"] = csv_text(header, rows)
+        metrics.update(pass_metrics)
     header, rows, records = ablation_table(runs)
     outputs["ablation.md"] = markdown("Ablation: every stage over its seeds", header, rows, ABLATION_NOTE)
     outputs["ablation.csv"] = csv_text(header, rows)

@@ -41,10 +41,13 @@ from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 import rewards
 import sim
 from sim.env import SSLPathPlanningEnv
+from sim.limits import measure_limits
+from sim.reachable import TICK_S, ReachableTargets
 from sim.reward import RewardFunction
 from study import atomic, checkpoint
 from study.algorithms import ALGORITHMS
 from study.config import StudyConfig, check_approach, check_target_velocity, check_variant
+from study.hindsight import HINDSIGHT_STREAM, HindsightGoals
 from study.solve import PeriodicEvaluation
 
 
@@ -98,6 +101,7 @@ def make_env(
     baseline passes "field": it hands the control the target's coordinates).
     """
     env_config = config.env
+    episode_steps = max_episode_steps or env_config.max_episode_steps
     return SSLPathPlanningEnv(
         approach=stage.approach,
         field=sim.get_field(env_config.field),
@@ -108,12 +112,25 @@ def make_env(
         max_velocity_m_s=env_config.max_velocity_m_s,
         max_angular_velocity_rad_s=env_config.max_angular_velocity_rad_s,
         min_separation_m=env_config.min_separation_m,
-        max_episode_steps=max_episode_steps or env_config.max_episode_steps,
+        max_episode_steps=episode_steps,
         render_mode=render_mode,
         action_repeat=action_repeat or env_config.action_repeat,
         relative_observation=env_config.relative_observation,
         control_action_origin=control_action_origin or env_config.control_action_origin,
+        target_filter=reachable_targets(config, episode_steps) if env_config.reachable_targets else None,
     )
+
+
+def reachable_targets(config: StudyConfig, max_episode_steps: int) -> ReachableTargets:
+    """The feasibility filter of random targets: reachable at the bang-bang follower's limits within the episode.
+
+    The limits are those ``study bangbang``'s follower plans with (measured along
+    the diagonal at heading 0, 2.353 m/s^2 and 2.5 m/s on this robot), so every
+    target drawn is one that follower can reach; the field is the stage's.
+    """
+    field = sim.get_field(config.env.field)
+    limits = measure_limits(field.diagonal_direction_rad, config.env.max_velocity_m_s).bangbang()
+    return ReachableTargets(field, limits, max_episode_steps * TICK_S)
 
 
 class LearningCurve(BaseCallback):
@@ -185,8 +202,10 @@ class Checkpoints(BaseCallback):
     """Every ``every`` steps: a model snapshot in checkpoints/ and the resume checkpoint (study/checkpoint.py)."""
 
     def __init__(self, run_dir: Path, every: int, digest: str, curve: LearningCurve,
-                 evaluations: PeriodicEvaluation, env: SSLPathPlanningEnv) -> None:
+                 evaluations: PeriodicEvaluation, env: SSLPathPlanningEnv,
+                 hindsight: HindsightGoals | None = None) -> None:
         super().__init__()
+        self.hindsight = hindsight
         self.run_dir = run_dir
         self.every = every
         self.digest = digest
@@ -208,13 +227,15 @@ class Checkpoints(BaseCallback):
                 best_timestep=evaluations.best_timestep,
                 best_state=evaluations.best_state,
                 **checkpoint.capture_rng(self.env.np_random),
+                hindsight_rng=self.hindsight.rng.bit_generator.state if self.hindsight is not None else None,
             )
             checkpoint.write_checkpoint(self.run_dir, self.model, state)
         return True
 
 
 def _resume(out_dir: Path, digest: str, env: SSLPathPlanningEnv, curve: LearningCurve,
-            evaluations: PeriodicEvaluation, algorithm: type[OffPolicyAlgorithm]) -> OffPolicyAlgorithm | None:
+            evaluations: PeriodicEvaluation, algorithm: type[OffPolicyAlgorithm],
+            hindsight: HindsightGoals | None = None) -> OffPolicyAlgorithm | None:
     """The model of the stage's last checkpoint with every other state restored, or None."""
     directory = checkpoint.latest_checkpoint(out_dir)
     if directory is None:
@@ -239,10 +260,20 @@ def _resume(out_dir: Path, digest: str, env: SSLPathPlanningEnv, curve: Learning
     evaluations.best_state = state.best_state
     env.np_random = np.random.Generator(np.random.PCG64())
     checkpoint.restore_rng(state, env.np_random)
+    if hindsight is not None and state.hindsight_rng is not None:
+        hindsight.rng.bit_generator.state = state.hindsight_rng
     model._last_obs = model.get_env().reset()  # a fresh episode where the killed run was interrupted
     model._last_episode_starts = np.ones((1,), dtype=bool)
     print(f"resuming {out_dir} from step {state.timesteps}", file=sys.stderr)
     return model
+
+
+def hindsight_goals(config: StudyConfig, stage: Stage, env: SSLPathPlanningEnv) -> HindsightGoals | None:
+    """The stage's hindsight relabelling (``train.moving_hindsight_goals``, random target velocities only), or None."""
+    goals = config.train.moving_hindsight_goals if stage.target_velocity == "random" else 0
+    if goals == 0:
+        return None
+    return HindsightGoals(env, goals, np.random.default_rng([stage.seed, HINDSIGHT_STREAM]))
 
 
 def train(config: StudyConfig, stage: Stage, out_dir: Path, progress_bar: bool = True) -> dict[str, Any]:
@@ -261,18 +292,20 @@ def train(config: StudyConfig, stage: Stage, out_dir: Path, progress_bar: bool =
         config.train.stop_at_success,
         config.train.patience,
     )
-    model = _resume(out_dir, digest, env, curve, evaluations, ALGORITHMS[config.train.algorithm])
+    hindsight = hindsight_goals(config, stage, env)
+    model = _resume(out_dir, digest, env, curve, evaluations, ALGORITHMS[config.train.algorithm], hindsight)
     resumed = model is not None
     if model is None:
         model = build_model(config, env, stage.seed)
     remaining = config.train.total_timesteps - model.num_timesteps
     solved = resumed and evaluations.should_stop()
     if remaining > 0 and not solved:
+        # Relabelling comes before the checkpoint, so a checkpoint's buffer holds the episodes finished by then.
+        callbacks = [curve, evaluations, *([hindsight] if hindsight is not None else []),
+                     Checkpoints(out_dir, config.train.checkpoint_every, digest, curve, evaluations, env, hindsight)]
         model.learn(
             total_timesteps=remaining,
-            callback=CallbackList(
-                [curve, evaluations, Checkpoints(out_dir, config.train.checkpoint_every, digest, curve, evaluations, env)]
-            ),
+            callback=CallbackList(callbacks),
             progress_bar=progress_bar,
             reset_num_timesteps=not resumed,
         )
@@ -295,4 +328,7 @@ def train(config: StudyConfig, stage: Stage, out_dir: Path, progress_bar: bool =
         "last3_success_rate": evaluations.last_mean_success(3),
         "evaluations": evaluations.records,
         "resumed": resumed,
+        "targets_drawn": env.targets_drawn,  # this process's draws (after a resume, since the resume)
+        "targets_rejected": env.targets_rejected,
+        "hindsight_transitions": hindsight.added if hindsight is not None else 0,
     }

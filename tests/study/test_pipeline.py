@@ -27,6 +27,10 @@ def workdir(tmp_path_factory):
         run_dir = runs / f"{variant}-{approach}-zero-0"
         assert main(["train", *stage, *params, "--out", str(run_dir), "--no-progress"]) == 0
         assert main(["evaluate", *stage, *params, "--run-dir", str(run_dir)]) == 0
+    moving = ["--variant", "final", "--approach", "direct", "--seed", "0", "--target-velocity", "random"]
+    run_dir = runs / "final-direct-random-0"
+    assert main(["train", *moving, *params, "--out", str(run_dir), "--no-progress"]) == 0
+    assert main(["evaluate", *moving, *params, "--run-dir", str(run_dir)]) == 0
     assert main(["baseline", *params, "--out", str(runs / "baseline")]) == 0
     for mode in ("zero", "random"):
         assert main(["bangbang", *params, "--target-velocity", mode, "--out", str(runs / f"bangbang-{mode}")]) == 0
@@ -217,3 +221,23 @@ def test_corrupt_model_is_named(tmp_path, capsys):
             "--params", str(ROOT / "params.yaml"), "--run-dir", str(tmp_path)]
     assert main(argv) == 2
     assert "model.zip is not a loadable stable-baselines3 model" in capsys.readouterr().err
+
+
+def test_moving_stages_get_table4s_pass_runs_with_their_bounds_and_the_figure(workdir):
+    for stage in ("final-direct-random-0", "bangbang-random"):
+        passes = json.loads((workdir / "runs" / stage / "eval.json").read_text())["passes"]
+        assert passes["n"] == 2 and [r["direction"] for r in passes["runs"]] == ["along", "across"]
+        for run in passes["runs"]:
+            assert 1.0 <= run["target_speed_m_s"] <= 2.0
+            assert 0 < run["bound_ms"] <= run["plan_ms"]  # the bang-bang plan is never below the lower bound
+    zero = json.loads((workdir / "runs" / "final-direct-zero-0" / "eval.json").read_text())
+    assert "passes" not in zero
+    follower = json.loads((workdir / "runs" / "bangbang-random" / "eval.json").read_text())["passes"]
+    assert follower["success_rate"] == 1.0  # every pass run is one the follower reaches
+    table = (workdir / "tables" / "table4.md").read_text()
+    assert "bang-bang (ms, x plan)" in table and "final direct, DDPG (ms, x plan)" in table
+    rows = list(csv.reader((workdir / "tables" / "table4.csv").open()))
+    assert [r[0] for r in rows[1:3]] == ["1", "2"] and rows[3][0] == "complete"
+    metrics = json.loads((workdir / "metrics.json").read_text())
+    assert metrics["table4_bangbang_complete"] == 1.0 and "table4_final_direct_complete" in metrics
+    assert (workdir / "plots" / "pass_run.png").stat().st_size > 10_000

@@ -27,3 +27,20 @@ def test_every_dvc_call_waits_for_the_repository_lock_and_a_chain_stops_at_its_f
     argv = calls[0]
     assert argv.index("--wait-for-lock") < argv.index("repro") and argv[-2:] == ["-s", "train@a-control-0"]
     assert (tmp_path / "results" / "logs" / "train_a-control-0.log").exists()
+
+
+def test_study_repro_hands_its_arguments_to_study_repro_which_parses_them(monkeypatch):
+    from study import cli
+
+    seen = []
+    monkeypatch.setattr(repro, "main", lambda argv: seen.append(argv) or 0)
+    assert cli.main(["repro", "--jobs", "3"]) == 0
+    assert seen == [["--jobs", "3"]]
+
+
+def test_study_repro_rejects_a_bad_jobs_count_by_name(capsys):
+    import pytest
+
+    with pytest.raises(SystemExit) as exit_info:
+        repro.build_parser().parse_args(["--jobs", "0"])
+    assert exit_info.value.code == 2 and "--jobs" in capsys.readouterr().err

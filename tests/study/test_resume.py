@@ -113,8 +113,8 @@ def test_sigkilled_stage_resumes_from_its_checkpoint_to_the_same_step_count(tmp_
     seen = {}
     original_resume = study.train._resume
 
-    def spy(out_dir, digest, env, curve, evaluations, algorithm):
-        model = original_resume(out_dir, digest, env, curve, evaluations, algorithm)
+    def spy(out_dir, digest, env, curve, evaluations, algorithm, hindsight=None):
+        model = original_resume(out_dir, digest, env, curve, evaluations, algorithm, hindsight)
         seen.update(model=model, curve=curve, evaluations=evaluations)
         if model is not None:
             buffer = model.replay_buffer

@@ -1,0 +1,108 @@
+"""Hindsight relabelling: replay each episode again as if it had aimed at states it reached.
+
+Andrychowicz et al. 2017 (HER), the "future" strategy, added at the end of
+each episode rather than at sampling time (SB3's ``HerReplayBuffer`` needs
+dict observations and a vectorised reward; ours is the stage's own design,
+called on frames). For every transition of a finished episode,
+``goals_per_transition`` times:
+
+1. pick a control tick uniformly among this transition's ticks and the
+   episode's later ones (``rng``, a generator of its own);
+2. the robot's state there (position, heading, velocity) becomes the goal;
+3. the transition is stored once more with the observations retargeted to
+   that goal (``SSLPathPlanningEnv.retarget``) and the reward and termination
+   the stage's design gives for it, tick by tick, exactly as the environment
+   sums them over an action's ticks (``info["frames"]``).
+
+A random target state with a non-zero velocity is a needle: exploration
+almost never passes through 0.10 m of it within 0.20 m/s and 7.5 degrees, so
+the success bonus is almost never seen and the thesis's planners did not
+converge. Every relabelled goal is reached by construction, so each episode
+teaches what arriving at a moving state is worth. The reward designs are
+unchanged: the relabelled rewards are theirs.
+"""
+
+from __future__ import annotations
+
+import itertools
+from typing import Any
+
+import numpy as np
+from stable_baselines3.common.callbacks import BaseCallback
+
+from sim.entities import Frame, Target
+from sim.env import SSLPathPlanningEnv
+
+HINDSIGHT_STREAM = 3
+"""Second word of the goal sampler's seed: ``default_rng([stage seed, HINDSIGHT_STREAM])``."""
+
+
+def achieved_target(frame: Frame) -> Target:
+    """The controlled robot's state in ``frame`` as a target: where it is, how it faces, how it moves."""
+    robot = frame.blue[0]
+    return Target(robot.x, robot.y, robot.theta, robot.v_x, robot.v_y)
+
+
+class HindsightGoals(BaseCallback):
+    """Adds ``goals_per_transition`` relabelled copies of each finished episode's transitions to the replay buffer.
+
+    ``env`` is the (unwrapped) training environment: its reward object and its
+    observation layout give the relabelled rewards and observations.
+    """
+
+    def __init__(self, env: SSLPathPlanningEnv, goals_per_transition: int, rng: np.random.Generator) -> None:
+        super().__init__()
+        if goals_per_transition < 1:
+            raise ValueError(f"goals_per_transition must be at least 1, got {goals_per_transition}")
+        self.env = env
+        self.goals_per_transition = goals_per_transition
+        self.rng = rng
+        self.added = 0
+        self._episode: list[tuple[np.ndarray, np.ndarray, np.ndarray, tuple[Frame, ...]]] = []
+
+    def _on_step(self) -> bool:
+        info = self.locals["infos"][0]
+        done = bool(self.locals["dones"][0])
+        observation = np.array(self.model._last_obs[0], dtype=np.float32)
+        next_observation = info["terminal_observation"] if done else self.locals["new_obs"][0]
+        action = np.array(self.locals["buffer_actions"][0], dtype=np.float32)
+        self._episode.append((observation, np.array(next_observation, dtype=np.float32), action, info["frames"]))
+        if done:
+            self._relabel(self._episode)
+            self._episode = []
+        return True
+
+    def drop_episode(self) -> None:
+        """Forget the episode in progress (a resumed run starts a fresh one)."""
+        self._episode = []
+
+    def relabelled(self, episode: list[tuple[np.ndarray, np.ndarray, np.ndarray, tuple[Frame, ...]]]
+                   ) -> list[tuple[np.ndarray, np.ndarray, np.ndarray, float, bool]]:
+        """The relabelled transitions of one episode: observation, next observation, action, reward, done."""
+        ticks: list[Frame] = []  # every tick's frame after the start, in order
+        first_tick: list[int] = []  # index in ticks of each transition's first tick
+        for _, _, _, frames in episode:
+            first_tick.append(len(ticks))
+            ticks.extend(frames[1:])
+        reward = self.env.reward_function
+        out = []
+        for index, (observation, next_observation, action, frames) in enumerate(episode):
+            for _ in range(self.goals_per_transition):
+                goal = achieved_target(ticks[int(self.rng.integers(first_tick[index], len(ticks)))])
+                total, terminated = 0.0, False
+                for previous, current in itertools.pairwise(frames):
+                    result = reward(previous, current, goal)
+                    total += result.reward
+                    if result.terminated:
+                        terminated = True
+                        break
+                out.append((self.env.retarget(observation, goal), self.env.retarget(next_observation, goal),
+                            action, total, terminated))
+        return out
+
+    def _relabel(self, episode: list[Any]) -> None:
+        buffer = self.model.replay_buffer
+        for observation, next_observation, action, reward, done in self.relabelled(episode):
+            buffer.add(observation[None], next_observation[None], action[None], np.array([reward], dtype=np.float32),
+                       np.array([done]), [{}])
+            self.added += 1

@@ -1,0 +1,100 @@
+"""Hindsight relabelling (study/hindsight.py): relabelled transitions are the design's own, goals are reached."""
+
+import dataclasses
+import itertools
+from pathlib import Path
+
+import numpy as np
+
+import rewards
+from sim.env import SSLPathPlanningEnv
+from study.config import load
+from study.hindsight import HindsightGoals, achieved_target
+from study.train import Stage, hindsight_goals, make_env
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def episode(env, seed, steps=12):
+    observation, _ = env.reset(seed=seed)
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(steps):
+        action = rng.uniform(-1, 1, env.action_space.shape).astype(np.float32)
+        next_observation, _, terminated, truncated, info = env.step(action)
+        out.append((observation, next_observation, action, info["frames"]))
+        observation = next_observation
+        if terminated or truncated:
+            break
+    return out
+
+
+def small_env():
+    return SSLPathPlanningEnv("direct", target_velocity="random", reward=rewards.get("final", {"k_distance": 20.0}),
+                              action_repeat=4, relative_observation=True, ball_collides=False)
+
+
+def test_relabelled_transitions_carry_the_goal_the_designs_reward_and_the_same_action():
+    env = small_env()
+    transitions = episode(env, 3)
+    relabelled = HindsightGoals(env, 3, np.random.default_rng(0)).relabelled(transitions)
+    assert len(relabelled) == 3 * len(transitions)
+    for index, (observation, next_observation, action, reward, done) in enumerate(relabelled):
+        original_observation, original_next, original_action, frames = transitions[index // 3]
+        np.testing.assert_array_equal(action, original_action)
+        np.testing.assert_array_equal(observation[6:17], original_observation[6:17])  # ball and robot untouched
+        np.testing.assert_array_equal(next_observation[6:17], original_next[6:17])
+        # The goal the observation names, read back: its reward over the ticks is the design's own.
+        goal_values = observation[:6]
+        assert np.array_equal(goal_values, next_observation[:6])
+        expected, terminated = 0.0, False
+        goals = [achieved_target(f) for _, _, _, fs in transitions for f in fs[1:]]
+        goal = next(g for g in goals if np.allclose(env.retarget(original_observation, g)[:6], goal_values))
+        for previous, current in itertools.pairwise(frames):
+            result = env.reward_function(previous, current, goal)
+            expected += result.reward
+            if result.terminated:
+                terminated = True
+                break
+        assert reward == expected and done == terminated
+
+
+def test_a_goal_from_the_transitions_own_ticks_is_reached_there():
+    env = small_env()
+    transitions = episode(env, 5, steps=1)  # one transition: every goal lies within its own ticks
+    relabelled = HindsightGoals(env, 8, np.random.default_rng(1)).relabelled(transitions)
+    assert all(done for *_, done in relabelled)
+    bonus = env.reward_function.params.success_bonus
+    assert all(reward >= bonus - 5.0 for _, _, _, reward, _ in relabelled)
+
+
+def test_the_goal_sampler_is_seeded():
+    env = small_env()
+    transitions = episode(env, 7)
+    first = HindsightGoals(env, 2, np.random.default_rng(4)).relabelled(transitions)
+    second = HindsightGoals(env, 2, np.random.default_rng(4)).relabelled(transitions)
+    assert all(np.array_equal(a[0], b[0]) and a[3] == b[3] for a, b in zip(first, second, strict=True))
+
+
+def test_only_stages_with_random_target_velocities_relabel():
+    config = load(ROOT / "params.yaml", "smoke")
+    config = dataclasses.replace(config, train=dataclasses.replace(config.train, moving_hindsight_goals=2))
+    moving, still = Stage("final", "direct", "random", 0), Stage("final", "direct", "zero", 0)
+    assert hindsight_goals(config, moving, make_env(config, moving)).goals_per_transition == 2
+    assert hindsight_goals(config, still, make_env(config, still)) is None
+    none = dataclasses.replace(config, train=dataclasses.replace(config.train, moving_hindsight_goals=0))
+    assert hindsight_goals(none, moving, make_env(none, moving)) is None
+
+
+def test_a_smoke_stage_with_relabelling_trains_reproducibly(tmp_path):
+    config = load(ROOT / "params.yaml", "smoke")
+    config = dataclasses.replace(config, train=dataclasses.replace(config.train, moving_hindsight_goals=2))
+    stage = Stage("final", "direct", "random", 0)
+    from study.train import train
+
+    first = train(config, stage, tmp_path / "a", progress_bar=False)
+    second = train(config, stage, tmp_path / "b", progress_bar=False)
+    assert first["hindsight_transitions"] >= 2 * 250  # every finished episode's steps, twice
+    assert first["hindsight_transitions"] == second["hindsight_transitions"]
+    assert (tmp_path / "a" / "model.zip").read_bytes() == (tmp_path / "b" / "model.zip").read_bytes()
+    assert first["targets_drawn"] == first["targets_rejected"] + first["episodes"] + 1  # the episode in progress
