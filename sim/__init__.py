@@ -4,8 +4,9 @@ Importing ``sim`` registers ``SSLPathPlanning-v0`` with gymnasium. The physics
 modules (entities, field, geometry, robot, world, control, reward) and the
 yardsticks built on them (arrival: the completion criterion; perception: the
 vision noise model; limits: the robot's measured limits and envelope;
-bangbang, follow: time-optimal plans and their follower; lower_bound: the
-bound no policy beats) import neither gymnasium, nor the study's rewards, nor
+bangbang, follow: time-optimal plans and their follower; reachable: which
+target states a plan can reach on the field; lower_bound: the bound no policy
+beats) import neither gymnasium, nor the study's rewards, nor
 stable-baselines3; only ``sim.env`` sits on gymnasium, and it is loaded lazily
 by ``gym.make``.
 """

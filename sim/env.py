@@ -485,6 +485,30 @@ class SSLPathPlanningEnv(gym.Env):
             retargeted[-RELATIVE_SIZE:] = relative_features(retargeted[:-RELATIVE_SIZE])
         return retargeted
 
+    def control_action(self, control_target: Target, target: Target) -> np.ndarray | None:
+        """The control approach's action that hands the control ``control_target`` when the episode's target is ``target``.
+
+        With ``control_action_origin="field"`` the action does not depend on
+        the target; with ``"target"`` it is the offset from it. None when the
+        action would lie outside the action box (no action of this
+        environment hands the control that intermediate target). Hindsight
+        relabelling (``study.hindsight``) re-expresses a stored action for
+        another goal with it, so the relabelled transition is one the
+        environment can produce.
+        """
+        if self.approach != "control":
+            raise ValueError(f"control_action needs approach 'control', not {self.approach!r}")
+        fld = self.field
+        origin = target if self.control_action_origin == "target" else Target(0.0, 0.0, 0.0)
+        theta = control_target.theta - origin.theta
+        theta = (theta + math.pi) % (2.0 * math.pi) - math.pi  # the control reads the angle modulo 2 pi
+        values = ((control_target.x - origin.x) / fld.half_length_m, (control_target.y - origin.y) / fld.half_width_m,
+                  (control_target.v_x - origin.v_x) / self.max_velocity_m_s,
+                  (control_target.v_y - origin.v_y) / self.max_velocity_m_s, theta / math.pi)
+        if any(not -1.0 <= v <= 1.0 for v in values):
+            return None
+        return np.array(values, dtype=np.float32)
+
     # ---------------------------------------------------------------- access
     @property
     def frame(self) -> Frame:

@@ -12,7 +12,14 @@ called on frames). For every transition of a finished episode,
 3. the transition is stored once more with the observations retargeted to
    that goal (``SSLPathPlanningEnv.retarget``) and the reward and termination
    the stage's design gives for it, tick by tick, exactly as the environment
-   sums them over an action's ticks (``info["frames"]``).
+   sums them over an action's ticks (``info["frames"]``);
+4. the action is re-expressed for the goal where its meaning depends on the
+   target: the control approach's actions as offsets from the target
+   (``env.control_action_origin="target"``) become the offsets of the same
+   intermediate target from the new goal (``SSLPathPlanningEnv.control_action``).
+   A goal for which that offset lies outside the action box is skipped: no
+   action would have driven the robot so. The direct approach's commands and
+   field-coordinate control actions mean the same for every goal and stay.
 
 A random target state with a non-zero velocity is a needle: exploration
 almost never passes through 0.10 m of it within 0.20 m/s and 7.5 degrees, so
@@ -25,7 +32,7 @@ unchanged: the relabelled rewards are theirs.
 from __future__ import annotations
 
 import itertools
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
@@ -35,6 +42,18 @@ from sim.env import SSLPathPlanningEnv
 
 HINDSIGHT_STREAM = 3
 """Second word of the goal sampler's seed: ``default_rng([stage seed, HINDSIGHT_STREAM])``."""
+
+
+class Transition(NamedTuple):
+    """One stored step of the episode in progress."""
+
+    observation: np.ndarray
+    next_observation: np.ndarray
+    action: np.ndarray
+    frames: tuple[Frame, ...]
+    """The true frame before the step, then after each of its ticks (``info["frames"]``)."""
+    control_target: Target | None
+    """The control approach's intermediate target (``info["control_target"]``); None for direct."""
 
 
 def achieved_target(frame: Frame) -> Target:
@@ -58,7 +77,10 @@ class HindsightGoals(BaseCallback):
         self.goals_per_transition = goals_per_transition
         self.rng = rng
         self.added = 0
-        self._episode: list[tuple[np.ndarray, np.ndarray, np.ndarray, tuple[Frame, ...]]] = []
+        self.skipped = 0
+        """Goals dropped because the re-expressed action lies outside the action box."""
+        self._relative_actions = env.approach == "control" and env.control_action_origin == "target"
+        self._episode: list[Transition] = []
 
     def _on_step(self) -> bool:
         info = self.locals["infos"][0]
@@ -66,7 +88,8 @@ class HindsightGoals(BaseCallback):
         observation = np.array(self.model._last_obs[0], dtype=np.float32)
         next_observation = info["terminal_observation"] if done else self.locals["new_obs"][0]
         action = np.array(self.locals["buffer_actions"][0], dtype=np.float32)
-        self._episode.append((observation, np.array(next_observation, dtype=np.float32), action, info["frames"]))
+        self._episode.append(Transition(observation, np.array(next_observation, dtype=np.float32), action,
+                                        info["frames"], info["control_target"]))
         if done:
             self._relabel(self._episode)
             self._episode = []
@@ -76,19 +99,24 @@ class HindsightGoals(BaseCallback):
         """Forget the episode in progress (a resumed run starts a fresh one)."""
         self._episode = []
 
-    def relabelled(self, episode: list[tuple[np.ndarray, np.ndarray, np.ndarray, tuple[Frame, ...]]]
-                   ) -> list[tuple[np.ndarray, np.ndarray, np.ndarray, float, bool]]:
+    def relabelled(self, episode: list[Transition]) -> list[tuple[np.ndarray, np.ndarray, np.ndarray, float, bool]]:
         """The relabelled transitions of one episode: observation, next observation, action, reward, done."""
         ticks: list[Frame] = []  # every tick's frame after the start, in order
         first_tick: list[int] = []  # index in ticks of each transition's first tick
-        for _, _, _, frames in episode:
+        for transition in episode:
             first_tick.append(len(ticks))
-            ticks.extend(frames[1:])
+            ticks.extend(transition.frames[1:])
         reward = self.env.reward_function
         out = []
-        for index, (observation, next_observation, action, frames) in enumerate(episode):
+        for index, (observation, next_observation, action, frames, control_target) in enumerate(episode):
             for _ in range(self.goals_per_transition):
                 goal = achieved_target(ticks[int(self.rng.integers(first_tick[index], len(ticks)))])
+                goal_action = action
+                if self._relative_actions:
+                    goal_action = self.env.control_action(control_target, goal)
+                    if goal_action is None:
+                        self.skipped += 1
+                        continue
                 total, terminated = 0.0, False
                 for previous, current in itertools.pairwise(frames):
                     result = reward(previous, current, goal)
@@ -97,7 +125,7 @@ class HindsightGoals(BaseCallback):
                         terminated = True
                         break
                 out.append((self.env.retarget(observation, goal), self.env.retarget(next_observation, goal),
-                            action, total, terminated))
+                            goal_action, total, terminated))
         return out
 
     def _relabel(self, episode: list[Any]) -> None:

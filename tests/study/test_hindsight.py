@@ -2,6 +2,7 @@
 
 import dataclasses
 import itertools
+import math
 from pathlib import Path
 
 import numpy as np
@@ -9,7 +10,7 @@ import numpy as np
 import rewards
 from sim.env import SSLPathPlanningEnv
 from study.config import load
-from study.hindsight import HindsightGoals, achieved_target
+from study.hindsight import HindsightGoals, Transition, achieved_target
 from study.train import Stage, hindsight_goals, make_env
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -22,7 +23,7 @@ def episode(env, seed, steps=12):
     for _ in range(steps):
         action = rng.uniform(-1, 1, env.action_space.shape).astype(np.float32)
         next_observation, _, terminated, truncated, info = env.step(action)
-        out.append((observation, next_observation, action, info["frames"]))
+        out.append(Transition(observation, next_observation, action, info["frames"], info["control_target"]))
         observation = next_observation
         if terminated or truncated:
             break
@@ -40,7 +41,7 @@ def test_relabelled_transitions_carry_the_goal_the_designs_reward_and_the_same_a
     relabelled = HindsightGoals(env, 3, np.random.default_rng(0)).relabelled(transitions)
     assert len(relabelled) == 3 * len(transitions)
     for index, (observation, next_observation, action, reward, done) in enumerate(relabelled):
-        original_observation, original_next, original_action, frames = transitions[index // 3]
+        original_observation, original_next, original_action, frames, _ = transitions[index // 3]
         np.testing.assert_array_equal(action, original_action)
         np.testing.assert_array_equal(observation[6:17], original_observation[6:17])  # ball and robot untouched
         np.testing.assert_array_equal(next_observation[6:17], original_next[6:17])
@@ -48,7 +49,7 @@ def test_relabelled_transitions_carry_the_goal_the_designs_reward_and_the_same_a
         goal_values = observation[:6]
         assert np.array_equal(goal_values, next_observation[:6])
         expected, terminated = 0.0, False
-        goals = [achieved_target(f) for _, _, _, fs in transitions for f in fs[1:]]
+        goals = [achieved_target(f) for t in transitions for f in t.frames[1:]]
         goal = next(g for g in goals if np.allclose(env.retarget(original_observation, g)[:6], goal_values))
         for previous, current in itertools.pairwise(frames):
             result = env.reward_function(previous, current, goal)
@@ -66,6 +67,34 @@ def test_a_goal_from_the_transitions_own_ticks_is_reached_there():
     assert all(done for *_, done in relabelled)
     bonus = env.reward_function.params.success_bonus
     assert all(reward >= bonus - 5.0 for _, _, _, reward, _ in relabelled)
+
+
+def test_a_control_action_relative_to_the_target_is_re_expressed_so_it_drives_the_same():
+    env = SSLPathPlanningEnv("control", target_velocity="random", reward=rewards.get("final", {"k_distance": 20.0}),
+                             action_repeat=4, relative_observation=True, ball_collides=False,
+                             control_action_origin="target")
+    transitions = episode(env, 2, steps=6)
+    goals = HindsightGoals(env, 4, np.random.default_rng(3))
+    relabelled = goals.relabelled(transitions)
+    assert len(relabelled) + goals.skipped == 4 * len(transitions) and relabelled
+    replayed = 0
+    for observation, _, action, _, done in relabelled:
+        # Which transition and goal: the goal is in the observation, the robot part names the transition.
+        transition = next(t for t in transitions if np.array_equal(t.observation[6:17], observation[6:17]))
+        goal = next(achieved_target(f) for t in transitions for f in t.frames[1:]
+                    if np.allclose(env.retarget(observation, achieved_target(f))[:6], observation[:6]))
+        env.reset(options={"frame": transition.frames[0], "target": goal})
+        _, _, _, _, info = env.step(action)
+        control = info["control_target"]
+        assert np.allclose(control[:2], transition.control_target[:2], atol=1e-5)
+        assert np.allclose(control[3:], transition.control_target[3:], atol=1e-5)
+        assert abs(math.remainder(control.theta - transition.control_target.theta, 2 * math.pi)) < 1e-5
+        ticks = len(info["frames"])  # fewer when the goal is reached part-way: the episode ends there
+        assert ticks == len(transition.frames) or (ticks < len(transition.frames) and done)
+        assert np.allclose([f.blue[0].x for f in info["frames"]], [f.blue[0].x for f in transition.frames[:ticks]],
+                           atol=1e-4)
+        replayed += 1
+    assert replayed == len(relabelled)
 
 
 def test_the_goal_sampler_is_seeded():
