@@ -61,22 +61,31 @@ stages:
       - results/runs/${item.variant}-${item.approach}-zero-${item.seed}/evals.csv
       - results/runs/${item.variant}-${item.approach}-zero-${item.seed}/checkpoints
 
-  train_moving:
-    matrix:
-      variant: ${matrix.moving_variants}
-      approach: ${matrix.approaches}
-      seed: ${matrix.moving_seeds}
-    cmd: >-
-      study train --variant ${item.variant} --approach ${item.approach} --target-velocity random
-      --seed ${item.seed} --out results/runs/${item.variant}-${item.approach}-random-${item.seed}
-    deps: *train_deps
-    params: *train_params
-    outs:
-      - results/runs/${item.variant}-${item.approach}-random-${item.seed}/model.zip
-      - results/runs/${item.variant}-${item.approach}-random-${item.seed}/config.yaml
-      - results/runs/${item.variant}-${item.approach}-random-${item.seed}/curve.csv
-      - results/runs/${item.variant}-${item.approach}-random-${item.seed}/evals.csv
-      - results/runs/${item.variant}-${item.approach}-random-${item.seed}/checkpoints
+  train_moving:              # random target velocities: the stages matrix.moving_stages names
+    foreach: ${matrix.moving_stages}
+    do:
+      cmd: >-
+        study train --variant ${item.variant} --approach ${item.approach} --target-velocity random
+        --seed ${item.seed} --out results/runs/${item.variant}-${item.approach}-random-${item.seed}
+      deps: *train_deps
+      params:                # the train stage's, and moving
+        - profile
+        - profiles
+        - env
+        - control
+        - reward.distance_tolerance_m
+        - reward.angle_tolerance_rad
+        - reward.velocity_tolerance_m_s
+        - reward.success_bonus
+        - reward.weights.${item.variant}
+        - train
+        - moving
+      outs:
+        - results/runs/${item.variant}-${item.approach}-random-${item.seed}/model.zip
+        - results/runs/${item.variant}-${item.approach}-random-${item.seed}/config.yaml
+        - results/runs/${item.variant}-${item.approach}-random-${item.seed}/curve.csv
+        - results/runs/${item.variant}-${item.approach}-random-${item.seed}/evals.csv
+        - results/runs/${item.variant}-${item.approach}-random-${item.seed}/checkpoints
 
   evaluate:
     matrix:
@@ -147,57 +156,55 @@ stages:
       - results/runs/${item.variant}-${item.approach}-zero-${item.seed}/runs.mcap
 
   evaluate_moving:
-    matrix:
-      variant: ${matrix.moving_variants}
-      approach: ${matrix.approaches}
-      seed: ${matrix.moving_seeds}
-    cmd: >-
-      study evaluate --variant ${item.variant} --approach ${item.approach} --target-velocity random
-      --seed ${item.seed} --run-dir results/runs/${item.variant}-${item.approach}-random-${item.seed}
-    deps:
-      - results/runs/${item.variant}-${item.approach}-random-${item.seed}/model.zip
-      - rewards/__init__.py
-      - rewards/measures.py
-      - rewards/params.py
-      - rewards/registry.py
-      - rewards/variants.py
-      - sim/__init__.py
-      - sim/arrival.py
-      - sim/bangbang.py
-      - sim/control.py
-      - sim/entities.py
-      - sim/env.py
-      - sim/field.py
-      - sim/follow.py
-      - sim/geometry.py
-      - sim/limits.py
-      - sim/lower_bound.py
-      - sim/perception.py
-      - sim/reachable.py
-      - sim/render.py
-      - sim/reward.py
-      - sim/robot.py
-      - sim/world.py
-      - study/__init__.py
-      - study/actor.py
-      - study/atomic.py
-      - study/bound.py
-      - study/checkpoint.py
-      - study/cli.py
-      - study/config.py
-      - study/algorithms.py
-      - study/errors.py
-      - study/hindsight.py
-      - study/evaluate.py
-      - study/logs.py
-      - study/passes.py
-      - study/paths.py
-      - study/solve.py
-      - study/train.py
-    params: *evaluate_params
-    outs:
-      - results/runs/${item.variant}-${item.approach}-random-${item.seed}/eval.json
-      - results/runs/${item.variant}-${item.approach}-random-${item.seed}/runs.mcap
+    foreach: ${matrix.moving_stages}
+    do:
+      cmd: >-
+        study evaluate --variant ${item.variant} --approach ${item.approach} --target-velocity random
+        --seed ${item.seed} --run-dir results/runs/${item.variant}-${item.approach}-random-${item.seed}
+      deps:
+        - results/runs/${item.variant}-${item.approach}-random-${item.seed}/model.zip
+        - rewards/__init__.py
+        - rewards/measures.py
+        - rewards/params.py
+        - rewards/registry.py
+        - rewards/variants.py
+        - sim/__init__.py
+        - sim/arrival.py
+        - sim/bangbang.py
+        - sim/control.py
+        - sim/entities.py
+        - sim/env.py
+        - sim/field.py
+        - sim/follow.py
+        - sim/geometry.py
+        - sim/limits.py
+        - sim/lower_bound.py
+        - sim/perception.py
+        - sim/reachable.py
+        - sim/render.py
+        - sim/reward.py
+        - sim/robot.py
+        - sim/world.py
+        - study/__init__.py
+        - study/actor.py
+        - study/atomic.py
+        - study/bound.py
+        - study/checkpoint.py
+        - study/cli.py
+        - study/config.py
+        - study/algorithms.py
+        - study/errors.py
+        - study/hindsight.py
+        - study/evaluate.py
+        - study/logs.py
+        - study/passes.py
+        - study/paths.py
+        - study/solve.py
+        - study/train.py
+      params: *evaluate_params
+      outs:
+        - results/runs/${item.variant}-${item.approach}-random-${item.seed}/eval.json
+        - results/runs/${item.variant}-${item.approach}-random-${item.seed}/runs.mcap
 
   baseline:                  # the off-field control handed the real target: the thesis's "no RL"
     cmd: study baseline --out results/runs/baseline

@@ -79,7 +79,6 @@ train:                       # stable-baselines3 names; the whole default study:
   eval_targets: 20           # model.zip keeps the best evaluation's policy: success, then mean time
   stop_at_success: null      # never stop early: 95 % came at 50-90k steps in the A/B, speed kept improving after
   patience: 4                # with stop_at_success set: evaluations in a row without a better policy
-  moving_hindsight_goals: 0  # random target velocities: relabelled copies per transition (study/hindsight.py)
 
 evaluate:
   max_episode_steps: 1200    # 30 s, the thesis's time limit
@@ -98,13 +97,26 @@ evaluate:
   velocity_tolerance_m_s: 0.20
   velocity_estimate_window_s: 0.05  # velocity seen = difference of two noisy vision fixes this far apart
 
+moving:                      # read by the stages with random target velocities only (train_moving)
+  hindsight_goals: 0         # relabelled copies of each transition, goals reached later (study/hindsight.py)
+
 matrix:                      # dvc.yaml's stage matrices read these lists
   variants: [initial, angle_adjust_radius, angle_none, angle_full_path,
              velocity_tolerance, velocity_reward, velocity_terminal, final]
-  moving_variants: [velocity_tolerance, velocity_reward, velocity_terminal, final]
   approaches: [control, direct]
   seeds: [0, 1]              # stages with target velocity zero
-  moving_seeds: [0]          # stages with random target velocities (the thesis: they do not converge)
+  moving_stages:             # random target velocities (dvc.yaml's foreach): `final` on both seeds, the other
+                             # velocity designs beside it on seed 0 (16 stages would pass the study's hour)
+    velocity_tolerance-control-0: {variant: velocity_tolerance, approach: control, seed: 0}
+    velocity_tolerance-direct-0: {variant: velocity_tolerance, approach: direct, seed: 0}
+    velocity_reward-control-0: {variant: velocity_reward, approach: control, seed: 0}
+    velocity_reward-direct-0: {variant: velocity_reward, approach: direct, seed: 0}
+    velocity_terminal-control-0: {variant: velocity_terminal, approach: control, seed: 0}
+    velocity_terminal-direct-0: {variant: velocity_terminal, approach: direct, seed: 0}
+    final-control-0: {variant: final, approach: control, seed: 0}
+    final-control-1: {variant: final, approach: control, seed: 1}
+    final-direct-0: {variant: final, approach: direct, seed: 0}
+    final-direct-1: {variant: final, approach: direct, seed: 1}
 
 profiles:
   thesis:
@@ -129,7 +141,8 @@ profiles:
       checkpoint_every: 100000
       eval_every: 50000
       stop_at_success: null
-      moving_hindsight_goals: 0
+    moving:
+      hindsight_goals: 0       # the thesis trained without relabelling
   smoke:
     env:
       max_episode_steps: 100

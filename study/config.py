@@ -192,19 +192,53 @@ class EvaluateConfig:
 
 
 @dataclass(frozen=True)
+class MovingConfig:
+    """What only the stages with random target velocities read, on top of ``train``."""
+
+    hindsight_goals: int = _key(NON_NEGATIVE)
+    """Relabelled copies of each transition, goals the robot reached later (study/hindsight.py; 0: none)."""
+
+
+@dataclass(frozen=True)
 class MatrixConfig:
     """Which stages the study runs; dvc.yaml's matrices read these lists."""
 
     variants: list[str] = _key(choices=rewards.names, noun="variant", non_empty=True, distinct=True)
     """Variants trained with target velocity zero."""
-    moving_variants: list[str] = _key(choices=rewards.names, noun="variant", non_empty=True, distinct=True)
-    """Variants also trained with random (non-zero) target velocities."""
     approaches: list[str] = _key(choices=lambda: APPROACHES, noun="approach", non_empty=True, distinct=True)
     """control and direct."""
     seeds: list[int] = _key(NON_NEGATIVE, non_empty=True, distinct=True)
     """Training seeds of the target-velocity-zero stages."""
-    moving_seeds: list[int] = _key(NON_NEGATIVE, non_empty=True, distinct=True)
-    """Training seeds of the random-target-velocity stages."""
+    moving_stages: dict[str, dict[str, Any]] = _key(check=lambda where, value: _check_moving_stages(where, value))
+    """Stages with random target velocities, by name ``<variant>-<approach>-<seed>``: each its variant, approach, seed."""
+
+    @property
+    def moving_variants(self) -> list[str]:
+        """The variants of ``moving_stages``, in order of first appearance."""
+        return list(dict.fromkeys(stage["variant"] for stage in self.moving_stages.values()))
+
+
+MOVING_STAGE_KEYS = ("variant", "approach", "seed")
+
+
+def _check_moving_stages(where: str, stages: Mapping[str, Any]) -> None:
+    """Each entry: variant, approach and seed, valid, and named ``<variant>-<approach>-<seed>`` (the stage's name)."""
+    if not stages:
+        raise ConfigError(f"{where} must not be empty")
+    for name, stage in stages.items():
+        label = f"{where}.{name}"
+        if not isinstance(stage, Mapping) or set(stage) != set(MOVING_STAGE_KEYS):
+            raise ConfigError(f"{label} must be a mapping of exactly {', '.join(MOVING_STAGE_KEYS)}, got {stage!r}")
+        variant, approach, seed = (stage[key] for key in MOVING_STAGE_KEYS)
+        if variant not in rewards.names():
+            raise ConfigError(f"unknown variant {variant!r} in {label}.variant{_suggest(str(variant), rewards.names())}")
+        if approach not in APPROACHES:
+            raise ConfigError(f"unknown approach {approach!r} in {label}.approach (valid: {', '.join(APPROACHES)})")
+        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+            raise ConfigError(f"{label}.seed must be an integer >= 0, got {seed!r}")
+        if name != f"{variant}-{approach}-{seed}":
+            raise ConfigError(f"{label} must be named {variant}-{approach}-{seed} (its variant, approach and seed): "
+                              f"the name is the DVC stage's, train_moving@{variant}-{approach}-{seed}")
 
 
 @dataclass(frozen=True)
@@ -249,8 +283,6 @@ class TrainConfig:
     """Stop once the kept policy's success reaches this and ``patience`` evaluations did not beat it (null: never)."""
     patience: int = _key(AT_LEAST_ONE)
     """Evaluations in a row without a better policy (success, then mean time) before a solved stage stops."""
-    moving_hindsight_goals: int = _key(NON_NEGATIVE)
-    """Stages with random target velocities: relabelled copies of each transition (study/hindsight.py; 0: none)."""
 
 
 ALGORITHM_NAMES = ("ddpg", "td3", "sac")
@@ -263,15 +295,18 @@ SECTIONS: dict[str, type] = {
     "reward": RewardConfig,
     "train": TrainConfig,
     "evaluate": EvaluateConfig,
+    "moving": MovingConfig,
     "matrix": MatrixConfig,
 }
 
 _BASELINE_PARAMS = ("env.field", "env.min_separation_m", "env.ball_collides", "env.max_velocity_m_s",
                     "env.max_angular_velocity_rad_s", "env.relative_observation", "env.reachable_targets", "control",
                     "evaluate")
+_TRAIN_PARAMS = ("env", "control", "reward.distance_tolerance_m", "reward.angle_tolerance_rad",
+                 "reward.velocity_tolerance_m_s", "reward.success_bonus", "reward.weights.{variant}", "train")
 STAGE_PARAMS: dict[str, tuple[str, ...]] = {
-    "train": ("env", "control", "reward.distance_tolerance_m", "reward.angle_tolerance_rad",
-              "reward.velocity_tolerance_m_s", "reward.success_bonus", "reward.weights.{variant}", "train"),
+    "train": _TRAIN_PARAMS,
+    "train_moving": (*_TRAIN_PARAMS, "moving"),  # random target velocities: the train stage's keys and moving
     "evaluate": ("env.field", "env.min_separation_m", "env.ball_collides", "env.max_velocity_m_s",
                  "env.max_angular_velocity_rad_s", "env.action_repeat", "env.relative_observation",
                  "env.control_action_origin", "env.reachable_targets", "control",
@@ -301,6 +336,7 @@ class StudyConfig:
     reward: RewardConfig
     train: TrainConfig
     evaluate: EvaluateConfig
+    moving: MovingConfig
     matrix: MatrixConfig
 
     def to_dict(self) -> dict[str, Any]:
@@ -390,6 +426,8 @@ def _check_type(where: str, value: Any, annotation: Any) -> Any:
             _check_type(f"{where} key", k, key_type): _check_type(f"{where}.{k}", v, value_type)
             for k, v in value.items()
         }
+    if hint is Any:  # checked by the field's own check
+        return value
     if origin in (typing.Union, types.UnionType):
         options = [a for a in typing.get_args(hint) if a is not type(None)]
         if value is None:

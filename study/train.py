@@ -269,8 +269,8 @@ def _resume(out_dir: Path, digest: str, env: SSLPathPlanningEnv, curve: Learning
 
 
 def hindsight_goals(config: StudyConfig, stage: Stage, env: SSLPathPlanningEnv) -> HindsightGoals | None:
-    """The stage's hindsight relabelling (``train.moving_hindsight_goals``, random target velocities only), or None."""
-    goals = config.train.moving_hindsight_goals if stage.target_velocity == "random" else 0
+    """The stage's hindsight relabelling (``moving.hindsight_goals``, random target velocities only), or None."""
+    goals = config.moving.hindsight_goals if stage.target_velocity == "random" else 0
     if goals == 0:
         return None
     return HindsightGoals(env, goals, np.random.default_rng([stage.seed, HINDSIGHT_STREAM]))
@@ -280,7 +280,8 @@ def train(config: StudyConfig, stage: Stage, out_dir: Path, progress_bar: bool =
     """Train one stage (resuming its last checkpoint if one is there) and write its outputs into ``out_dir``."""
     # Only the params this stage reads (dvc.yaml lists the same): the saved config and the resume digest
     # then change exactly when DVC reruns the stage.
-    resolved = {"stage": vars(stage) | {"name": stage.name}, "config": config.stage_params("train", stage.variant)}
+    kind = "train_moving" if stage.target_velocity == "random" else "train"
+    resolved = {"stage": vars(stage) | {"name": stage.name}, "config": config.stage_params(kind, stage.variant)}
     digest = checkpoint.config_digest(resolved)
     seed_everything(stage.seed, config.train.torch_threads)
     env = make_env(config, stage)

@@ -279,7 +279,9 @@ def _study_verb(cmd) -> str | None:
 
 
 def _stages() -> dict[str, dict]:
-    return yaml.safe_load((ROOT / "dvc.yaml").read_text(encoding="utf-8"))["stages"]
+    """dvc.yaml's stages; a ``foreach`` stage's body is its ``do``."""
+    stages = yaml.safe_load((ROOT / "dvc.yaml").read_text(encoding="utf-8"))["stages"]
+    return {name: stage.get("do", stage) for name, stage in stages.items()}
 
 
 @functools.lru_cache(maxsize=None)

@@ -107,17 +107,17 @@ def test_the_goal_sampler_is_seeded():
 
 def test_only_stages_with_random_target_velocities_relabel():
     config = load(ROOT / "params.yaml", "smoke")
-    config = dataclasses.replace(config, train=dataclasses.replace(config.train, moving_hindsight_goals=2))
+    config = dataclasses.replace(config, moving=dataclasses.replace(config.moving, hindsight_goals=2))
     moving, still = Stage("final", "direct", "random", 0), Stage("final", "direct", "zero", 0)
     assert hindsight_goals(config, moving, make_env(config, moving)).goals_per_transition == 2
     assert hindsight_goals(config, still, make_env(config, still)) is None
-    none = dataclasses.replace(config, train=dataclasses.replace(config.train, moving_hindsight_goals=0))
+    none = dataclasses.replace(config, moving=dataclasses.replace(config.moving, hindsight_goals=0))
     assert hindsight_goals(none, moving, make_env(none, moving)) is None
 
 
 def test_a_smoke_stage_with_relabelling_trains_reproducibly(tmp_path):
     config = load(ROOT / "params.yaml", "smoke")
-    config = dataclasses.replace(config, train=dataclasses.replace(config.train, moving_hindsight_goals=2))
+    config = dataclasses.replace(config, moving=dataclasses.replace(config.moving, hindsight_goals=2))
     stage = Stage("final", "direct", "random", 0)
     from study.train import train
 

@@ -10,9 +10,10 @@ from study.config import STAGE_PARAMS, load, resolve
 
 ROOT = Path(__file__).resolve().parents[2]
 DVC = yaml.safe_load((ROOT / "dvc.yaml").read_text())
+DVC["stages"] = {name: stage.get("do", stage) for name, stage in DVC["stages"].items()}  # foreach: its body
 RAW = yaml.safe_load((ROOT / "params.yaml").read_text())
 CONFIG = load(ROOT / "params.yaml")
-STAGE_KINDS = {"train": "train", "train_moving": "train", "evaluate": "evaluate", "evaluate_moving": "evaluate",
+STAGE_KINDS = {"train": "train", "train_moving": "train_moving", "evaluate": "evaluate", "evaluate_moving": "evaluate",
                "baseline": "baseline", "bangbang": "bangbang", "bestknown": "bestknown", "tables": "tables",
                "plots": "plots"}
 DVC_PLACEHOLDER = "${item.variant}"
