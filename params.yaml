@@ -99,6 +99,7 @@ evaluate:
 
 moving:                      # read by the stages with random target velocities only (train_moving)
   hindsight_goals: 0         # relabelled copies of each transition, goals reached later (study/hindsight.py)
+  train: {}                  # overrides of train's keys for these stages
 
 matrix:                      # dvc.yaml's stage matrices read these lists
   variants: [initial, angle_adjust_radius, angle_none, angle_full_path,

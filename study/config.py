@@ -197,6 +197,8 @@ class MovingConfig:
 
     hindsight_goals: int = _key(NON_NEGATIVE)
     """Relabelled copies of each transition, goals the robot reached later (study/hindsight.py; 0: none)."""
+    train: dict[str, Any] = _key(check=lambda where, value: _check_section(where, TrainConfig, value))
+    """Overrides of ``train`` keys for these stages only (``{}``: none); ``StudyConfig.for_stage`` applies them."""
 
 
 @dataclass(frozen=True)
@@ -342,6 +344,13 @@ class StudyConfig:
     def to_dict(self) -> dict[str, Any]:
         """Plain data: every resolved value."""
         return asdict(self)
+
+    def for_stage(self, target_velocity: str) -> StudyConfig:
+        """The config a stage trains with: ``train`` with ``moving.train``'s overrides for random target velocities."""
+        check_target_velocity(target_velocity)
+        if target_velocity != "random" or not self.moving.train:
+            return self
+        return dataclasses.replace(self, train=dataclasses.replace(self.train, **self.moving.train))
 
     def _weights(self, variant: str) -> dict[str, float]:
         check_variant(variant)
@@ -531,6 +540,12 @@ def _build(profile: str, sections: Mapping[str, Any]) -> StudyConfig:
 
 def _check_whole(config: StudyConfig) -> None:
     """Checks that relate keys to each other or to the simulator."""
+    for label, view in (("", config), ("with moving.train's overrides: ", config.for_stage("random"))):
+        train = view.train
+        if train.batch_size > train.buffer_size:
+            raise ConfigError(f"{label}train.batch_size {train.batch_size} exceeds train.buffer_size "
+                              f"{train.buffer_size}: a minibatch is drawn from the replay buffer; lower batch_size "
+                              f"or raise buffer_size")
     env, train, evaluate, matrix = config.env, config.train, config.evaluate, config.matrix
     field_spec = FIELDS[env.field]
     playable_m = 2 * (min(field_spec.half_length_m, field_spec.half_width_m) - START_INSET_M)
@@ -542,9 +557,6 @@ def _check_whole(config: StudyConfig) -> None:
     if env.action_repeat > env.max_episode_steps:
         raise ConfigError(f"env.action_repeat {env.action_repeat} exceeds env.max_episode_steps "
                           f"{env.max_episode_steps}: a training episode must hold at least one action; lower it")
-    if train.batch_size > train.buffer_size:
-        raise ConfigError(f"train.batch_size {train.batch_size} exceeds train.buffer_size {train.buffer_size}: "
-                          f"a minibatch is drawn from the replay buffer; lower batch_size or raise buffer_size")
     run_s = evaluate.max_episode_steps * CONTROL_TICK_S
     if evaluate.velocity_estimate_window_s >= run_s:
         raise ConfigError(f"evaluate.velocity_estimate_window_s {evaluate.velocity_estimate_window_s} s must be "

@@ -113,7 +113,9 @@ def _score(config, stage: Stage, actor: NumpyActor) -> dict[str, Any]:
 def probe_run(job: tuple[str, dict[str, Any], dict[str, Any], str, str, int]) -> dict[str, Any]:
     """One (arm, variant, approach, seed): train without stopping, then score best, fastest and last."""
     arm, raw, overrides, variant, approach, target_velocity, seed = job
-    config, algorithm = arm_config(raw, dict(overrides))
+    config, _ = arm_config(raw, dict(overrides))
+    config = config.for_stage(target_velocity)
+    algorithm = config.train.algorithm
     config = dataclasses.replace(config, train=dataclasses.replace(config.train, stop_at_success=None))
     stage = Stage(variant, approach, target_velocity, seed)
     seed_everything(seed, config.train.torch_threads)

@@ -282,6 +282,7 @@ def train(config: StudyConfig, stage: Stage, out_dir: Path, progress_bar: bool =
     # then change exactly when DVC reruns the stage.
     kind = "train_moving" if stage.target_velocity == "random" else "train"
     resolved = {"stage": vars(stage) | {"name": stage.name}, "config": config.stage_params(kind, stage.variant)}
+    config = config.for_stage(stage.target_velocity)  # moving.train's overrides, for random target velocities
     digest = checkpoint.config_digest(resolved)
     seed_everything(stage.seed, config.train.torch_threads)
     env = make_env(config, stage)

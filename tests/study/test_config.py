@@ -175,6 +175,10 @@ def test_evaluation_tolerances_are_independent_of_the_training_rewards():
          "exactly variant, approach, seed"),
         ({"matrix": {"moving_stages": {"final-control--1": {"variant": "final", "approach": "control", "seed": -1}}}},
          r"seed must be an integer >= 0"),
+        ({"moving": {"train": {"gama": 0.95}}}, r"unknown key moving.train.gama; did you mean 'gamma'"),
+        ({"moving": {"train": {"gamma": 1.5}}}, r"moving.train.gamma must lie in \(0, 1\]"),
+        ({"moving": {"train": {"buffer_size": 100}}}, "with moving.train's overrides: train.batch_size 256 exceeds"),
+        ({"moving": {"hindsight_goals": -1}}, "moving.hindsight_goals must be >= 0"),
         ({"train": {"batch_size": "big"}}, "train.batch_size must be an integer"),
         ({"train": {"learning_rate": "fast"}}, "train.learning_rate must be a number"),
         ({"env": {"ball_collides": "no"}}, "env.ball_collides must be true or false"),
@@ -236,3 +240,13 @@ def test_missing_and_malformed_files(tmp_path):
     broken.write_text("train: [unclosed\n")
     with pytest.raises(ConfigError, match="not valid YAML"):
         load(broken)
+
+
+def test_moving_train_overrides_train_for_stages_with_random_target_velocities_only():
+    config = resolve(raw_params({"moving": {"train": {"gamma": 0.97, "buffer_size": 400000}}}))
+    moving, zero = config.for_stage("random"), config.for_stage("zero")
+    assert (moving.train.gamma, moving.train.buffer_size) == (0.97, 400000)
+    assert zero is config and config.train.gamma == 0.90
+    assert dataclasses.replace(moving.train, gamma=0.90, buffer_size=config.train.buffer_size) == config.train
+    assert load(PARAMS).for_stage("random").train == dataclasses.replace(load(PARAMS).train,
+                                                                      **load(PARAMS).moving.train)
