@@ -98,8 +98,12 @@ evaluate:
   velocity_estimate_window_s: 0.05  # velocity seen = difference of two noisy vision fixes this far apart
 
 moving:                      # read by the stages with random target velocities only (train_moving)
-  hindsight_goals: 0         # relabelled copies of each transition, goals reached later (study/hindsight.py)
-  train: {}                  # overrides of train's keys for these stages
+  hindsight_goals: 4         # relabelled copies of each transition, goals reached later (study/hindsight.py).
+                             # A/B (README "Reaching a moving target"): best evaluation 0.15-0.20 without,
+                             # 0.40-0.75 with 4 (64-64); 8 was worse (0.25-0.55)
+  train:                     # overrides of train's keys for these stages
+    net_arch: [128, 128]     # A/B with 4 goals: 0.55-0.90 best evaluation against 0.40-0.75 at 64-64
+    buffer_size: 500000      # 90k steps and 4 relabelled copies of each: 450k transitions
 
 matrix:                      # dvc.yaml's stage matrices read these lists
   variants: [initial, angle_adjust_radius, angle_none, angle_full_path,
@@ -143,7 +147,10 @@ profiles:
       eval_every: 50000
       stop_at_success: null
     moving:
-      hindsight_goals: 0       # the thesis trained without relabelling
+      hindsight_goals: 0       # the thesis trained without relabelling,
+      train:                   # and the moving stages as every other
+        net_arch: [400, 300]
+        buffer_size: 1000000
   smoke:
     env:
       max_episode_steps: 100
@@ -156,6 +163,10 @@ profiles:
       checkpoint_every: 200
       eval_every: 100
       eval_targets: 2
+    moving:
+      train:
+        net_arch: [16, 16]
+        buffer_size: 1000
     evaluate:
       max_episode_steps: 400
       diagonal_runs: 2

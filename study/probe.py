@@ -174,8 +174,9 @@ def report(paths: list[Path], rule: str = "fastest") -> str:
                      f"| {row['best_eval_success']:.2f} ({row['last3_eval_success']:.2f}) | {r['timestep']} "
                      f"| {r['random_success']:.2f} | {r['right_angle_complete']} / {r['opposite_angle_complete']} "
                      f"| {_ms(r['right_angle_mean_ms'])} / {_ms(r['opposite_angle_mean_ms'])} | {row['wall_s']:.0f} |")
-    lines += ["", "| arm | approach | runs | noisy random-target success | diagonal runs complete "
-              "| diagonal mean ms, right / opposite (runs with all complete) |", "|---|---|---|---|---|---|"]
+    lines += ["", "| arm | approach | runs | best evaluation, per seed | noisy random-target success, per seed "
+              "| diagonal runs complete | diagonal mean ms, right / opposite (runs with all complete) |",
+              "|---|---|---|---|---|---|---|"]
     groups = {(arm, m["approach"]): [r for r in members if r["approach"] == m["approach"]]
               for arm, members in arms.items() for m in members}
     for (arm, approach), members in groups.items():
@@ -186,8 +187,10 @@ def report(paths: list[Path], rule: str = "fastest") -> str:
             values = [m[rule][f"{situation}_mean_ms"] for m in members
                       if m[rule][f"{situation}_complete"].split("/")[0] == m[rule][f"{situation}_complete"].split("/")[1]]
             means.append(f"{np.mean(values):.0f} ({len(values)})" if values else "-")
-        success = np.mean([m[rule]["random_success"] for m in members])
-        lines.append(f"| {arm} | {approach} | {len(members)} | {success:.2f} | {complete}/{total} | {means[0]} / {means[1]} |")
+        best = " / ".join(f"{m['best_eval_success']:.2f}" for m in members)
+        success = " / ".join(f"{m[rule]['random_success']:.2f}" for m in members)
+        lines.append(f"| {arm} | {approach} | {len(members)} | {best} | {success} | {complete}/{total} "
+                     f"| {means[0]} / {means[1]} |")
     return "\n".join(lines) + "\n"
 
 

@@ -247,6 +247,13 @@ def test_moving_train_overrides_train_for_stages_with_random_target_velocities_o
     moving, zero = config.for_stage("random"), config.for_stage("zero")
     assert (moving.train.gamma, moving.train.buffer_size) == (0.97, 400000)
     assert zero is config and config.train.gamma == 0.90
-    assert dataclasses.replace(moving.train, gamma=0.90, buffer_size=config.train.buffer_size) == config.train
+    assert dataclasses.replace(moving.train, gamma=0.90, buffer_size=config.train.buffer_size,
+                               net_arch=config.train.net_arch) == config.train  # params.yaml's own override stays
     assert load(PARAMS).for_stage("random").train == dataclasses.replace(load(PARAMS).train,
                                                                       **load(PARAMS).moving.train)
+
+
+def test_the_thesis_profile_trains_its_moving_stages_as_the_others_without_relabelling():
+    thesis = load(PARAMS, "thesis")
+    assert thesis.moving.hindsight_goals == 0
+    assert thesis.for_stage("random").train == thesis.train

@@ -44,5 +44,5 @@ def test_report_tabulates_the_kept_policy_and_each_arms_means(tmp_path):
     path.write_text(json.dumps({"argv": [], "rows": rows}))
     text = report([path])
     assert "| a | train.gamma=0.9 | final direct 0 | 1.00 (0.95) | 90000 | 0.90 | 10/10 / 9/10 | 4000 / 4100 | 100 |" in text
-    assert "| a | direct | 2 | 0.90 | 38/40 | 4100 (2) / - |" in text  # opposite: no run with all ten complete
+    assert "| a | direct | 2 | 1.00 / 1.00 | 0.90 / 0.90 | 38/40 | 4100 (2) / - |" in text  # opposite: none all complete
     assert "| 9000 / 9100 |" in report([path], "best") and "| 9000 / 9100 |" not in text
