@@ -102,7 +102,8 @@ moving:                      # read by the stages with random target velocities 
                              # A/B (README "Reaching a moving target"): best evaluation 0.15-0.20 without,
                              # 0.40-0.75 with 4 (64-64); 8 was worse (0.25-0.55)
   train:                     # overrides of train's keys for these stages
-    net_arch: [128, 128]     # A/B with 4 goals: 0.55-0.90 best evaluation against 0.40-0.75 at 64-64
+    net_arch: [128, 128]     # A/B with 4 goals: 0.55-0.90 best evaluation against 0.40-0.75 at 64-64;
+                             # 256-256 took twice the wall time and reached 0.70-0.75 with control
     buffer_size: 500000      # 90k steps and 4 relabelled copies of each: 450k transitions
 
 matrix:                      # dvc.yaml's stage matrices read these lists

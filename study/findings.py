@@ -64,15 +64,23 @@ def _full_path_best(records: list[Record], metrics: dict[str, Any]) -> tuple[str
 
 
 def _zero_not_moving(records: list[Record], metrics: dict[str, Any]) -> tuple[str, str] | None:
-    zero = [r for r in records if r["target_velocity"] == "zero" and r.get("best_evaluation_success") is not None]
-    moving = [r for r in records if r["target_velocity"] == "random" and r.get("best_evaluation_success") is not None]
-    if not zero or not moving:
-        return None
-    z = [r["best_evaluation_success"] for r in zero]
-    m = [r["best_evaluation_success"] for r in moving]
-    ours = (f"best evaluation (seed means), zero: {min(z):.2f} to {max(z):.2f} over {len(zero)} design and "
-            f"approach pairs; random: {min(m):.2f} to {max(m):.2f} over {len(moving)}")
-    return ours, _verdict(min(z) >= 0.9 > max(m))
+    """Thesis 5.3, on its position-angle-velocity reward (``final``), whose termination needs the velocity."""
+    parts, zero_ok, moving_ok = [], [], []
+    for approach in ("control", "direct"):
+        zero, moving = _record(records, "final", approach), _record(records, "final", approach, "random")
+        if zero is None or moving is None:
+            return None
+        parts.append(f"{approach}: zero {zero['best_evaluation_success']:.2f}, random "
+                     f"{moving['best_evaluation_success']:.2f} (common success on the noisy targets "
+                     f"{moving['success_rate']:.2f})")
+        zero_ok.append(zero["best_evaluation_success"] >= 0.9)
+        moving_ok.append(moving["best_evaluation_success"] >= 0.9)
+    ours = "final, best evaluation (seed means): " + "; ".join(parts)
+    if not all(zero_ok):
+        return ours, "not reproduced (target velocity zero does not converge)"
+    if any(moving_ok):
+        return ours, "not reproduced" if all(moving_ok) else "partly reproduced"
+    return ours, "reproduced"
 
 
 def _table_means(metrics: dict[str, Any], column: str) -> list[float | None]:
@@ -108,7 +116,8 @@ FINDINGS: list[tuple[str, Callable[[list[Record], dict[str, Any]], tuple[str, st
     ("the initial reward converges in under 200k steps", _initial),
     ("with no angle reward the control approach fails to converge", _angle_none_control),
     ("angle correction over the whole path is the best angle design (fastest on the diagonal)", _full_path_best),
-    ("target velocity zero converges, non-zero does not (90 % at the best evaluation)", _zero_not_moving),
+    ("target velocity zero converges, non-zero does not (final reward, 90 % at the best evaluation)",
+     _zero_not_moving),
     ("single component beats the control approach on time (Tables 1-3)", _direct_beats_control),
     ("single component is faster than no RL, with control within 1.5 % of it (Tables 2-3)", _against_no_rl),
 ]

@@ -447,25 +447,25 @@ def pass_table(runs: list[dict[str, Any]]) -> tuple[list[str], list[list[str]], 
     n_plan = sum(r["plan_ms"] for r in reference) / len(reference)
     n_bound = sum(r["bound_ms"] for r in reference) / len(reference)
 
-    def summary_row(label: str, first: bool, cell) -> list[str]:
-        return [label, "", "", f"{n_bound:.1f}" if first else "", f"{n_plan:.1f}" if first else ""] + [
-            cell(summaries[name][0 if first else 1]) for name, _ in columns]
+    def summary_row(label: str, cell, means: bool = False) -> list[str]:
+        return [label, "", "", f"{n_bound:.1f}" if means else "", f"{n_plan:.1f}" if means else ""] + [
+            cell(summaries[name][0]) for name, _ in columns]
 
     def ratio(value: float | None) -> str:
         return "-" if value is None else f"{value:.2f}x"
 
-    rows.append(summary_row("complete", True, lambda s: f"{s['complete']}/{s['runs']}"))
-    rows.append(summary_row("mean", True, lambda s: "-" if s["mean_ms"] is None
-                            else f"{s['mean_ms']:.1f} ({s['mean_ratio_to_plan']:.2f}x)"))
-    rows.append(summary_row("worst x plan", True, lambda s: ratio(s["worst_ratio_to_plan"])))
-    rows.append(summary_row("mean x lower bound", True, lambda s: ratio(s["mean_ratio_to_bound"])))
+    rows.append(summary_row("complete", lambda s: f"{s['complete']}/{s['runs']}"))
+    rows.append(summary_row("mean", lambda s: "-" if s["mean_ms"] is None
+                            else f"{s['mean_ms']:.1f} ({s['mean_ratio_to_plan']:.2f}x)", means=True))
+    rows.append(summary_row("worst x plan", lambda s: ratio(s["worst_ratio_to_plan"])))
+    rows.append(summary_row("mean x lower bound", lambda s: ratio(s["mean_ratio_to_bound"])))
     seeds = {name: len(members) for name, members in columns}
     rows.append(["all seeds: complete, mean (x plan), worst", "", "", "", ""] + [
         f"{summaries[name][1]['complete']}/{summaries[name][1]['runs']}, "
         + ("-" if summaries[name][1]["mean_ms"] is None else
            f"{summaries[name][1]['mean_ms']:.1f} ({summaries[name][1]['mean_ratio_to_plan']:.2f}x), "
            f"{summaries[name][1]['worst_ratio_to_plan']:.2f}x")
-        + (f" [{seeds[name]} seeds]" if name != "bang-bang" else " [no training]")
+        + (f" [{seeds[name]} seed{'s' if seeds[name] != 1 else ''}]" if name != "bang-bang" else " [no training]")
         for name, _ in columns])
     metrics: dict[str, Any] = {}
     for (name, members) in columns:

@@ -14,6 +14,7 @@ def study(angle_none_steps=(None, None), full_path_ms=4000.0, moving_best=0.5):
                 record("angle_none", "direct")]
     records += [record("angle_adjust_radius", a, diagonal=4400.0) for a in ("control", "direct")]
     records += [record("angle_full_path", a, diagonal=full_path_ms) for a in ("control", "direct")]
+    records += [record("final", a) for a in ("control", "direct")]
     records += [record("final", a, mode="random", best=moving_best, steps=(None,)) for a in ("control", "direct")]
     metrics = {"table1_direct_mean_ms": 3900.0, "table1_control_mean_ms": 4200.0,
                "table2_direct_mean_ms": 4100.0, "table2_control_mean_ms": 4500.0, "table2_no_rl_mean_ms": 4450.0,
@@ -26,12 +27,10 @@ def verdicts(records, metrics):
 
 
 def test_the_thesis_as_it_reported_is_reproduced():
-    # As the thesis reported: angle_none with control never converges, which is a zero-velocity stage that
-    # does not converge, so "target velocity zero converges" cannot hold at the same time.
     records, metrics = study()
     result = verdicts(records, metrics)
     assert result[0] == "reproduced" and result[1] == "reproduced" and result[2] == "reproduced"
-    assert result[3] == "not reproduced"  # angle_none control at 0.60 is a zero stage that did not converge
+    assert result[3] == "reproduced"  # final converges at zero velocity, not with random velocities
     assert result[4] == "reproduced" and result[5] == "reproduced"
 
 
@@ -46,6 +45,10 @@ def test_each_finding_can_be_refuted():
     assert result[5] == "not reproduced"  # single component slower than no RL
     records, metrics = study(angle_none_steps=(50000, 45000), moving_best=0.5)
     assert verdicts(records, metrics)[3] == "reproduced"
+    records[-1]["best_evaluation_success"] = 0.95  # one approach converges with random velocities
+    assert verdicts(records, metrics)[3] == "partly reproduced"
+    records[-3]["best_evaluation_success"] = 0.5  # final with zero velocity no longer converges
+    assert verdicts(records, metrics)[3].startswith("not reproduced (target velocity zero")
 
 
 def test_a_finding_without_its_stages_is_not_measured():
