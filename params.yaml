@@ -22,7 +22,7 @@ env:
                              # target (action 0 = no RL), or `field`: field coordinates (the thesis's).
                              # A/B: diagonal 4198-4440 ms, all complete, against 5482-5680 with `field`
   reachable_targets: true    # random targets only where the time-optimal trajectory from the start stays
-                             # on the field and in time (sim/reachable.py); rejects about 8 % of draws
+                             # on the field and in time (sim/reachable.py); rejects about 7 % of training draws
 
 control:                     # thesis Algorithm 1, RobôCIn's constants
   max_velocity_m_s: 2.5
