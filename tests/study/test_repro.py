@@ -3,11 +3,12 @@
 import subprocess
 
 from study import repro
+from study.repro import local
 
 
 def test_chains_pair_each_training_stage_with_its_evaluation():
     names = ["train@a-control-0", "evaluate@a-control-0", "train_moving@b-direct-0", "tables", "baseline"]
-    assert repro.chains(names) == [["train@a-control-0", "evaluate@a-control-0"], ["train_moving@b-direct-0"]]
+    assert local.chains(names) == [["train@a-control-0", "evaluate@a-control-0"], ["train_moving@b-direct-0"]]
 
 
 def test_every_dvc_call_waits_for_the_repository_lock_and_a_chain_stops_at_its_first_failure(
@@ -20,8 +21,8 @@ def test_every_dvc_call_waits_for_the_repository_lock_and_a_chain_stops_at_its_f
         return subprocess.CompletedProcess(argv, 1 if len(calls) == 1 else 0)
 
     monkeypatch.chdir(tmp_path)
-    monkeypatch.setattr(repro.subprocess, "run", fake_run)
-    chain, code = repro.run_chain(["train@a-control-0", "evaluate@a-control-0"], {})
+    monkeypatch.setattr(local.subprocess, "run", fake_run)
+    chain, code = local.run_chain(["train@a-control-0", "evaluate@a-control-0"], {})
     assert (chain, code) == (["train@a-control-0", "evaluate@a-control-0"], 1)
     assert len(calls) == 1  # the evaluation does not run on a failed training
     argv = calls[0]
@@ -44,3 +45,119 @@ def test_study_repro_rejects_a_bad_jobs_count_by_name(capsys):
     with pytest.raises(SystemExit) as exit_info:
         repro.build_parser().parse_args(["--jobs", "0"])
     assert exit_info.value.code == 2 and "--jobs" in capsys.readouterr().err
+
+
+def test_address_needs_the_ray_backend(capsys):
+    import pytest
+
+    with pytest.raises(SystemExit) as exit_info:
+        repro.main(["--address", "auto"])
+    assert exit_info.value.code == 2 and "--address needs --backend ray" in capsys.readouterr().err
+
+
+def test_an_unknown_stage_is_named_with_the_fix():
+    import pytest
+
+    from study.errors import StudyError
+    from study.repro import plan
+
+    stages = {"a": plan.StagePlan("a", "true", (), ("a.txt",), ())}
+    with pytest.raises(StudyError, match="no stage named b in dvc.yaml; `dvc stage list`"):
+        plan.closure(stages, ["b"])
+
+
+def test_closure_and_downstream_follow_the_dag():
+    from study.repro import plan
+
+    def stage(name, *upstream):
+        return plan.StagePlan(name, "true", (), (), upstream)
+
+    stages = {s.name: s for s in [stage("t1"), stage("t2"), stage("e1", "t1"), stage("e2", "t2"),
+                                   stage("tables", "e1", "e2")]}
+    assert list(plan.closure(stages, ["e1"])) == ["t1", "e1"]
+    assert list(plan.closure(stages, [])) == list(stages)
+    assert plan.downstream(stages, "t1") == {"e1", "tables"}
+
+
+def test_a_stage_command_runs_as_argv_and_study_runs_this_interpreter_on_the_copy():
+    import sys
+
+    from study.repro import worker
+
+    argv, shell = worker.command("study train --seed 0 --out results/runs/x")
+    assert not shell and argv[0] == sys.executable and argv[1] == "-c" and argv[3:] == ["train", "--seed", "0",
+                                                                                           "--out", "results/runs/x"]
+    assert worker.command("echo a > b.txt") == ("echo a > b.txt", True)
+
+
+def test_packed_inputs_unpack_to_the_same_digest_and_changed_bytes_change_it(tmp_path):
+    from study.repro import worker
+
+    source = tmp_path / "source"
+    (source / "pkg").mkdir(parents=True)
+    (source / "pkg" / "a.py").write_text("A = 1\n")
+    (source / "params.yaml").write_text("x: 1\n")
+    paths = ["pkg", "params.yaml"]
+    copy = tmp_path / "copy"
+    copy.mkdir()
+    worker.unpack(worker.pack(source, paths), copy)
+    assert worker.digest(copy, paths) == worker.digest(source, paths)
+    assert worker.pack(source, paths) == worker.pack(source, paths)  # a fixed order, no timestamps drift
+    (copy / "params.yaml").write_text("x: 2\n")
+    assert worker.digest(copy, paths) != worker.digest(source, paths)
+
+
+def test_a_stage_runs_in_its_own_copy_and_returns_its_outputs_and_log(tmp_path, monkeypatch):
+    from study.repro import worker
+
+    source = tmp_path / "source"
+    source.mkdir()
+    (source / "make.py").write_text("import pathlib, sys\nprint('making')\npathlib.Path('out').mkdir()\n"
+                                    "pathlib.Path('out/x.txt').write_text(sys.argv[1])\n")
+    monkeypatch.setenv(worker.WORKDIR_ENV, str(tmp_path / "work"))
+    deps = ["make.py"]
+    result = worker.run_stage("make@a", "python make.py hello", deps, ["out"], worker.pack(source, deps),
+                              worker.digest(source, deps))
+    assert result["returncode"] == 0 and "making" in result["log"]
+    assert result["inputs_digest"] == worker.digest(source, deps)
+    back = tmp_path / "back"
+    back.mkdir()
+    worker.unpack(result["outputs"], back)
+    assert (back / "out" / "x.txt").read_text() == "hello"
+    assert not any((tmp_path / "work").rglob("make.py"))  # the copy is gone once the stage is done
+    missing = worker.run_stage("make@b", "python make.py hello", deps, ["elsewhere.txt"], worker.pack(source, deps),
+                               worker.digest(source, deps))
+    assert missing["returncode"] == 1 and "did not write elsewhere.txt" in missing["log"] and not missing["outputs"]
+
+
+def test_returned_outputs_replace_the_old_ones_whole(tmp_path):
+    from study.repro import cluster, plan, worker
+
+    (tmp_path / "run" / "checkpoints").mkdir(parents=True)
+    (tmp_path / "run" / "checkpoints" / "old.zip").write_text("old")
+    (tmp_path / "run" / "model.zip").write_text("old")
+    fresh = tmp_path / "fresh"
+    (fresh / "run" / "checkpoints").mkdir(parents=True)
+    (fresh / "run" / "checkpoints" / "new.zip").write_text("new")
+    (fresh / "run" / "model.zip").write_text("new")
+    stage = plan.StagePlan("train@x", "true", (), ("run/model.zip", "run/checkpoints"), ())
+    cluster._place(tmp_path, stage, worker.pack(fresh, stage.outs))
+    assert (tmp_path / "run" / "model.zip").read_text() == "new"
+    assert sorted(p.name for p in (tmp_path / "run" / "checkpoints").iterdir()) == ["new.zip"]
+    assert not (tmp_path / cluster.INCOMING).exists()
+
+
+def test_ctrl_c_while_outputs_are_recorded_waits_for_the_record():
+    import os
+    import signal
+
+    import pytest
+
+    from study.repro import cluster
+
+    interrupt, steps = cluster._DeferredInterrupt(), []
+    with pytest.raises(KeyboardInterrupt), interrupt.guard():
+        os.kill(os.getpid(), signal.SIGINT)
+        steps.append("placed")
+        steps.append("committed")
+    assert steps == ["placed", "committed"]

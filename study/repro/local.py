@@ -1,4 +1,4 @@
-"""``study repro --jobs N``: ``dvc repro`` with independent stages on N cores.
+"""``study repro --backend local`` (the default): ``dvc repro`` with independent chains on N cores.
 
 DVC runs the stages of one ``dvc repro`` one after another. This runs each
 training stage and then its evaluation as one chain, N chains at a time, each
@@ -15,7 +15,6 @@ Each stage's output goes to ``results/logs/<stage>.log``.
 
 from __future__ import annotations
 
-import argparse
 import os
 import subprocess
 import sys
@@ -28,16 +27,9 @@ LOGS = Path("results/logs")
 CHAINS = {"train": "evaluate", "train_moving": "evaluate_moving"}
 
 
-def _dvc() -> list[str]:
+def dvc_command() -> list[str]:
     """DVC through this interpreter, waiting for the repository lock instead of failing on it."""
     return [sys.executable, "-m", "dvc", "--wait-for-lock"]
-
-
-def stage_names() -> list[str]:
-    listed = subprocess.run([*_dvc(), "stage", "list", "--name-only"], capture_output=True, text=True, check=False)
-    if listed.returncode != 0:
-        raise RuntimeError(f"dvc stage list failed; is this the repository root?\n{listed.stderr}")
-    return listed.stdout.split()
 
 
 def chains(names: list[str]) -> list[list[str]]:
@@ -55,37 +47,27 @@ def run_chain(chain: list[str], env: dict[str, str]) -> tuple[list[str], int]:
     LOGS.mkdir(parents=True, exist_ok=True)
     for stage in chain:
         with (LOGS / f"{stage.replace('@', '_')}.log").open("w") as log:
-            code = subprocess.run([*_dvc(), "repro", "-s", stage], stdout=log, stderr=subprocess.STDOUT, env=env).returncode
+            code = subprocess.run([*dvc_command(), "repro", "-s", stage], stdout=log, stderr=subprocess.STDOUT, env=env,
+                                  check=False).returncode
         if code != 0:
             return chain, code
     return chain, 0
 
 
-def _jobs(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {value}")
-    return value
-
-
-def build_parser() -> argparse.ArgumentParser:
-    """``study repro``'s flags (study/cli.py hands every argument after ``repro`` to ``main``)."""
-    parser = argparse.ArgumentParser(prog="study repro", description="dvc repro with each train-and-evaluate chain as one job, "
-                                     "--jobs chains at a time, then the remaining stages")
-    parser.add_argument("--jobs", type=_jobs, default=os.cpu_count() or 1,
-                        help="parallel stage chains (default: cores)")
-    return parser
-
-
-def main(argv: list[str] | None = None) -> int:
-    jobs = build_parser().parse_args(argv).jobs
-    # The stages call `study`: find it beside this interpreter even in a venv that is not activated.
+def stage_env() -> dict[str, str]:
+    """The environment of a stage's ``dvc`` call: no analytics, and ``study`` found beside this interpreter
+    even in a virtual environment that is not activated."""
     scripts = str(Path(sys.executable).parent)
-    env = {**os.environ, "DVC_NO_ANALYTICS": "1", "PATH": scripts + os.pathsep + os.environ.get("PATH", "")}
-    work = chains(stage_names())
+    return {**os.environ, "DVC_NO_ANALYTICS": "1", "PATH": scripts + os.pathsep + os.environ.get("PATH", "")}
+
+
+def run(targets: list[str], jobs: int) -> int:
+    """The chains among ``targets`` and their upstream stages (every stage when empty), ``jobs`` at a time,
+    then ``dvc repro`` of the targets for what is left."""
+    from study.repro import plan
+
+    env = stage_env()
+    work = chains(list(plan.closure(plan.load_stages(), targets)))
     failed = []
     with ThreadPoolExecutor(max_workers=jobs) as pool, tqdm(total=len(work), desc="train+evaluate stages", unit="stage") as bar:
         futures = [pool.submit(run_chain, chain, env) for chain in work]
@@ -98,4 +80,4 @@ def main(argv: list[str] | None = None) -> int:
     if failed:
         print(f"study repro: {len(failed)} chains failed: {', '.join(failed)}", file=sys.stderr)
         return 1
-    return subprocess.run([*_dvc(), "repro"], env=env).returncode
+    return subprocess.run([*dvc_command(), "repro", *targets], env=env, check=False).returncode
