@@ -104,7 +104,10 @@ moving:                      # read by the stages with random target velocities 
   train:                     # overrides of train's keys for these stages
     net_arch: [128, 128]     # A/B with 4 goals: 0.55-0.90 best evaluation against 0.40-0.75 at 64-64;
                              # 256-256 took twice the wall time and reached 0.70-0.75 with control
-    buffer_size: 500000      # 90k steps and 4 relabelled copies of each: 450k transitions
+    total_timesteps: 150000  # A/B (results/bench/probe_moving_steps.json): best evaluation 0.95 / 0.95
+                             # control, 0.95 / 0.75 direct, noisy success 0.90-0.97, against 0.90 / 0.85
+                             # and 0.75 / 0.55 (noisy 0.70-0.90) at 90k
+    buffer_size: 800000      # 150k steps and 4 relabelled copies of each: 750k transitions
 
 matrix:                      # dvc.yaml's stage matrices read these lists
   variants: [initial, angle_adjust_radius, angle_none, angle_full_path,
@@ -151,6 +154,7 @@ profiles:
       hindsight_goals: 0       # the thesis trained without relabelling,
       train:                   # and the moving stages as every other
         net_arch: [400, 300]
+        total_timesteps: 2000000
         buffer_size: 1000000
   smoke:
     env:
@@ -167,6 +171,7 @@ profiles:
     moving:
       train:
         net_arch: [16, 16]
+        total_timesteps: 300
         buffer_size: 1000
     evaluate:
       max_episode_steps: 400

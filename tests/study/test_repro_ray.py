@@ -50,6 +50,7 @@ def study_repo(path: Path, train_steps: int | None = None) -> Path:
     params["matrix"] = MATRIX
     if train_steps:
         params["profiles"]["smoke"]["train"]["total_timesteps"] = train_steps
+        params["profiles"]["smoke"]["moving"]["train"]["total_timesteps"] = train_steps
     (path / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
     subprocess.run([sys.executable, "-m", "dvc", "init", "--no-scm", "-q"], cwd=path, check=True, env=_env())
     return path
