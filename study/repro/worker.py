@@ -30,7 +30,7 @@ from pathlib import Path
 WORKDIR_ENV = "STUDY_RAY_WORKDIR"
 STOP_GRACE_S = 10.0
 """How long a stage's process gets after SIGTERM (a cancelled task) before SIGKILL."""
-PACKAGES = ("torch", "stable-baselines3", "gymnasium", "numpy", "pymunk", "foxglove-sdk", "mcap", "pyyaml", "dvc")
+PACKAGES = ("torch", "stable-baselines3", "gymnasium", "numpy", "pymunk", "foxglove-sdk", "mcap", "pyyaml")
 """Whose versions shape a stage's bytes; the driver refuses outputs made with other versions than its own."""
 _SHELL_CHARACTERS = set("|&;<>()$`\\\"'*?[]#~{}")
 _PYTHON_STUDY = "import sys; sys.argv[0] = 'study'; from study.cli import main; sys.exit(main())"
