@@ -180,7 +180,8 @@ def run(targets: list[str], address: str | None, jobs: int | None, root: Path = 
     def resolve(name: str, state: str) -> None:
         book.state[name] = state
         bar.update()
-        bar.set_postfix_str(f"sent {len(running)}, failed {sum(s == 'failed' for s in book.state.values())}")
+        failed = sum(state == "failed" for state in book.state.values())
+        bar.set_postfix_str(f"running or queued {len(running)}, failed {failed}")
 
     def fail(stage: planning.StagePlan, message: str, log: Path | None) -> None:
         resolve(stage.name, "failed")
@@ -255,7 +256,7 @@ def run(targets: list[str], address: str | None, jobs: int | None, root: Path = 
                 ref = remote.options(name=name).remote(name, stage.cmd, list(stage.deps), list(stage.outs),
                                                        inputs, planned)
                 running[ref] = _Running(stage, planned, time.time())
-                bar.set_postfix_str(f"sent {len(running)}, failed {len(failed_logs)}")
+                bar.set_postfix_str(f"running or queued {len(running)}, failed {len(failed_logs)}")
             if running:
                 done, _ = ray.wait(list(running), num_returns=1, timeout=1.0)
                 for ref in done:
