@@ -161,3 +161,25 @@ def test_ctrl_c_while_outputs_are_recorded_waits_for_the_record():
         steps.append("placed")
         steps.append("committed")
     assert steps == ["placed", "committed"]
+
+
+def test_the_timings_report_reads_a_ray_summary_and_compares_two_locks(tmp_path, capsys):
+    import json
+
+    import yaml
+
+    from study.repro import timings
+
+    summary = {"wall_s": 100.0, "states": {}, "timings": {
+        "train@a": {"command_s": 50.0, "task_s": 50.5, "record_s": 8.0},
+        "evaluate@a": {"command_s": 9.0, "task_s": 9.1, "record_s": 7.0}}}
+    (tmp_path / "repro-ray.json").write_text(json.dumps(summary))
+    lock = {"stages": {"train@a": {"outs": [{"path": "m.zip", "md5": "1"}]}}}
+    (tmp_path / "a.lock").write_text(yaml.safe_dump(lock))
+    lock["stages"]["train@a"]["outs"][0]["md5"] = "2"
+    (tmp_path / "b.lock").write_text(yaml.safe_dump(lock))
+    assert timings.main([str(tmp_path / "repro-ray.json"), "--locks", str(tmp_path / "a.lock"),
+                         str(tmp_path / "b.lock")]) == 0
+    out = capsys.readouterr().out
+    assert "wall 100.0 s, 2 stages" in out and "median 0.300 s" in out and "median 7.50 s" in out
+    assert "outputs identical in 0; differ: train@a" in out
