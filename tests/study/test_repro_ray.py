@@ -174,7 +174,7 @@ def test_a_failing_stage_stops_its_chain_with_its_log_and_the_other_chain_finish
 
 
 def test_ctrl_c_cancels_running_stages_leaves_no_process_and_records_only_finished_ones(tmp_path):
-    repo = study_repo(tmp_path / "repo", train_steps=20000)  # long enough to be interrupted mid-training
+    repo = study_repo(tmp_path / "repo", train_steps=100000)  # minutes: the signal lands mid-training
     workdir = tmp_path / "work"
     driver = study_repro(repo, "--backend", "ray", "--jobs", "2", *TARGETS, env=_env(STUDY_RAY_WORKDIR=str(workdir)),
                          stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
