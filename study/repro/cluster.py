@@ -72,6 +72,21 @@ class _Book:
     timings: dict[str, dict] = field(default_factory=dict)
 
 
+class _InterruptFlag:
+    """The driver's SIGINT handler: it only notes the signal, and the scheduling loop acts on it within
+    a second, so Ctrl-C cannot be lost inside Ray's or DVC's own code."""
+
+    def __init__(self) -> None:
+        self.requested = False
+
+    def __call__(self, *_) -> None:
+        self.requested = True
+
+    def check(self) -> None:
+        if self.requested:
+            raise KeyboardInterrupt
+
+
 class _DeferredInterrupt:
     """Holds Ctrl-C back while outputs are placed and recorded, then raises it."""
 
@@ -225,9 +240,12 @@ def run(targets: list[str], address: str | None, jobs: int | None, root: Path = 
         timing["turnaround_s"] = time.time() - job.sent
         resolve(stage.name, "ran")
 
+    stop = _InterruptFlag()
+    previous_handler = signal.signal(signal.SIGINT, stop)
     try:
         waiting = dict(stages)
         while waiting or running:
+            stop.check()
             for name, stage in list(waiting.items()):
                 upstream = [book.state.get(up) for up in stage.upstream]
                 if None in upstream:
@@ -260,6 +278,7 @@ def run(targets: list[str], address: str | None, jobs: int | None, root: Path = 
             if running:
                 done, _ = ray.wait(list(running), num_returns=1, timeout=1.0)
                 for ref in done:
+                    stop.check()
                     finish(ref)
     except KeyboardInterrupt:
         bar.close()
@@ -268,6 +287,7 @@ def run(targets: list[str], address: str | None, jobs: int | None, root: Path = 
         _summary(root, book, time.time() - started)
         return 130
     finally:
+        signal.signal(signal.SIGINT, previous_handler)
         bar.close()
         if not address:
             ray.shutdown()
