@@ -155,7 +155,7 @@ def _place(root: Path, stage: planning.StagePlan, outputs: bytes) -> None:
 
 def _commit(root: Path, name: str) -> None:
     """``dvc commit -f NAME``: record the stage's deps and outputs as the workspace now holds them."""
-    with planning._open_repo(root) as repo:
+    with planning.open_repo(root) as repo:
         repo.commit(name, force=True)
 
 
@@ -190,17 +190,17 @@ def run(targets: list[str], address: str | None, jobs: int | None, root: Path = 
     interrupt = _DeferredInterrupt()
     started = time.time()
     bar = tqdm(total=len(stages), desc="stages", unit="stage")
-    failed_logs = []
+
+    def failed() -> list[str]:
+        return [name for name, state in book.state.items() if state == "failed"]
 
     def resolve(name: str, state: str) -> None:
         book.state[name] = state
         bar.update()
-        failed = sum(state == "failed" for state in book.state.values())
-        bar.set_postfix_str(f"running or queued {len(running)}, failed {failed}")
+        bar.set_postfix_str(f"running or queued {len(running)}, failed {len(failed())}")
 
     def fail(stage: planning.StagePlan, message: str, log: Path | None) -> None:
         resolve(stage.name, "failed")
-        failed_logs.append(stage.name)
         tqdm.write(f"FAILED {stage.name}: {message}" + (f"; log: {log}" if log else ""))
 
     def finish(ref) -> None:
@@ -274,7 +274,7 @@ def run(targets: list[str], address: str | None, jobs: int | None, root: Path = 
                 ref = remote.options(name=name).remote(name, stage.cmd, list(stage.deps), list(stage.outs),
                                                        inputs, planned)
                 running[ref] = _Running(stage, planned, time.time())
-                bar.set_postfix_str(f"running or queued {len(running)}, failed {len(failed_logs)}")
+                bar.set_postfix_str(f"running or queued {len(running)}, failed {len(failed())}")
             if running:
                 done, _ = ray.wait(list(running), num_returns=1, timeout=1.0)
                 for ref in done:
@@ -292,9 +292,9 @@ def run(targets: list[str], address: str | None, jobs: int | None, root: Path = 
         if not address:
             ray.shutdown()
     _summary(root, book, time.time() - started)
-    if failed_logs:
+    if failed():
         skipped = [name for name, state in book.state.items() if state == "skipped"]
-        print(f"study repro: {len(failed_logs)} stages failed ({', '.join(failed_logs)}); "
+        print(f"study repro: {len(failed())} stages failed ({', '.join(failed())}); "
               f"{len(skipped)} downstream of them skipped; logs in {LOGS}", file=sys.stderr)
         return 1
     return 0

@@ -39,7 +39,7 @@ class StagePlan:
 
 
 @contextmanager
-def _open_repo(root: Path):
+def open_repo(root: Path):
     """DVC's ``Repo`` at ``root``, opened from there: DVC names stages and resolves targets relative to the
     working directory."""
     os.environ.setdefault("DVC_NO_ANALYTICS", "1")
@@ -62,7 +62,7 @@ def _open_repo(root: Path):
 
 def load_stages(root: Path = Path(".")) -> dict[str, StagePlan]:
     """Every stage of dvc.yaml in dvc.yaml's order, except that each stage follows its upstream stages."""
-    with _open_repo(root) as repo:
+    with open_repo(root) as repo:
         graph = repo.index.graph  # an edge runs from a stage to a stage it depends on
         plans: dict[str, StagePlan] = {}
 
@@ -102,20 +102,10 @@ def closure(plans: dict[str, StagePlan], targets: list[str]) -> dict[str, StageP
     return {name: plan for name, plan in plans.items() if name in wanted}
 
 
-def downstream(plans: dict[str, StagePlan], name: str) -> set[str]:
-    """Every stage that reads ``name``'s outputs, directly or through others."""
-    found: set[str] = set()
-    frontier = {name}
-    while frontier:
-        frontier = {plan.name for plan in plans.values() if set(plan.upstream) & frontier} - found
-        found |= frontier
-    return found
-
-
 def stale(root: Path, names: list[str]) -> set[str]:
     """The stages among ``names`` that ``dvc status`` reports changed (deps, outs, params or command)."""
     if not names:
         return set()
-    with _open_repo(root) as repo:
+    with open_repo(root) as repo:
         status = repo.status(targets=list(names))
     return {name for name, changes in status.items() if changes and name in names}

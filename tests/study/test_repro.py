@@ -66,7 +66,7 @@ def test_an_unknown_stage_is_named_with_the_fix():
         plan.closure(stages, ["b"])
 
 
-def test_closure_and_downstream_follow_the_dag():
+def test_closure_follows_the_dag():
     from study.repro import plan
 
     def stage(name, *upstream):
@@ -76,7 +76,6 @@ def test_closure_and_downstream_follow_the_dag():
                                    stage("tables", "e1", "e2")]}
     assert list(plan.closure(stages, ["e1"])) == ["t1", "e1"]
     assert list(plan.closure(stages, [])) == list(stages)
-    assert plan.downstream(stages, "t1") == {"e1", "tables"}
 
 
 def test_a_stage_command_runs_as_argv_and_study_runs_this_interpreter_on_the_copy():
