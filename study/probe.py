@@ -43,9 +43,16 @@ from stable_baselines3.common.callbacks import CallbackList
 from study import atomic
 from study.actor import NumpyActor
 from study.config import resolve
-from study.evaluate import diagonal_runs, evaluation_env, random_target_runs
+from study.evaluate import diagonal_runs, evaluation_env, pass_target_runs, random_target_runs
 from study.solve import PeriodicEvaluation, selection_key
 from study.train import Stage, build_model, hindsight_goals, make_env, seed_everything
+
+
+PROBE_PASS_SEED_OFFSET = 500_000
+"""The probe's pass-like runs use ``evaluate.seed + PROBE_PASS_SEED_OFFSET`` as their seed: routes apart
+from Table 4's (which use ``evaluate.seed``), so a choice made on them is judged on routes it was not tuned on."""
+PROBE_PASS_RUNS = 20
+"""Pass-like runs per scored policy of a moving-target probe (Table 4 has ``evaluate.pass_runs``)."""
 
 
 class EveryEvaluation(PeriodicEvaluation):
@@ -103,6 +110,16 @@ def _score(config, stage: Stage, actor: NumpyActor) -> dict[str, Any]:
     random = random_target_runs(config, evaluation_env(config, stage, stage.variant, stage.target_velocity, None), policy)
     row = {"random_success": random["success_rate"], "random_own_success": random["own_success_rate"],
            "random_mean_ms": random["mean_time_ms"]}
+    if stage.target_velocity == "random":
+        held_out = dataclasses.replace(config, evaluate=dataclasses.replace(
+            config.evaluate, seed=config.evaluate.seed + PROBE_PASS_SEED_OFFSET, pass_runs=PROBE_PASS_RUNS))
+        passes = pass_target_runs(held_out, evaluation_env(held_out, stage, stage.variant, "random", None), policy)
+        ratios = [r["time_ms"] / r["plan_ms"] for r in passes["runs"] if r["completed"]]
+        row.update({"pass_complete": f"{len(ratios)}/{passes['n']}",
+                    "pass_mean_x_plan": round(float(np.mean(ratios)), 3) if ratios else None,
+                    "pass_median_x_plan": round(float(np.median(ratios)), 3) if ratios else None,
+                    "pass_worst_x_plan": round(float(max(ratios)), 3) if ratios else None,
+                    "pass_within_1_15": sum(x <= 1.15 for x in ratios)})
     for situation, runs in diagonal.items():
         done = [r["time_ms"] for r in runs if r["completed"]]
         row[f"{situation}_complete"] = f"{len(done)}/{len(runs)}"
@@ -151,7 +168,9 @@ def _line(row: dict[str, Any]) -> str:
         r = row[rule]
         parts.append(f"  {rule:<8} @{r['timestep']:>6}: random {r['random_success']:.2f} (own {r['random_own_success']:.2f}), "
                      f"diagonal {r['right_angle_complete']} {r['right_angle_mean_ms']} / "
-                     f"{r['opposite_angle_complete']} {r['opposite_angle_mean_ms']} ms")
+                     f"{r['opposite_angle_complete']} {r['opposite_angle_mean_ms']} ms"
+                     + (f", passes {r['pass_complete']} mean {r['pass_mean_x_plan']}x worst {r['pass_worst_x_plan']}x"
+                        if "pass_complete" in r else ""))
     return "\n".join(parts)
 
 
@@ -191,6 +210,18 @@ def report(paths: list[Path], rule: str = "fastest") -> str:
         success = " / ".join(f"{m[rule]['random_success']:.2f}" for m in members)
         lines.append(f"| {arm} | {approach} | {len(members)} | {best} | {success} | {complete}/{total} "
                      f"| {means[0]} / {means[1]} |")
+    moving = {key: members for key, members in groups.items() if all("pass_complete" in m[rule] for m in members)}
+    if moving:
+        lines += ["", f"Pass-like runs apart from Table 4's (seed offset {PROBE_PASS_SEED_OFFSET}), time as a multiple "
+                  "of the bang-bang plan:", "",
+                  "| arm | approach | complete, per seed | mean x plan, per seed | median x plan, per seed "
+                  "| worst x plan, per seed | within 1.15x, per seed |", "|---|---|---|---|---|---|---|"]
+        for (arm, approach), members in moving.items():
+            def cells(key: str, fmt: str = "{:.2f}") -> str:
+                return " / ".join("-" if m[rule][key] is None else fmt.format(m[rule][key]) for m in members)
+            lines.append(f"| {arm} | {approach} | {cells('pass_complete', '{}')} | {cells('pass_mean_x_plan')} "
+                         f"| {cells('pass_median_x_plan')} | {cells('pass_worst_x_plan')} "
+                         f"| {cells('pass_within_1_15', '{}')} |")
     return "\n".join(lines) + "\n"
 
 

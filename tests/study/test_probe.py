@@ -46,3 +46,23 @@ def test_report_tabulates_the_kept_policy_and_each_arms_means(tmp_path):
     assert "| a | train.gamma=0.9 | final direct 0 | 1.00 (0.95) | 90000 | 0.90 | 10/10 / 9/10 | 4000 / 4100 | 100 |" in text
     assert "| a | direct | 2 | 1.00 / 1.00 | 0.90 / 0.90 | 38/40 | 4100 (2) / - |" in text  # opposite: none all complete
     assert "| 9000 / 9100 |" in report([path], "best") and "| 9000 / 9100 |" not in text
+
+
+def test_report_adds_the_held_out_pass_runs_of_moving_target_probes(tmp_path):
+    import json
+
+    from study.probe import report
+
+    def scored(mean, worst):
+        return {"timestep": 150000, "eval_mean_ms": 2000.0, "random_success": 0.9, "random_own_success": 1.0,
+                "random_mean_ms": 1800.0, "right_angle_complete": "10/10", "right_angle_mean_ms": 4000.0,
+                "opposite_angle_complete": "10/10", "opposite_angle_mean_ms": 4100.0, "pass_complete": "19/20",
+                "pass_mean_x_plan": mean, "pass_median_x_plan": 1.1, "pass_worst_x_plan": worst, "pass_within_1_15": 12}
+
+    rows = [{"arm": "g", "overrides": {}, "variant": "final", "approach": "control", "seed": seed, "wall_s": 1.0,
+             "best_eval_success": 0.95, "last3_eval_success": 0.9, "best": scored(9.0, 9.0),
+             "fastest": scored(1.2 + seed, 3.0), "last": scored(9.0, None)} for seed in (0, 1)]
+    path = tmp_path / "probe.json"
+    path.write_text(json.dumps({"argv": [], "rows": rows}))
+    assert "| g | control | 19/20 / 19/20 | 1.20 / 2.20 | 1.10 / 1.10 | 3.00 / 3.00 | 12 / 12 |" in report([path])
+    assert "| - / - | 12 / 12 |" in report([path], "last")
