@@ -108,6 +108,9 @@ moving:                      # read by the stages with random target velocities 
                              # control, 0.95 / 0.75 direct, noisy success 0.90-0.97, against 0.90 / 0.85
                              # and 0.75 / 0.55 (noisy 0.70-0.90) at 90k
     buffer_size: 800000      # 150k steps and 4 relabelled copies of each: 750k transitions
+  potential_shaping: false   # progress terms as potential differences at train.gamma (rewards/params.py's
+                             # progress_discount): the plain difference also pays for nearing a moving target
+                             # sooner, which favours driving straight at it over the detour that meets it at speed
 
 matrix:                      # dvc.yaml's stage matrices read these lists
   variants: [initial, angle_adjust_radius, angle_none, angle_full_path,
@@ -151,7 +154,8 @@ profiles:
       eval_every: 50000
       stop_at_success: null
     moving:
-      hindsight_goals: 0       # the thesis trained without relabelling,
+      hindsight_goals: 0       # the thesis trained without relabelling, with plain progress terms,
+      potential_shaping: false
       train:                   # and the moving stages as every other
         net_arch: [400, 300]
         total_timesteps: 2000000

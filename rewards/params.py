@@ -59,6 +59,15 @@ class RewardParams:
     makes arriving worth the trip."""
     angle_adjust_radius_m: float = 0.05
     """a_ar of the off-field control: ``angle_adjust_radius`` rewards the angle only inside it."""
+    progress_discount: float = 1.0
+    """Each progress term pays K * (last error - progress_discount * error), per 25 ms tick.
+
+    1 is the thesis's plain difference. Below 1 it is potential-based shaping
+    (Ng, Harada and Russell 1999: gamma * Phi(s') - Phi(s), with Phi = -K *
+    error) at a per-tick discount: the shaping then leaves the best policy that
+    of the success bonus alone, the fastest arrival, where the plain difference
+    also pays for being near the target sooner (it favours driving straight at
+    a moving target over the detour that meets it at speed)."""
 
     def __post_init__(self) -> None:
         for spec in fields(self):
@@ -74,6 +83,10 @@ class RewardParams:
                     raise RewardParamsError(f"reward parameter {spec.name!r} must be >= 0, got {value}")
             elif value <= 0:
                 raise RewardParamsError(f"reward parameter {spec.name!r} must be > 0, got {value}")
+        if self.progress_discount > 1.0:
+            raise RewardParamsError(
+                f"reward parameter 'progress_discount' must be at most 1, got {self.progress_discount}"
+            )
         if self.angle_tolerance_rad >= math.pi:
             raise RewardParamsError(
                 f"reward parameter 'angle_tolerance_rad' must be below pi, got {self.angle_tolerance_rad}"

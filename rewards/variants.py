@@ -11,6 +11,10 @@ Progress terms, as in Algorithm 3:
 * angle:    K_ANGLE * (last angle error - angle error) / pi
 * velocity: K_VELOCITY * (last velocity error - velocity error) / MAX_VELOCITY
 
+with the current error times ``params.progress_discount`` (1, the thesis's, by
+default; below 1 each term is a discounted potential difference, see
+``RewardParams.progress_discount``).
+
 Choices where the thesis is silent, shared by all designs: the angle error is
 the absolute smallest angle difference (see ``rewards.measures.errors``); and,
 except ``initial`` (Algorithm 2 returns 0 there), the terminal step is paid the
@@ -40,15 +44,15 @@ def _result(
 
 
 def _distance_progress(last: Errors, now: Errors, params: RewardParams) -> float:
-    return params.k_distance * (last.distance_m - now.distance_m) / (2.0 * params.max_position_m)
+    return params.k_distance * (last.distance_m - params.progress_discount * now.distance_m) / (2.0 * params.max_position_m)
 
 
 def _angle_progress(last: Errors, now: Errors, params: RewardParams) -> float:
-    return params.k_angle * (last.angle_rad - now.angle_rad) / math.pi
+    return params.k_angle * (last.angle_rad - params.progress_discount * now.angle_rad) / math.pi
 
 
 def _velocity_progress(last: Errors, now: Errors, params: RewardParams) -> float:
-    return params.k_velocity * (last.velocity_m_s - now.velocity_m_s) / params.max_velocity_m_s
+    return params.k_velocity * (last.velocity_m_s - params.progress_discount * now.velocity_m_s) / params.max_velocity_m_s
 
 
 def initial(previous: Frame, current: Frame, target: Target, params: RewardParams) -> RewardResult:

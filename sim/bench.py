@@ -71,6 +71,35 @@ def bangbang_plan_s() -> float:
     return (time.perf_counter() - start) / PLANS_PER_REPEAT
 
 
+def info_deepcopy_us(repeats: int, calls: int = 2000) -> tuple[float, float]:
+    """Microseconds per ``copy.deepcopy`` of one 8-tick step's ``info``, as SB3's DummyVecEnv copies it every
+    step: with the entities' ``__deepcopy__`` (each is its own copy) and without it (field by field), interleaved."""
+    import copy
+
+    from sim import entities
+
+    env = gym.make("SSLPathPlanning-v0", approach="control", action_repeat=8).unwrapped
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(np.zeros(env.action_space.shape, dtype=np.float32))
+    classes = (entities.Ball, entities.Robot, entities.Frame, entities.Target, entities.Command)
+    own, fieldwise = [], []
+    for _ in range(repeats):
+        for removed, times in ((False, own), (True, fieldwise)):
+            if removed:
+                for cls in classes:
+                    del cls.__deepcopy__
+            try:
+                start = time.perf_counter()
+                for _ in range(calls):
+                    copy.deepcopy([info])
+                times.append((time.perf_counter() - start) / calls * 1e6)
+            finally:
+                if removed:
+                    for cls in classes:
+                        cls.__deepcopy__ = entities._itself
+    return statistics.median(own), statistics.median(fieldwise)
+
+
 def dynamics_report() -> list[str]:
     """The robot's dynamics from rest on an empty Division A field, beside rSim's."""
     world = sim.World(sim.get_field("div_a"))
@@ -126,6 +155,9 @@ def main(argv: list[str] | None = None) -> int:
             f"(min {min(rates):,.0f}, max {max(rates):,.0f}; {median / world:.2f} of physics only; "
             f"{verdict} the {TARGET_STEPS_PER_S:,} target)"
         )
+    own, fieldwise = info_deepcopy_us(args.repeats)
+    print(f"deepcopy of one 8-tick step's info (SB3's DummyVecEnv copies it every step): {own:.1f} us, "
+          f"against {fieldwise:.1f} us copying the frames field by field ({fieldwise / own:.0f}x)")
     plans = [bangbang_plan_s() for _ in range(args.repeats)]
     median = statistics.median(plans)
     print(

@@ -6,11 +6,22 @@ second. Angles are wrapped to (-pi, pi]. There are no degrees anywhere inside.
 They are ``NamedTuple``s rather than dataclasses because the environment builds
 one Frame per step on its hot path, and a NamedTuple is immutable, typed and
 several times cheaper to construct than a frozen dataclass.
+
+Being immutable values, each is its own deep copy (``__deepcopy__`` returns
+it, as ``copy`` does for numbers and strings). Stable-baselines3's
+``DummyVecEnv`` deep-copies every step's ``info``, which holds the step's
+frames; copying them field by field took a fifth of a training step
+(``python -m sim.bench`` prints the cost per step both ways).
 """
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import Any, NamedTuple
+
+
+def _itself(value: Any, memo: dict[int, Any]) -> Any:
+    """``__deepcopy__`` of an immutable value: the value itself."""
+    return value
 
 
 class Ball(NamedTuple):
@@ -24,6 +35,8 @@ class Ball(NamedTuple):
     """Velocity along x, m/s."""
     v_y: float = 0.0
     """Velocity along y, m/s."""
+
+    __deepcopy__ = _itself
 
 
 class Robot(NamedTuple):
@@ -46,6 +59,8 @@ class Robot(NamedTuple):
     v_theta: float = 0.0
     """Angular velocity, rad/s, counter-clockwise positive."""
 
+    __deepcopy__ = _itself
+
 
 class Frame(NamedTuple):
     """A snapshot of every body at one instant."""
@@ -57,6 +72,8 @@ class Frame(NamedTuple):
     """Blue robots; ``blue[0]`` is the controlled robot."""
     yellow: tuple[Robot, ...] = ()
     """Yellow robots."""
+
+    __deepcopy__ = _itself
 
     @property
     def controlled(self) -> Robot:
@@ -78,6 +95,8 @@ class Target(NamedTuple):
     v_y: float = 0.0
     """Velocity at arrival, m/s, field frame."""
 
+    __deepcopy__ = _itself
+
 
 class Command(NamedTuple):
     """A motion command <v_x, v_y, omega> in the robot's own frame.
@@ -91,6 +110,8 @@ class Command(NamedTuple):
     """Leftward velocity, m/s."""
     omega: float
     """Angular velocity, rad/s."""
+
+    __deepcopy__ = _itself
 
 
 STOP = Command(0.0, 0.0, 0.0)

@@ -13,6 +13,7 @@ from gymnasium import spaces
 from sim.control import ControlParams, Motion, go_to_point, to_robot_command
 from sim.entities import Ball, Command, Frame, Robot, Target
 from sim.field import Field, get_field
+from sim.geometry import wrap_angle
 from sim.reward import ReachPosition, RewardFunction
 from sim.robot import RobotSpec
 from sim.world import BALL_RADIUS_M, World
@@ -436,18 +437,18 @@ class SSLPathPlanningEnv(gym.Env):
         return to_robot_command(Motion(v_x, v_y, values[2] * self.max_angular_velocity_rad_s), theta)
 
     # ------------------------------------------------------------ observation
+    def _target_values(self, target: Target) -> list[float]:
+        """The observation's first six values: the target's position, velocity and angle, scaled."""
+        p, v = self._inv_position, self._inv_velocity
+        return [target.x * p, target.y * p, target.v_x * v, target.v_y * v, math.cos(target.theta), math.sin(target.theta)]
+
     def _observe(self, frame: Frame) -> np.ndarray:
         target = self._target
         assert target is not None
         p, v, w = self._inv_position, self._inv_velocity, self._inv_angular
         ball = frame.ball
         values = [
-            target.x * p,
-            target.y * p,
-            target.v_x * v,
-            target.v_y * v,
-            math.cos(target.theta),
-            math.sin(target.theta),
+            *self._target_values(target),
             ball.x * p,
             ball.y * p,
             ball.v_x * self._inv_ball_speed,
@@ -477,9 +478,7 @@ class SSLPathPlanningEnv(gym.Env):
         and stays. Hindsight relabelling (``study.hindsight``) uses it.
         """
         retargeted = np.array(observation, dtype=np.float32, copy=True)
-        p, v = self._inv_position, self._inv_velocity
-        retargeted[:6] = (target.x * p, target.y * p, target.v_x * v, target.v_y * v,
-                          math.cos(target.theta), math.sin(target.theta))
+        retargeted[:6] = self._target_values(target)
         np.clip(retargeted[:6], -OBSERVATION_CLIP, OBSERVATION_CLIP, out=retargeted[:6])
         if self.relative_observation:
             retargeted[-RELATIVE_SIZE:] = relative_features(retargeted[:-RELATIVE_SIZE])
@@ -500,8 +499,7 @@ class SSLPathPlanningEnv(gym.Env):
             raise ValueError(f"control_action needs approach 'control', not {self.approach!r}")
         fld = self.field
         origin = target if self.control_action_origin == "target" else Target(0.0, 0.0, 0.0)
-        theta = control_target.theta - origin.theta
-        theta = (theta + math.pi) % (2.0 * math.pi) - math.pi  # the control reads the angle modulo 2 pi
+        theta = wrap_angle(control_target.theta - origin.theta)  # the control reads the angle modulo 2 pi
         values = ((control_target.x - origin.x) / fld.half_length_m, (control_target.y - origin.y) / fld.half_width_m,
                   (control_target.v_x - origin.v_x) / self.max_velocity_m_s,
                   (control_target.v_y - origin.v_y) / self.max_velocity_m_s, theta / math.pi)

@@ -140,7 +140,7 @@ def _replay(args: argparse.Namespace) -> int:
 
 
 def _repro(args: argparse.Namespace) -> int:
-    # study/repro.py parses its own flags, so they can grow without editing this file, which every
+    # study/repro/ parses its own flags, so they can grow without editing this file, which every
     # stage's command runs (a change here reruns the whole study).
     from study.repro import main as repro
 

@@ -199,6 +199,8 @@ class MovingConfig:
     """Relabelled copies of each transition, goals the robot reached later (study/hindsight.py; 0: none)."""
     train: dict[str, Any] = _key(check=lambda where, value: _check_section(where, TrainConfig, value))
     """Overrides of ``train`` keys for these stages only (``{}``: none); ``StudyConfig.for_stage`` applies them."""
+    potential_shaping: bool = _key()
+    """Progress terms as potential differences at these stages' discount (``RewardParams.progress_discount``)."""
 
 
 @dataclass(frozen=True)
@@ -359,8 +361,17 @@ class StudyConfig:
                               f"(RewardParams's weights of 1) or its weights to reward.weights in params.yaml")
         return self.reward.weights[variant]
 
-    def reward_params(self, variant: str) -> RewardParams:
-        """The variant's training RewardParams: shared tolerances, its own weights, bounds from env and control."""
+    def progress_discount(self, target_velocity: str) -> float:
+        """``RewardParams.progress_discount`` of a stage: 1, or with ``moving.potential_shaping`` for random target
+        velocities the stage's ``train.gamma`` per 25 ms tick (gamma ** (1 / env.action_repeat))."""
+        check_target_velocity(target_velocity)
+        if target_velocity != "random" or not self.moving.potential_shaping:
+            return 1.0
+        return self.for_stage(target_velocity).train.gamma ** (1.0 / self.env.action_repeat)
+
+    def reward_params(self, variant: str, target_velocity: str = "zero") -> RewardParams:
+        """The variant's training RewardParams: shared tolerances, its own weights, bounds from env and control,
+        the progress discount of a stage with ``target_velocity``."""
         return RewardParams(
             max_position_m=FIELDS[self.env.field].max_position_m,
             max_velocity_m_s=self.env.max_velocity_m_s,
@@ -369,14 +380,16 @@ class StudyConfig:
             velocity_tolerance_m_s=self.reward.velocity_tolerance_m_s,
             success_bonus=self.reward.success_bonus,
             angle_adjust_radius_m=self.control.angle_adjust_radius_m,
+            progress_discount=self.progress_discount(target_velocity),
             **self._weights(variant),
         )
 
-    def evaluation_reward_params(self, variant: str) -> RewardParams:
-        """``reward_params(variant)`` with the evaluation's tolerances (``evaluate.*``) instead of reward's."""
+    def evaluation_reward_params(self, variant: str, target_velocity: str = "zero") -> RewardParams:
+        """``reward_params(variant, target_velocity)`` with the evaluation's tolerances (``evaluate.*``) instead of
+        reward's."""
         evaluate = self.evaluate
         return dataclasses.replace(
-            self.reward_params(variant),
+            self.reward_params(variant, target_velocity),
             distance_tolerance_m=evaluate.distance_tolerance_m,
             angle_tolerance_rad=evaluate.angle_tolerance_rad,
             velocity_tolerance_m_s=evaluate.velocity_tolerance_m_s,
@@ -577,8 +590,8 @@ def _check_whole(config: StudyConfig) -> None:
             raise ConfigError(f"{section}: {error}") from None
     for variant in config.reward.weights:
         try:
-            config.reward_params(variant)
-            config.evaluation_reward_params(variant)
+            config.reward_params(variant, "random")
+            config.evaluation_reward_params(variant, "random")
         except RewardParamsError as error:
             raise ConfigError(f"reward.weights.{variant}: {error}") from None
 

@@ -278,7 +278,7 @@ def pass_target_runs(
         runs.append({"run": index, "seed": seed, "direction": run.direction,
                      "target_speed_m_s": round(math.hypot(target.v_x, target.v_y), 4), **record,
                      "bound_ms": run_bound_ms(config, env, run.start, target),
-                     "plan_ms": round(reachable.arrival_s(run.start, target) * 1000.0, 3)})
+                     "plan_ms": round(run.plan_s * 1000.0, 3)})
         if log is not None:
             log.add_run(f"pass/{index}", episode, {"kind": "pass", "run": index, "episode_seed": seed,
                                                    "direction": run.direction, **record})
@@ -300,7 +300,13 @@ def log_identity(config: StudyConfig, label: dict[str, Any], kind: str) -> dict[
 
 def evaluation_env(config: StudyConfig, stage: Stage, design: str | None, target_velocity: str,
                    action_repeat: int | None, control_action_origin: str | None = None) -> SSLPathPlanningEnv:
-    """The stage's environment at the evaluation's time limit, scored by ``Scored``."""
+    """The stage's environment at the evaluation's time limit, scored by ``Scored``.
+
+    The design's logged reward terms are its plain progress differences
+    (``RewardParams.progress_discount`` 1) whatever the stage trained with:
+    the evaluate stage reads no ``train`` or ``moving`` key, and the
+    discount changes no termination.
+    """
     scored = Scored(config.evaluation_tolerances(),
                     rewards.get(design, config.evaluation_reward_params(design)) if design is not None else None)
     return make_env(config, dataclasses.replace(stage, target_velocity=target_velocity),

@@ -27,8 +27,8 @@ Time is simulated time in nanoseconds: run k starts a whole second after run
 k - 1 ended (its start is the run's metadata ``start_ns``), so the runs follow
 each other on Foxglove's timeline. Nothing in the file comes from the wall
 clock; metadata keys are sorted and records follow the runs' order, so the same
-episodes give the same bytes. Metadata: ``study`` (the stage's identity, the
-params hash and git revision) and one ``run`` record per run (identity,
+episodes give the same bytes. Metadata: ``study`` (the stage's identity and the
+hash of the params it reads; no git revision, which would change the bytes with every commit) and one ``run`` record per run (identity,
 outcome).
 
 :class:`LogWriter` writes (:class:`EpisodeLog` collects an episode step by step);
@@ -242,8 +242,7 @@ _COMMAND_KEYS = ("v_x", "v_y", "omega")
 class LogWriter:
     """Writes one stage's runs into one zstd-compressed MCAP file, a run at a time.
 
-    ``identity`` (the stage: variant, approach, seed, params hash, git revision,
-    ...) goes into the ``study`` metadata record and into every run's record.
+    ``identity`` (the stage: variant, approach, seed, params hash, ...) goes into the ``study`` metadata record and into every run's record.
     """
 
     def __init__(self, path: Path, identity: Mapping[str, Any], fld: Field) -> None:

@@ -41,6 +41,8 @@ class PassRun(NamedTuple):
     target: Target
     direction: str
     """``along`` (velocity along x) or ``across`` (along y)."""
+    plan_s: float
+    """The time-optimal bang-bang trajectory's duration from ``start`` to ``target`` (the filter's arrival time)."""
 
 
 def _point(rng: np.random.Generator, field: Field) -> tuple[float, float]:
@@ -61,7 +63,9 @@ def pass_run(seed: int, index: int, field: Field, reachable: ReachableTargets) -
         sign = 1.0 if rng.uniform() < 0.5 else -1.0
         v_x, v_y = (sign * speed, 0.0) if direction == "along" else (0.0, sign * speed)
         target = Target(x, y, math.atan2(passer_y - y, passer_x - x), v_x, v_y)
-        if math.hypot(x - sx, y - sy) >= PASS_MIN_DISTANCE_M and math.hypot(passer_x - x, passer_y - y) > 0.5 \
-                and reachable(start, target):
-            return PassRun(start, target, direction)
+        if math.hypot(x - sx, y - sy) < PASS_MIN_DISTANCE_M or math.hypot(passer_x - x, passer_y - y) <= 0.5:
+            continue
+        plan_s = reachable.arrival_s(start, target)
+        if plan_s is not None:
+            return PassRun(start, target, direction, plan_s)
     raise RuntimeError(f"no reachable pass run in {MAX_DRAWS} draws from seed {seed}")  # pragma: no cover

@@ -216,12 +216,13 @@ def report(paths: list[Path], rule: str = "fastest") -> str:
                   "of the bang-bang plan:", "",
                   "| arm | approach | complete, per seed | mean x plan, per seed | median x plan, per seed "
                   "| worst x plan, per seed | within 1.15x, per seed |", "|---|---|---|---|---|---|---|"]
+        def cells(members: list[dict[str, Any]], key: str, fmt: str = "{:.2f}") -> str:
+            return " / ".join("-" if m[rule][key] is None else fmt.format(m[rule][key]) for m in members)
+
         for (arm, approach), members in moving.items():
-            def cells(key: str, fmt: str = "{:.2f}") -> str:
-                return " / ".join("-" if m[rule][key] is None else fmt.format(m[rule][key]) for m in members)
-            lines.append(f"| {arm} | {approach} | {cells('pass_complete', '{}')} | {cells('pass_mean_x_plan')} "
-                         f"| {cells('pass_median_x_plan')} | {cells('pass_worst_x_plan')} "
-                         f"| {cells('pass_within_1_15', '{}')} |")
+            lines.append(f"| {arm} | {approach} | {cells(members, 'pass_complete', '{}')} "
+                         f"| {cells(members, 'pass_mean_x_plan')} | {cells(members, 'pass_median_x_plan')} "
+                         f"| {cells(members, 'pass_worst_x_plan')} | {cells(members, 'pass_within_1_15', '{}')} |")
     return "\n".join(lines) + "\n"
 
 

@@ -105,7 +105,7 @@ def make_env(
     return SSLPathPlanningEnv(
         approach=stage.approach,
         field=sim.get_field(env_config.field),
-        reward=reward if reward is not None else rewards.get(stage.variant, config.reward_params(stage.variant)),
+        reward=reward if reward is not None else rewards.get(stage.variant, config.reward_params(stage.variant, stage.target_velocity)),
         target_velocity=stage.target_velocity,
         ball_collides=env_config.ball_collides,
         control_params=config.control,

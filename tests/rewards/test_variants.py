@@ -183,3 +183,31 @@ def test_final_moving_target_velocity():
 @pytest.mark.parametrize("name", rewards.names())
 def test_standing_still_far_away_pays_nothing_and_continues(name):
     check(reward(name, frame(2.0, 0.4, v_x=0.0), frame(2.0, 0.4, v_x=0.0)), 0.0, False)
+
+
+# ------------------------------------------------------ potential shaping
+@pytest.mark.parametrize("name", ["initial", "angle_full_path", "velocity_reward", "final"])
+def test_a_progress_discount_of_one_is_the_plain_difference_bit_for_bit(name):
+    previous, current = frame(1.0, 0.5, v_x=2.0), frame(0.924, 0.3, v_x=0.5)
+    assert reward(name, previous, current, progress_discount=1.0) == reward(name, previous, current)
+
+
+def test_a_progress_discount_makes_each_progress_term_a_discounted_potential_difference():
+    gamma = 0.9
+    previous, current = frame(1.0, 0.5, v_x=2.0), frame(0.924, 0.3, v_x=0.0)
+    # Phi = -K * error / scale: gamma * Phi(s') - Phi(s) = (last - gamma * now) / scale
+    distance, angle = (1.0 - gamma * 0.924) / 7.6, (0.5 - gamma * 0.3) / math.pi
+    check(reward("final", previous, current, progress_discount=gamma), distance + angle, False,
+          distance=distance, angle=angle)
+    inside = reward("final", frame(0.08, 0.5, v_x=1.0), frame(0.06, 0.3, v_x=0.5), progress_discount=gamma)
+    check(inside, (0.5 - gamma * 0.3) / math.pi + (1.0 - gamma * 0.5) / 2.5, False,
+          angle=(0.5 - gamma * 0.3) / math.pi, velocity=(1.0 - gamma * 0.5) / 2.5)
+    # Standing still far away now pays for the distance: shaping alone no longer rewards nearing sooner
+    assert reward("initial", frame(2.0), frame(2.0), progress_discount=gamma).reward == pytest.approx(0.1 * 2.0 / 7.6)
+
+
+def test_a_progress_discount_above_one_is_refused():
+    from rewards.params import RewardParamsError
+
+    with pytest.raises(RewardParamsError, match="progress_discount"):
+        rewards.get("final", {"progress_discount": 1.01})

@@ -300,3 +300,21 @@ def test_action_repeat_stops_at_the_tick_that_terminates():
 def test_action_repeat_must_be_a_positive_integer(repeat):
     with pytest.raises(ValueError, match="action_repeat"):
         SSLPathPlanningEnv(action_repeat=repeat)
+
+
+def test_a_steps_info_deep_copies_as_cheaply_as_a_number():
+    """SB3's DummyVecEnv deep-copies every step's info: the immutable entities are their own copies."""
+    import copy
+
+    from sim.entities import Command, Frame, Target
+
+    env = SSLPathPlanningEnv(action_repeat=4)
+    env.reset(seed=3)
+    _, _, _, _, info = env.step(np.zeros(5, dtype=np.float32))
+    copied = copy.deepcopy(info)
+    assert copied == info and copied is not info
+    assert all(a is b for a, b in zip(copied["frames"], info["frames"], strict=True))
+    assert all(isinstance(f, Frame) for f in info["frames"]) and len(info["frames"]) == 5
+    assert copy.deepcopy(info["command"]) is info["command"] and isinstance(info["command"], Command)
+    assert copy.deepcopy(info["control_target"]) is info["control_target"]
+    assert isinstance(info["control_target"], Target)

@@ -258,3 +258,15 @@ def test_the_thesis_profile_trains_its_moving_stages_as_the_others_without_relab
     thesis = load(PARAMS, "thesis")
     assert thesis.moving.hindsight_goals == 0
     assert thesis.for_stage("random").train == thesis.train
+
+
+def test_potential_shaping_discounts_the_moving_stages_progress_at_their_gamma_per_tick():
+    config = resolve(raw_params({"moving": {"potential_shaping": True, "train": {"gamma": 0.95}}}))
+    per_tick = 0.95 ** (1.0 / config.env.action_repeat)
+    assert config.reward_params("final", "random").progress_discount == pytest.approx(per_tick)
+    assert config.reward_params("final", "zero").progress_discount == 1.0
+    assert config.reward_params("final").progress_discount == 1.0  # the zero stages' and the evaluation's
+    assert config.evaluation_reward_params("final").progress_discount == 1.0
+    plain = resolve(raw_params({"moving": {"potential_shaping": False}}))
+    assert plain.reward_params("final", "random").progress_discount == 1.0
+    assert load(PARAMS, "thesis").reward_params("final", "random").progress_discount == 1.0

@@ -182,3 +182,10 @@ def test_the_timings_report_reads_a_ray_summary_and_compares_two_locks(tmp_path,
     out = capsys.readouterr().out
     assert "wall 100.0 s, 2 stages" in out and "median 0.300 s" in out and "median 7.50 s" in out
     assert "outputs identical in 0; differ: train@a" in out
+
+
+def test_dvc_reads_its_lock_file_with_ruamels_c_loader():
+    """pyproject.toml installs ruamel.yaml.clib: without it every stage call parses dvc.lock in pure Python."""
+    from study.repro.overhead import has_c_loader
+
+    assert has_c_loader(), "ruamel.yaml.clib is missing: pip install -e . installs it"

@@ -1,0 +1,81 @@
+"""What DVC costs per stage call: ``python -m study.repro.overhead [--stage NAME] [--repeats N]``.
+
+Every stage of ``study repro --backend local`` is one ``dvc repro -s STAGE``
+call, and DVC reads ``dvc.lock`` (about 660 KB for the default study) several
+times in each with ruamel.yaml's ``safe`` loader. That loader is ruamel's
+pure-Python parser unless its C extension, ``ruamel.yaml.clib``, is installed
+(ruamel.yaml 0.19 no longer requires it; this project does). Printed, each as
+the median of ``--repeats`` rounds, interleaved:
+
+* the parse of this repository's ``dvc.lock`` with the pure-Python loader and
+  with the C loader, in this process, and their ratio;
+* the wall time of ``dvc status STAGE`` as a subprocess (the index, the lock
+  and the stage's hashes: the work around every stage's command) with the
+  loader this environment has.
+
+Run it from the repository root; it reads and writes nothing of the study's.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+
+def _parse_s(text: str, pure: bool) -> float:
+    from ruamel.yaml import YAML
+
+    began = time.perf_counter()
+    YAML(typ="safe", pure=pure).load(text)
+    return time.perf_counter() - began
+
+
+def _status_s(stage: str) -> float:
+    began = time.perf_counter()
+    subprocess.run([sys.executable, "-m", "dvc", "status", "-q", stage], check=False,
+                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    return time.perf_counter() - began
+
+
+def has_c_loader() -> bool:
+    """Whether ruamel.yaml's C extension is importable here."""
+    try:
+        import _ruamel_yaml  # noqa: F401 - the extension module ruamel.yaml.clib installs
+    except ImportError:
+        return False
+    return True
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m study.repro.overhead", description=__doc__.splitlines()[0])
+    parser.add_argument("--stage", default="train@final-control-zero-0", help="the stage `dvc status` is asked about")
+    parser.add_argument("--repeats", type=int, default=5)
+    args = parser.parse_args(argv)
+    lock = Path("dvc.lock")
+    if not lock.is_file():
+        raise SystemExit("dvc.lock not found: run this from the repository root")
+    text = lock.read_text()
+    c_loader = has_c_loader()
+    pure, fast, status = [], [], []
+    for _ in range(args.repeats):
+        pure.append(_parse_s(text, pure=True))
+        if c_loader:
+            fast.append(_parse_s(text, pure=False))
+        status.append(_status_s(args.stage))
+    print(f"dvc.lock: {len(text) / 1000:.0f} kB, {text.count(chr(10))} lines; medians of {args.repeats} rounds")
+    print(f"parse, pure-Python loader: {statistics.median(pure):.3f} s")
+    if c_loader:
+        print(f"parse, C loader (ruamel.yaml.clib): {statistics.median(fast):.3f} s "
+              f"({statistics.median(pure) / statistics.median(fast):.1f}x faster)")
+    else:
+        print("parse, C loader: ruamel.yaml.clib is not installed here")
+    print(f"`dvc status {args.stage}` ({'C' if c_loader else 'pure-Python'} loader): {statistics.median(status):.2f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
