@@ -110,7 +110,9 @@ moving:                      # read by the stages with random target velocities 
     buffer_size: 800000      # 150k steps and 4 relabelled copies of each: 750k transitions
   potential_shaping: false   # progress terms as potential differences at train.gamma (rewards/params.py's
                              # progress_discount): the plain difference also pays for nearing a moving target
-                             # sooner, which favours driving straight at it over the detour that meets it at speed
+                             # sooner, which favours driving straight at it over the detour that meets it at speed.
+                             # A/B (results/bench/probe_moving_potential.json): best evaluation 0.85 / 0.90 control,
+                             # 0.75 / 0.70 direct, slower on held-out pass runs (3.3x / 3.1x the plan): off
 
 matrix:                      # dvc.yaml's stage matrices read these lists
   variants: [initial, angle_adjust_radius, angle_none, angle_full_path,
