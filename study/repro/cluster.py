@@ -292,9 +292,10 @@ def run(targets: list[str], address: str | None, jobs: int | None, root: Path = 
         if not address:
             ray.shutdown()
     _summary(root, book, time.time() - started)
-    if failed():
+    failures = failed()
+    if failures:
         skipped = [name for name, state in book.state.items() if state == "skipped"]
-        print(f"study repro: {len(failed())} stages failed ({', '.join(failed())}); "
+        print(f"study repro: {len(failures)} stages failed ({', '.join(failures)}); "
               f"{len(skipped)} downstream of them skipped; logs in {LOGS}", file=sys.stderr)
         return 1
     return 0
