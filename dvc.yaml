@@ -24,6 +24,7 @@ stages:
       - sim/entities.py
       - sim/env.py
       - sim/field.py
+      - sim/follow.py
       - sim/geometry.py
       - sim/limits.py
       - sim/reachable.py
@@ -135,7 +136,7 @@ stages:
       - study/paths.py
       - study/solve.py
       - study/train.py
-    params: &evaluate_params
+    params:
       - profile
       - profiles
       - env.field
@@ -201,7 +202,23 @@ stages:
         - study/paths.py
         - study/solve.py
         - study/train.py
-      params: *evaluate_params
+      params:                # the evaluate stage's, and the observation its model was trained with
+        - profile
+        - profiles
+        - env.field
+        - env.min_separation_m
+        - env.ball_collides
+        - env.max_velocity_m_s
+        - env.max_angular_velocity_rad_s
+        - env.action_repeat
+        - env.relative_observation
+        - env.control_action_origin
+        - env.reachable_targets
+        - control
+        - reward.success_bonus
+        - reward.weights.${item.variant}
+        - evaluate
+        - moving.plan_observation
       outs:
         - results/runs/${item.variant}-${item.approach}-random-${item.seed}/eval.json
         - results/runs/${item.variant}-${item.approach}-random-${item.seed}/runs.mcap

@@ -113,6 +113,11 @@ moving:                      # read by the stages with random target velocities 
                              # sooner, which favours driving straight at it over the detour that meets it at speed.
                              # A/B (results/bench/probe_moving_potential.json): best evaluation 0.85 / 0.90 control,
                              # 0.75 / 0.70 direct, slower on held-out pass runs (3.3x / 3.1x the plan): off
+  plan_observation: true     # append the bang-bang follower's command <v_x, v_y, omega> to the observation
+                             # (sim.env.plan_features, computed from the thesis's values): what a planner that
+                             # arrives at speed would command now. A/B (results/bench/probe_moving_plan.json):
+                             # best evaluation 1.00 / 0.95 control, 1.00 / 1.00 direct against 0.95 / 0.95 and
+                             # 0.95 / 0.75; held-out pass runs as slow as without (2.1x / 2.3x the plan)
 
 matrix:                      # dvc.yaml's stage matrices read these lists
   variants: [initial, angle_adjust_radius, angle_none, angle_full_path,
@@ -158,6 +163,7 @@ profiles:
     moving:
       hindsight_goals: 0       # the thesis trained without relabelling, with plain progress terms,
       potential_shaping: false
+      plan_observation: false  # and observed the thesis's values only
       train:                   # and the moving stages as every other
         net_arch: [400, 300]
         total_timesteps: 2000000

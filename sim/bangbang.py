@@ -75,6 +75,53 @@ def _ramp_distance(v_from: float, v_to: float, acceleration: float) -> float:
     return 0.5 * (v_from + v_to) * abs(v_to - v_from) / acceleration
 
 
+def _phases(
+    s0: float, v0: float, s1: float, v1: float, max_velocity: float, max_acceleration: float, position_slack_m: float
+) -> tuple[list[tuple[float, float]], float]:
+    """``Profile1D.solve``'s (duration, acceleration) phases as plain tuples, and their total time (inf: it cannot arrive).
+
+    Plain tuples because the plan's search on alpha solves each axis about 15
+    times and needs only the durations (``_axis_time_s``); the profile is
+    built once, for the alpha found.
+    """
+    if max_acceleration <= 0.0 or max_velocity <= 0.0:  # an axis the split gave nothing
+        return [], 0.0 if s0 == s1 and v0 == 0.0 and v1 == 0.0 else math.inf
+    max_velocity = max(max_velocity, abs(v1))  # the axis must be able to end at v1
+    a = max_acceleration
+    phases: list[tuple[float, float]] = []
+    s, v = s0, v0
+    if abs(v) > max_velocity:  # brake to the limit first
+        limit = math.copysign(max_velocity, v)
+        phases.append(((abs(v) - max_velocity) / a, -math.copysign(a, v)))
+        s += _ramp_distance(v, limit, a)
+        v = limit
+    distance = s1 - s
+    ramp = _ramp_distance(v, v1, a)
+    if position_slack_m > 0.0 and abs(distance - ramp) <= position_slack_m:
+        if v1 != v:
+            phases.append((abs(v1 - v) / a, math.copysign(a, v1 - v)))
+        return phases, sum(t for t, _ in phases)
+    # Accelerate towards +x first when the target lies beyond where a single ramp to v1 ends.
+    direction = 1.0 if distance >= ramp else -1.0
+    d, u, w = direction * distance, direction * v, direction * v1  # mirrored: +a first
+    peak = math.sqrt(max(0.0, a * d + 0.5 * (u * u + w * w)))
+    peak = max(peak, u, w)  # rounding only: the closed form already gives peak >= max(u, w)
+    if peak <= max_velocity:
+        mirrored = [((peak - u) / a, a), ((peak - w) / a, -a)]
+    else:
+        cruise = (d - _ramp_distance(u, max_velocity, a) - _ramp_distance(max_velocity, w, a)) / max_velocity
+        mirrored = [((max_velocity - u) / a, a), (max(0.0, cruise), 0.0), ((max_velocity - w) / a, -a)]
+    phases += [(t, direction * acc) for t, acc in mirrored if t > 0.0]
+    return phases, sum(t for t, _ in phases)
+
+
+def _axis_time_s(
+    s0: float, v0: float, s1: float, v1: float, max_velocity: float, max_acceleration: float, position_slack_m: float
+) -> float:
+    """``Profile1D.solve(...).total_time_s`` without building the profile (the same sum, so the same float)."""
+    return _phases(s0, v0, s1, v1, max_velocity, max_acceleration, position_slack_m)[1]
+
+
 @dataclass(frozen=True)
 class Profile1D:
     """A bang-bang profile of one axis: a start state and constant-acceleration segments."""
@@ -99,38 +146,8 @@ class Profile1D:
         ramp straight to v1 ends within it, that ramp is the profile. A follower
         wants this (see ``sim.follow``); the bound uses 0, the exact problem.
         """
-        if max_acceleration <= 0.0 or max_velocity <= 0.0:  # an axis the split gave nothing
-            if s0 == s1 and v0 == 0.0 and v1 == 0.0:
-                return Profile1D(s0, v0, s1, v1, (), 0.0)
-            return Profile1D(s0, v0, s1, v1, (), math.inf)
-        max_velocity = max(max_velocity, abs(v1))  # the axis must be able to end at v1
-        a = max_acceleration
-        segments: list[Segment] = []
-        s, v = s0, v0
-        if abs(v) > max_velocity:  # brake to the limit first
-            limit = math.copysign(max_velocity, v)
-            duration = (abs(v) - max_velocity) / a
-            segments.append(Segment(duration, -math.copysign(a, v)))
-            s += _ramp_distance(v, limit, a)
-            v = limit
-        distance = s1 - s
-        ramp = _ramp_distance(v, v1, a)
-        if position_slack_m > 0.0 and abs(distance - ramp) <= position_slack_m:
-            if v1 != v:
-                segments.append(Segment(abs(v1 - v) / a, math.copysign(a, v1 - v)))
-            return Profile1D(s0, v0, s1, v1, tuple(segments), sum(seg.duration_s for seg in segments))
-        # Accelerate towards +x first when the target lies beyond where a single ramp to v1 ends.
-        direction = 1.0 if distance >= ramp else -1.0
-        d, u, w = direction * distance, direction * v, direction * v1  # mirrored: +a first
-        peak = math.sqrt(max(0.0, a * d + 0.5 * (u * u + w * w)))
-        peak = max(peak, u, w)  # rounding only: the closed form already gives peak >= max(u, w)
-        if peak <= max_velocity:
-            phases = [((peak - u) / a, a), ((peak - w) / a, -a)]
-        else:
-            cruise = (d - _ramp_distance(u, max_velocity, a) - _ramp_distance(max_velocity, w, a)) / max_velocity
-            phases = [((max_velocity - u) / a, a), (max(0.0, cruise), 0.0), ((max_velocity - w) / a, -a)]
-        segments += [Segment(t, direction * acc) for t, acc in phases if t > 0.0]
-        return Profile1D(s0, v0, s1, v1, tuple(segments), sum(seg.duration_s for seg in segments))
+        phases, total_s = _phases(s0, v0, s1, v1, max_velocity, max_acceleration, position_slack_m)
+        return Profile1D(s0, v0, s1, v1, tuple(Segment(t, acc) for t, acc in phases), total_s)
 
     def state_at(self, t_s: float) -> tuple[float, float]:
         """Position and velocity at time ``t_s``; after the end the axis moves on at v1."""
@@ -234,31 +251,34 @@ def plan(
     (x0, y0), (vx0, vy0) = start_xy_m, start_v_m_s
     (x1, y1), (vx1, vy1) = target_xy_m, target_v_m_s
 
-    def axes(alpha: float) -> tuple[Profile1D, Profile1D]:
+    def axes(alpha: float) -> Trajectory2D:
         c, s = math.cos(alpha), math.sin(alpha)
-        return (Profile1D.solve(x0, vx0, x1, vx1, v_max * c, a_max * c, position_slack_m),
-                Profile1D.solve(y0, vy0, y1, vy1, v_max * s, a_max * s, position_slack_m))
+        return Trajectory2D(Profile1D.solve(x0, vx0, x1, vx1, v_max * c, a_max * c, position_slack_m),
+                            Profile1D.solve(y0, vy0, y1, vy1, v_max * s, a_max * s, position_slack_m), alpha)
+
+    def times(alpha: float) -> tuple[float, float]:
+        c, s = math.cos(alpha), math.sin(alpha)
+        return (_axis_time_s(x0, vx0, x1, vx1, v_max * c, a_max * c, position_slack_m),
+                _axis_time_s(y0, vy0, y1, vy1, v_max * s, a_max * s, position_slack_m))
 
     # An axis that needs nothing (a straight line along x or y) takes the whole budget.
-    x, y = axes(0.0)
-    if y.total_time_s == 0.0:
-        return Trajectory2D(x, y, 0.0)
-    x, y = axes(0.5 * math.pi)
-    if x.total_time_s == 0.0:
-        return Trajectory2D(x, y, 0.5 * math.pi)
+    if times(0.0)[1] == 0.0:
+        return axes(0.0)
+    if times(0.5 * math.pi)[0] == 0.0:
+        return axes(0.5 * math.pi)
     low, high = 0.0, 0.5 * math.pi
     alpha = 0.25 * math.pi
-    x, y = axes(alpha)
+    x_s, y_s = times(alpha)
     for _ in range(ALPHA_SEARCH_STEPS):
-        if abs(x.total_time_s - y.total_time_s) < SYNC_TOLERANCE_S:
+        if abs(x_s - y_s) < SYNC_TOLERANCE_S:
             break
-        if x.total_time_s > y.total_time_s:  # x is slower: give it a larger share
+        if x_s > y_s:  # x is slower: give it a larger share
             high = alpha
         else:
             low = alpha
         alpha = 0.5 * (low + high)
-        x, y = axes(alpha)
-    return Trajectory2D(x, y, alpha)
+        x_s, y_s = times(alpha)
+    return axes(alpha)
 
 
 def minimum_time_s(

@@ -10,9 +10,11 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from sim.bangbang import BangBangLimits
 from sim.control import ControlParams, Motion, go_to_point, to_robot_command
 from sim.entities import Ball, Command, Frame, Robot, Target
 from sim.field import Field, get_field
+from sim.follow import STEP_S, FollowGains, follow_bangbang
 from sim.geometry import wrap_angle
 from sim.reward import ReachPosition, RewardFunction
 from sim.robot import RobotSpec
@@ -25,6 +27,7 @@ OBSERVATION_CLIP = 1.2
 MAX_BALL_SPEED_M_S = 6.5  # SSL rules: the ball may not be kicked faster
 START_INSET_M = 0.2  # random starts and targets keep this far inside the field lines
 RELATIVE_SIZE = 7  # values relative_features appends
+PLAN_SIZE = 3  # values plan_features appends
 MAX_TARGET_DRAWS = 1000  # a target_filter rejecting this many in a row is an error, not bad luck
 
 
@@ -53,6 +56,46 @@ def relative_features(observation: np.ndarray) -> np.ndarray:
         ],
         dtype=np.float32,
     )
+
+
+def observed_state(observation: np.ndarray, max_position_m: float, max_velocity_m_s: float) -> tuple[Robot, Target]:
+    """The controlled robot (position, heading, velocity) and the target as the thesis's observation values read."""
+    o = observation
+    target = Target(float(o[0]) * max_position_m, float(o[1]) * max_position_m, math.atan2(o[5], o[4]),
+                    float(o[2]) * max_velocity_m_s, float(o[3]) * max_velocity_m_s)
+    robot = Robot(0, False, float(o[10]) * max_position_m, float(o[11]) * max_position_m, math.atan2(o[16], o[15]),
+                  float(o[12]) * max_velocity_m_s, float(o[13]) * max_velocity_m_s)
+    return robot, target
+
+
+def plan_features(
+    observation: np.ndarray,
+    max_position_m: float,
+    max_velocity_m_s: float,
+    max_angular_velocity_rad_s: float,
+    limits: BangBangLimits,
+    gains: FollowGains,
+) -> np.ndarray:
+    """The bang-bang follower's field-frame command <v_x, v_y, omega>, from the thesis's observation values alone.
+
+    ``sim.follow.follow_bangbang`` from the observed robot to the observed
+    target: the time-optimal trajectory's velocity ``gains.lookahead_s`` ahead
+    with its position correction, and the heading loop. Scaled like the direct
+    approach's action (a speed above ``max_velocity_m_s`` scaled back to it),
+    so a direct planner that returns these values sends the follower's command.
+    Like ``relative_features`` it adds no information the observation lacks,
+    only a feature that a small network would otherwise have to learn: here
+    the answer of a planner the study already has.
+    """
+    robot, target = observed_state(observation, max_position_m, max_velocity_m_s)
+    motion = follow_bangbang(robot, target, limits, gains)
+    v_x, v_y = motion.v_x, motion.v_y
+    speed = math.hypot(v_x, v_y)
+    if speed > max_velocity_m_s:
+        v_x, v_y = v_x * max_velocity_m_s / speed, v_y * max_velocity_m_s / speed
+    values = np.array([v_x / max_velocity_m_s, v_y / max_velocity_m_s, motion.omega / max_angular_velocity_rad_s],
+                      dtype=np.float32)
+    return np.clip(values, -OBSERVATION_CLIP, OBSERVATION_CLIP, out=values)
 
 
 class SSLPathPlanningEnv(gym.Env):
@@ -103,6 +146,13 @@ class SSLPathPlanningEnv(gym.Env):
     target minus robot velocity /2, cos and sin of the target angle minus the
     robot heading. They add features, not information (what they did to
     training is measured beside ``env.relative_observation`` in params.yaml).
+
+    With ``plan_observation`` (bang-bang limits; not the thesis's) 3 values
+    follow those: the bang-bang follower's field-frame command towards the
+    target, <v_x, v_y, omega> scaled like the direct approach's action
+    (``plan_features``: ``sim.follow.follow_bangbang`` from the observed robot
+    state, at those limits, looking one action, ``action_repeat`` ticks, ahead).
+    Again computed from the values above: a feature, not information.
 
     ## Rewards
     The environment receives its reward as an object (``sim.reward.RewardFunction``)
@@ -178,6 +228,8 @@ class SSLPathPlanningEnv(gym.Env):
       coordinates) or ``"target"`` (offsets from the final target); control approach only.
     * ``target_filter``: None (every drawn target) or a predicate of (start robot, target)
       that a random target must pass.
+    * ``plan_observation``: None (the thesis's) or the ``BangBangLimits`` of the follower
+      whose command the observation appends.
     * ``render_mode``: None or ``"rgb_array"``.
     """
 
@@ -204,6 +256,7 @@ class SSLPathPlanningEnv(gym.Env):
         perception: Callable[[Frame], Frame] | None = None,
         control_action_origin: Literal["field", "target"] = "field",
         target_filter: Callable[[Robot, Target], bool] | None = None,
+        plan_observation: BangBangLimits | None = None,
     ) -> None:
         if approach not in APPROACHES:
             raise ValueError(f"unknown approach {approach!r}; valid approaches: {', '.join(APPROACHES)}")
@@ -233,6 +286,9 @@ class SSLPathPlanningEnv(gym.Env):
         self.targets_drawn = 0
         self.targets_rejected = 0
         self.relative_observation = bool(relative_observation)
+        self.plan_observation = plan_observation
+        # The follower looks one action ahead: the command is held for the action's ticks.
+        self._plan_gains = FollowGains(lookahead_s=action_repeat * STEP_S)
         self.perception = perception
         self.approach = approach
         self.field = field if isinstance(field, Field) else get_field(field)
@@ -253,7 +309,8 @@ class SSLPathPlanningEnv(gym.Env):
 
         n_robots = n_blue + n_yellow
         self.observation_space = spaces.Box(
-            -OBSERVATION_CLIP, OBSERVATION_CLIP, shape=(10 + 7 * n_robots + (RELATIVE_SIZE if self.relative_observation else 0),),
+            -OBSERVATION_CLIP, OBSERVATION_CLIP, shape=(10 + 7 * n_robots + (RELATIVE_SIZE if self.relative_observation else 0)
+                   + (PLAN_SIZE if plan_observation is not None else 0),),
             dtype=np.float32,
         )
         action_size = 5 if approach == "control" else 3
@@ -466,23 +523,31 @@ class SSLPathPlanningEnv(gym.Env):
             )
         observation = np.array(values, dtype=np.float32)
         np.clip(observation, -OBSERVATION_CLIP, OBSERVATION_CLIP, out=observation)
+        return self._append_features(observation)
+
+    def _append_features(self, observation: np.ndarray) -> np.ndarray:
+        """The thesis's values with the optional features computed from them appended."""
+        parts = [observation]
         if self.relative_observation:
-            observation = np.concatenate([observation, relative_features(observation)])
-        return observation
+            parts.append(relative_features(observation))
+        if self.plan_observation is not None:
+            parts.append(plan_features(observation, self.field.max_position_m, self.max_velocity_m_s,
+                                       self.max_angular_velocity_rad_s, self.plan_observation, self._plan_gains))
+        return np.concatenate(parts) if len(parts) > 1 else observation
 
     def retarget(self, observation: np.ndarray, target: Target) -> np.ndarray:
         """``observation`` as it would read with ``target`` as the episode's target (a new array).
 
         The target's six values are replaced and the relative features
-        recomputed; everything else is the robot's, ball's and other robots'
-        and stays. Hindsight relabelling (``study.hindsight``) uses it.
+        recomputed (relative and plan features alike); everything else is the
+        robot's, ball's and other robots' and stays. Hindsight relabelling
+        (``study.hindsight``) uses it.
         """
-        retargeted = np.array(observation, dtype=np.float32, copy=True)
+        base = 10 + 7 * (self.world.n_blue + self.world.n_yellow)  # the thesis's values
+        retargeted = np.array(observation[:base], dtype=np.float32, copy=True)
         retargeted[:6] = self._target_values(target)
         np.clip(retargeted[:6], -OBSERVATION_CLIP, OBSERVATION_CLIP, out=retargeted[:6])
-        if self.relative_observation:
-            retargeted[-RELATIVE_SIZE:] = relative_features(retargeted[:-RELATIVE_SIZE])
-        return retargeted
+        return self._append_features(retargeted)
 
     def control_action(self, control_target: Target, target: Target) -> np.ndarray | None:
         """The control approach's action that hands the control ``control_target`` when the episode's target is ``target``.

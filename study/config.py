@@ -201,6 +201,8 @@ class MovingConfig:
     """Overrides of ``train`` keys for these stages only (``{}``: none); ``StudyConfig.for_stage`` applies them."""
     potential_shaping: bool = _key()
     """Progress terms as potential differences at these stages' discount (``RewardParams.progress_discount``)."""
+    plan_observation: bool = _key()
+    """Append the bang-bang follower's command to these stages' observation (``sim.env.plan_features``)."""
 
 
 @dataclass(frozen=True)
@@ -308,13 +310,15 @@ _BASELINE_PARAMS = ("env.field", "env.min_separation_m", "env.ball_collides", "e
                     "evaluate")
 _TRAIN_PARAMS = ("env", "control", "reward.distance_tolerance_m", "reward.angle_tolerance_rad",
                  "reward.velocity_tolerance_m_s", "reward.success_bonus", "reward.weights.{variant}", "train")
+_EVALUATE_PARAMS = ("env.field", "env.min_separation_m", "env.ball_collides", "env.max_velocity_m_s",
+                    "env.max_angular_velocity_rad_s", "env.action_repeat", "env.relative_observation",
+                    "env.control_action_origin", "env.reachable_targets", "control",
+                    "reward.success_bonus", "reward.weights.{variant}", "evaluate")
 STAGE_PARAMS: dict[str, tuple[str, ...]] = {
     "train": _TRAIN_PARAMS,
     "train_moving": (*_TRAIN_PARAMS, "moving"),  # random target velocities: the train stage's keys and moving
-    "evaluate": ("env.field", "env.min_separation_m", "env.ball_collides", "env.max_velocity_m_s",
-                 "env.max_angular_velocity_rad_s", "env.action_repeat", "env.relative_observation",
-                 "env.control_action_origin", "env.reachable_targets", "control",
-                 "reward.success_bonus", "reward.weights.{variant}", "evaluate"),
+    "evaluate": _EVALUATE_PARAMS,
+    "evaluate_moving": (*_EVALUATE_PARAMS, "moving.plan_observation"),  # the observation its model was trained with
     "baseline": _BASELINE_PARAMS,  # controllers at the control's own 40 Hz: no env.action_repeat
     "bangbang": _BASELINE_PARAMS,
     "bestknown": _BASELINE_PARAMS,
@@ -369,6 +373,12 @@ class StudyConfig:
             return 1.0
         return self.for_stage(target_velocity).train.gamma ** (1.0 / self.env.action_repeat)
 
+    def observes_plan(self, target_velocity: str) -> bool:
+        """Whether a stage trained with ``target_velocity`` observes the bang-bang follower's command
+        (``moving.plan_observation``, random target velocities only)."""
+        check_target_velocity(target_velocity)
+        return target_velocity == "random" and self.moving.plan_observation
+
     def reward_params(self, variant: str, target_velocity: str = "zero") -> RewardParams:
         """The variant's training RewardParams: shared tolerances, its own weights, bounds from env and control,
         the progress discount of a stage with ``target_velocity``."""
@@ -384,12 +394,12 @@ class StudyConfig:
             **self._weights(variant),
         )
 
-    def evaluation_reward_params(self, variant: str, target_velocity: str = "zero") -> RewardParams:
-        """``reward_params(variant, target_velocity)`` with the evaluation's tolerances (``evaluate.*``) instead of
-        reward's."""
+    def evaluation_reward_params(self, variant: str) -> RewardParams:
+        """``reward_params(variant)`` with the evaluation's tolerances (``evaluate.*``) instead of reward's: its
+        progress terms plain (discount 1) whatever a stage trained with, which changes no termination."""
         evaluate = self.evaluate
         return dataclasses.replace(
-            self.reward_params(variant, target_velocity),
+            self.reward_params(variant),
             distance_tolerance_m=evaluate.distance_tolerance_m,
             angle_tolerance_rad=evaluate.angle_tolerance_rad,
             velocity_tolerance_m_s=evaluate.velocity_tolerance_m_s,
@@ -591,7 +601,7 @@ def _check_whole(config: StudyConfig) -> None:
     for variant in config.reward.weights:
         try:
             config.reward_params(variant, "random")
-            config.evaluation_reward_params(variant, "random")
+            config.evaluation_reward_params(variant)
         except RewardParamsError as error:
             raise ConfigError(f"reward.weights.{variant}: {error}") from None
 

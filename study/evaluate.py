@@ -293,7 +293,7 @@ def log_identity(config: StudyConfig, label: dict[str, Any], kind: str) -> dict[
     revision: the file's bytes are a function of the stage's inputs, which
     dvc.lock records with their hashes.
     """
-    variant = label.get("variant") if kind == "evaluate" else None
+    variant = label.get("variant") if kind in ("evaluate", "evaluate_moving") else None
     return {**{("stage" if k == "name" else k): v for k, v in label.items()},
             "profile": config.profile, "params_sha256": logs.params_hash(config.stage_params(kind, variant))}
 
@@ -304,14 +304,18 @@ def evaluation_env(config: StudyConfig, stage: Stage, design: str | None, target
 
     The design's logged reward terms are its plain progress differences
     (``RewardParams.progress_discount`` 1) whatever the stage trained with:
-    the evaluate stage reads no ``train`` or ``moving`` key, and the
-    discount changes no termination.
+    the evaluate stage reads no ``train`` key and of ``moving`` only
+    ``plan_observation``, and the discount changes no termination. A learned
+    planner (``design`` given) observes what ``stage`` trained with, whatever
+    ``target_velocity`` the runs have; the baselines read the frame, not the
+    observation, and observe the thesis's values.
     """
     scored = Scored(config.evaluation_tolerances(),
                     rewards.get(design, config.evaluation_reward_params(design)) if design is not None else None)
     return make_env(config, dataclasses.replace(stage, target_velocity=target_velocity),
                     config.evaluate.max_episode_steps, action_repeat=action_repeat, reward=scored,
-                    control_action_origin=control_action_origin)
+                    control_action_origin=control_action_origin,
+                    plan_observation=design is not None and config.observes_plan(stage.target_velocity))
 
 
 def evaluate_policy(
@@ -362,7 +366,8 @@ def evaluate_stage(config: StudyConfig, stage: Stage, run_dir: Path) -> dict[str
     """``study evaluate``: the trained model of ``stage`` in ``run_dir``."""
     policy, algorithm = model_policy(run_dir / "model.zip")
     label = {**vars(stage), "name": stage.name, "policy": "learned", "algorithm": algorithm}
-    return evaluate_policy(config, stage, policy, run_dir, label, "evaluate", design=stage.variant)
+    kind = "evaluate_moving" if stage.target_velocity == "random" else "evaluate"
+    return evaluate_policy(config, stage, policy, run_dir, label, kind, design=stage.variant)
 
 
 def planner_stage(approach: str, target_velocity: str = "zero") -> Stage:

@@ -28,8 +28,8 @@ k - 1 ended (its start is the run's metadata ``start_ns``), so the runs follow
 each other on Foxglove's timeline. Nothing in the file comes from the wall
 clock; metadata keys are sorted and records follow the runs' order, so the same
 episodes give the same bytes. Metadata: ``study`` (the stage's identity and the
-hash of the params it reads; no git revision, which would change the bytes with every commit) and one ``run`` record per run (identity,
-outcome).
+hash of the params it reads; no git revision, which would change the bytes
+with every commit) and one ``run`` record per run (identity, outcome).
 
 :class:`LogWriter` writes (:class:`EpisodeLog` collects an episode step by step);
 :func:`read_log` reads runs back as arrays; :func:`read_summary` reads the

@@ -40,6 +40,7 @@ from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 
 import rewards
 import sim
+from sim.bangbang import BangBangLimits
 from sim.env import SSLPathPlanningEnv
 from sim.limits import measure_limits
 from sim.reachable import TICK_S, ReachableTargets
@@ -90,6 +91,7 @@ def make_env(
     action_repeat: int | None = None,
     reward: RewardFunction | None = None,
     control_action_origin: str | None = None,
+    plan_observation: bool | None = None,
 ) -> SSLPathPlanningEnv:
     """The stage's environment, wired from the config: reward, control and field.
 
@@ -98,10 +100,15 @@ def make_env(
     controllers at the control's own 40 Hz), ``reward`` to the stage's design
     with the training reward's params (the evaluation passes its own),
     ``control_action_origin`` to ``env.control_action_origin`` (the no-RL
-    baseline passes "field": it hands the control the target's coordinates).
+    baseline passes "field": it hands the control the target's coordinates),
+    ``plan_observation`` to ``StudyConfig.observes_plan`` of the stage's target
+    velocity (the evaluation passes the trained stage's: it also drives a
+    model trained on moving targets to standing ones).
     """
     env_config = config.env
     episode_steps = max_episode_steps or env_config.max_episode_steps
+    if plan_observation is None:
+        plan_observation = config.observes_plan(stage.target_velocity)
     return SSLPathPlanningEnv(
         approach=stage.approach,
         field=sim.get_field(env_config.field),
@@ -118,7 +125,15 @@ def make_env(
         relative_observation=env_config.relative_observation,
         control_action_origin=control_action_origin or env_config.control_action_origin,
         target_filter=reachable_targets(config, episode_steps) if env_config.reachable_targets else None,
+        plan_observation=follower_limits(config) if plan_observation else None,
     )
+
+
+def follower_limits(config: StudyConfig) -> BangBangLimits:
+    """The bang-bang follower's limits, measured along the field's diagonal at heading 0 (2.353 m/s^2, 2.5 m/s
+    on this robot): those ``study bangbang`` plans with."""
+    field = sim.get_field(config.env.field)
+    return measure_limits(field.diagonal_direction_rad, config.env.max_velocity_m_s).bangbang()
 
 
 def reachable_targets(config: StudyConfig, max_episode_steps: int) -> ReachableTargets:
@@ -128,9 +143,7 @@ def reachable_targets(config: StudyConfig, max_episode_steps: int) -> ReachableT
     the diagonal at heading 0, 2.353 m/s^2 and 2.5 m/s on this robot), so every
     target drawn is one that follower can reach; the field is the stage's.
     """
-    field = sim.get_field(config.env.field)
-    limits = measure_limits(field.diagonal_direction_rad, config.env.max_velocity_m_s).bangbang()
-    return ReachableTargets(field, limits, max_episode_steps * TICK_S)
+    return ReachableTargets(sim.get_field(config.env.field), follower_limits(config), max_episode_steps * TICK_S)
 
 
 class LearningCurve(BaseCallback):

@@ -135,3 +135,18 @@ def test_planning_modules_import_no_gymnasium_or_study():
         roots = {alias.name.split(".")[0] for node in ast.walk(tree) if isinstance(node, ast.Import) for alias in node.names}
         roots |= {node.module.split(".")[0] for node in ast.walk(tree) if isinstance(node, ast.ImportFrom) and node.module}
         assert not roots & {"gymnasium", "gym", "study", "rewards", "torch", "stable_baselines3"}, name
+
+
+def test_the_searchs_axis_time_is_the_profiles_own_total_to_the_bit():
+    # plan() bisects on times alone (no profile built per step); the profile it returns must agree exactly.
+    from sim.bangbang import _axis_time_s
+
+    rng = np.random.default_rng(7)
+    for _ in range(3000):
+        s0, s1 = rng.uniform(-3.0, 3.0, 2)
+        v0, v1 = rng.uniform(-3.0, 3.0), rng.uniform(-1.7, 1.7)
+        v_max, a_max = rng.choice([0.0, 0.7, 2.5]), rng.choice([0.0, 1.1, 2.35])
+        slack = rng.choice([0.0, 0.02])
+        args = (float(s0), float(v0), float(s1), float(v1), float(v_max), float(a_max), float(slack))
+        assert repr(_axis_time_s(*args)) == repr(Profile1D.solve(*args).total_time_s)
+    assert repr(_axis_time_s(1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0)) == "0.0"  # the trivial axis: a float, as before

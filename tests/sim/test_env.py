@@ -6,8 +6,11 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import sim
+from sim.arrival import THESIS_TOLERANCES, arrived
+from sim.bangbang import BangBangLimits, plan
 from sim.entities import Ball, Frame, Robot, Target
-from sim.env import RELATIVE_SIZE, SSLPathPlanningEnv, relative_features
+from sim.env import PLAN_SIZE, RELATIVE_SIZE, SSLPathPlanningEnv, plan_features, relative_features
+from sim.follow import FollowGains, follow_bangbang
 from sim.reward import RewardResult
 
 
@@ -318,3 +321,71 @@ def test_a_steps_info_deep_copies_as_cheaply_as_a_number():
     assert copy.deepcopy(info["command"]) is info["command"] and isinstance(info["command"], Command)
     assert copy.deepcopy(info["control_target"]) is info["control_target"]
     assert isinstance(info["control_target"], Target)
+
+
+PLAN_LIMITS = BangBangLimits(max_acceleration_m_s2=2.35, max_velocity_m_s=2.5)
+
+
+def reach_state(previous, current, target):
+    """Terminates at the thesis's tolerances of position, heading and velocity."""
+    done = arrived(current.blue[0], target, THESIS_TOLERANCES)
+    return RewardResult(float(done), done, {})
+
+
+def test_plan_observation_appends_the_followers_command_from_the_observed_state():
+    frame = Frame(0.0, Ball(0.0, 0.0), (Robot(0, False, -2.0, 0.5, 0.3, 0.4, -0.2, 1.0),))
+    target = Target(1.5, -1.0, 2.0, 1.2, 0.6)
+    plain = SSLPathPlanningEnv(approach="direct", relative_observation=True)
+    planned = SSLPathPlanningEnv(approach="direct", relative_observation=True, plan_observation=PLAN_LIMITS,
+                                 action_repeat=8)
+    base, _ = plain.reset(options={"frame": frame, "target": target})
+    observation, _ = planned.reset(options={"frame": frame, "target": target})
+    assert planned.observation_space.shape == (17 + RELATIVE_SIZE + PLAN_SIZE,)
+    assert planned.observation_space.contains(observation)
+    assert observation[:-PLAN_SIZE] == pytest.approx(base, abs=0.0)  # the thesis's and relative values stay
+    motion = follow_bangbang(frame.blue[0], target, PLAN_LIMITS, FollowGains(lookahead_s=8 * 0.025))
+    expected = [motion.v_x / 2.5, motion.v_y / 2.5, motion.omega / 10.0]
+    assert math.hypot(motion.v_x, motion.v_y) < 2.5  # not scaled back here
+    assert observation[-PLAN_SIZE:] == pytest.approx(np.array(expected, dtype=np.float32), abs=1e-4)
+    # the features are the observation's own: recomputed from the thesis's 17 values
+    assert plan_features(base[:17], 3.8, 2.5, 10.0, PLAN_LIMITS, FollowGains(lookahead_s=0.2)) == pytest.approx(
+        observation[-PLAN_SIZE:], abs=0.0)
+
+
+def test_plan_features_scale_a_command_above_the_speed_limit_back_to_it():
+    # faster than the limit, so the plan brakes: 0.2 s later it still asks for 3.0 - 0.47 m/s
+    fast = Frame(0.0, Ball(0.0, 0.0), (Robot(0, False, -2.5, 0.0, 0.0, 3.0, 0.0),))
+    env = SSLPathPlanningEnv(approach="direct", plan_observation=PLAN_LIMITS, action_repeat=8)
+    observation, _ = env.reset(options={"frame": fast, "target": Target(2.5, 0.0, 0.0)})
+    assert follow_bangbang(fast.blue[0], env.target, PLAN_LIMITS, FollowGains(lookahead_s=0.2)).v_x > 2.5
+    assert math.hypot(*observation[-3:-1]) == pytest.approx(1.0, abs=1e-5)
+
+
+def test_retarget_recomputes_the_plan_features_for_the_new_goal():
+    env = SSLPathPlanningEnv(approach="direct", target_velocity="random", relative_observation=True,
+                             plan_observation=PLAN_LIMITS, action_repeat=8)
+    observation, _ = env.reset(seed=5)
+    for _ in range(6):
+        observation, *_ = env.step(env.action_space.sample())
+    other = Target(-1.0, 1.0, 0.5, -1.5, 0.5)
+    retargeted = env.retarget(observation, other)
+    env._target = other
+    np.testing.assert_allclose(retargeted, env._observe(env.perceived_frame), atol=1e-6)
+    assert not np.allclose(retargeted[-PLAN_SIZE:], observation[-PLAN_SIZE:])
+
+
+def test_copying_the_plan_features_meets_a_moving_target():
+    # A direct planner that returns the plan features sends the follower's command, held for the action's ticks.
+    env = SSLPathPlanningEnv(approach="direct", reward=reach_state, plan_observation=PLAN_LIMITS, action_repeat=8)
+    start = Frame(0.0, Ball(0.0, 0.0), (Robot(0, False, -2.0, -1.0, 0.0),))
+    target = Target(1.0, 0.5, 1.0, 1.5, 0.0)
+    observation, _ = env.reset(options={"frame": start, "target": target})
+    for _ in range(100):
+        observation, _, terminated, truncated, info = env.step(observation[-PLAN_SIZE:])
+        if terminated or truncated:
+            break
+    assert terminated, f"not there after {info['elapsed_ms']} ms: {env.frame.blue[0]}"
+    plan_ms = plan((-2.0, -1.0), (0.0, 0.0), (1.0, 0.5), (1.5, 0.0), PLAN_LIMITS).total_time_s * 1000.0
+    assert info["elapsed_ms"] <= 1.3 * plan_ms
+    thesis_only = SSLPathPlanningEnv(approach="direct")
+    assert thesis_only.observation_space.shape == (17,)  # off unless asked for

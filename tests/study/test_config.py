@@ -270,3 +270,21 @@ def test_potential_shaping_discounts_the_moving_stages_progress_at_their_gamma_p
     plain = resolve(raw_params({"moving": {"potential_shaping": False}}))
     assert plain.reward_params("final", "random").progress_discount == 1.0
     assert load(PARAMS, "thesis").reward_params("final", "random").progress_discount == 1.0
+
+
+def test_plan_observation_is_observed_by_the_moving_stages_and_their_evaluations_only():
+    from study.evaluate import evaluation_env
+    from study.train import Stage, make_env
+
+    config = resolve(raw_params({"moving": {"plan_observation": True}}))
+    assert config.observes_plan("random") and not config.observes_plan("zero")
+    assert not load(PARAMS, "thesis").observes_plan("random")
+    moving, standing = Stage("final", "direct", "random", 0), Stage("final", "direct", "zero", 0)
+    width = make_env(config, standing).observation_space.shape[0]
+    assert make_env(config, moving).observation_space.shape[0] == width + 3
+    # a model trained on moving targets observes the same layout on the standing diagonal
+    assert evaluation_env(config, moving, "final", "zero", None).observation_space.shape[0] == width + 3
+    assert evaluation_env(config, standing, "final", "zero", None).observation_space.shape[0] == width
+    assert evaluation_env(config, moving, None, "random", 1).observation_space.shape[0] == width  # a baseline's
+    assert config.stage_params("evaluate_moving", "final")["moving"] == {"plan_observation": True}
+    assert "moving" not in config.stage_params("evaluate", "final")

@@ -13,7 +13,7 @@ DVC = yaml.safe_load((ROOT / "dvc.yaml").read_text())
 DVC["stages"] = {name: stage.get("do", stage) for name, stage in DVC["stages"].items()}  # foreach: its body
 RAW = yaml.safe_load((ROOT / "params.yaml").read_text())
 CONFIG = load(ROOT / "params.yaml")
-STAGE_KINDS = {"train": "train", "train_moving": "train_moving", "evaluate": "evaluate", "evaluate_moving": "evaluate",
+STAGE_KINDS = {"train": "train", "train_moving": "train_moving", "evaluate": "evaluate", "evaluate_moving": "evaluate_moving",
                "baseline": "baseline", "bangbang": "bangbang", "bestknown": "bestknown", "tables": "tables",
                "plots": "plots"}
 DVC_PLACEHOLDER = "${item.variant}"
