@@ -117,7 +117,8 @@ moving:                      # read by the stages with random target velocities 
                              # (sim.env.plan_features, computed from the thesis's values): what a planner that
                              # arrives at speed would command now. A/B (results/bench/probe_moving_plan.json):
                              # best evaluation 1.00 / 0.95 control, 1.00 / 1.00 direct against 0.95 / 0.95 and
-                             # 0.95 / 0.75; held-out pass runs as slow as without (2.1x / 2.3x the plan)
+                             # 0.95 / 0.75; held-out pass runs 1.46 / 2.29 control, 2.15 / 1.98 direct times
+                             # the plan on average, against 2.31 / 1.89 and 2.04 / 2.69
 
 matrix:                      # dvc.yaml's stage matrices read these lists
   variants: [initial, angle_adjust_radius, angle_none, angle_full_path,

@@ -8,7 +8,9 @@ overhead shows as a ratio. Prints the median of several repeats.
 First it prints the robot's measured dynamics from rest (peak acceleration,
 time to 90 % of 2.5 m/s by direction, angular tracking) beside rSim's figures.
 Last, the cost of one bang-bang plan (``sim.bangbang.plan``): a follower
-replans every 25 ms step, so the plan must stay far below that. It is printed
+replans every 25 ms step, so the plan must stay far below that; and on random
+moving queries against the search that built both axis profiles at every
+step (the moving stages plan 9 times per agent step for their plan features). It is printed
 here, not asserted in a test, because wall-clock limits fail at random on
 shared, noisy machines.
 """
@@ -25,7 +27,7 @@ import gymnasium as gym
 import numpy as np
 
 import sim
-from sim.bangbang import BangBangLimits, plan
+from sim.bangbang import ALPHA_SEARCH_STEPS, SYNC_TOLERANCE_S, BangBangLimits, Profile1D, Trajectory2D, plan
 from sim.entities import Ball, Command, Frame, Robot
 
 TARGET_STEPS_PER_S = 15_000  # issue 2: rSoccer's one-robot environment does about 4,300 here
@@ -69,6 +71,54 @@ def bangbang_plan_s() -> float:
     for _ in range(PLANS_PER_REPEAT):
         plan((0.0, 0.0), (0.3, -1.0), (2.1, 1.3), (0.5, 0.2), PLAN_LIMITS)
     return (time.perf_counter() - start) / PLANS_PER_REPEAT
+
+
+def _plan_building_every_profile(start, start_v, end, end_v, limits: BangBangLimits) -> Trajectory2D:
+    """``plan``'s search as it was before it bisected on axis times alone: both profiles built at every step."""
+    v_max, a_max = limits.max_velocity_m_s, limits.max_acceleration_m_s2
+
+    def axes(alpha: float) -> tuple[Profile1D, Profile1D]:
+        c, s = math.cos(alpha), math.sin(alpha)
+        return (Profile1D.solve(start[0], start_v[0], end[0], end_v[0], v_max * c, a_max * c),
+                Profile1D.solve(start[1], start_v[1], end[1], end_v[1], v_max * s, a_max * s))
+
+    x, y = axes(0.0)
+    if y.total_time_s == 0.0:
+        return Trajectory2D(x, y, 0.0)
+    x, y = axes(0.5 * math.pi)
+    if x.total_time_s == 0.0:
+        return Trajectory2D(x, y, 0.5 * math.pi)
+    low, high, alpha = 0.0, 0.5 * math.pi, 0.25 * math.pi
+    x, y = axes(alpha)
+    for _ in range(ALPHA_SEARCH_STEPS):
+        if abs(x.total_time_s - y.total_time_s) < SYNC_TOLERANCE_S:
+            break
+        if x.total_time_s > y.total_time_s:
+            high = alpha
+        else:
+            low = alpha
+        alpha = 0.5 * (low + high)
+        x, y = axes(alpha)
+    return Trajectory2D(x, y, alpha)
+
+
+def plan_search_us(repeats: int, queries: int = 1000) -> tuple[float, float]:
+    """Microseconds per plan on random relabelling-like queries (moving start and end, seeded): ``plan`` against
+    the search that builds both profiles at every step, interleaved; a ``ValueError`` if they ever differ."""
+    rng = np.random.default_rng(0)
+    cases = [(tuple(rng.uniform(-2.8, 2.8, 2)), tuple(rng.uniform(-2.0, 2.0, 2)), tuple(rng.uniform(-2.8, 2.8, 2)),
+              tuple(rng.uniform(-1.7, 1.7, 2))) for _ in range(queries)]
+    for case in cases:
+        if plan(*case, PLAN_LIMITS) != _plan_building_every_profile(*case, PLAN_LIMITS):
+            raise ValueError(f"plan differs from the search it replaced on {case}")
+    times: tuple[list[float], list[float]] = ([], [])
+    for _ in range(repeats):
+        for planner, out in ((plan, times[0]), (_plan_building_every_profile, times[1])):
+            start = time.perf_counter()
+            for case in cases:
+                planner(*case, PLAN_LIMITS)
+            out.append((time.perf_counter() - start) / queries * 1e6)
+    return statistics.median(times[0]), statistics.median(times[1])
 
 
 def info_deepcopy_us(repeats: int, calls: int = 2000) -> tuple[float, float]:
@@ -166,6 +216,9 @@ def main(argv: list[str] | None = None) -> int:
         f"(min {min(plans) * 1e6:.1f}, max {max(plans) * 1e6:.1f}; "
         f"{median / REPLAN_PERIOD_S:.2%} of a {REPLAN_PERIOD_S * 1e3:.0f} ms step)"
     )
+    searched, rebuilt = plan_search_us(args.repeats)
+    print(f"bang-bang plan on 1,000 random moving queries (a plan feature's, a relabelled goal's): {searched:.1f} us, "
+          f"against {rebuilt:.1f} us building both profiles at every search step ({rebuilt / searched:.2f}x; same plans)")
     return 0
 
 

@@ -19,7 +19,10 @@ bound) scores three policies of the run:
   (``study.solve.selection_key``);
 * ``last``: the policy at the end of training.
 
-Prints one row per run and writes them with ``--out`` (JSON). Runs go
+Prints one row per run and writes them with ``--out`` (JSON). ``--copy-plan``
+trains nothing: it scores, on the same runs, a direct planner that returns
+its observation's plan features (``moving.plan_observation``), the follower's
+command held for the action's ticks, to set the learned planners beside it. Runs go
 ``--jobs`` at a time, one torch thread each; wall times are shared-machine
 figures. TD3 and SAC use SB3's defaults for their own parameters (TD3: policy
 delay 2, target noise 0.2 clipped at 0.5; SAC: automatic entropy coefficient).
@@ -42,9 +45,10 @@ from stable_baselines3.common.callbacks import CallbackList
 
 from study import atomic
 from study.actor import NumpyActor
-from study.config import resolve
+from study.config import StudyConfig, resolve
 from study.evaluate import diagonal_runs, evaluation_env, pass_target_runs, random_target_runs
 from study.solve import PeriodicEvaluation, selection_key
+from sim.env import PLAN_SIZE
 from study.train import Stage, build_model, hindsight_goals, make_env, seed_everything
 
 
@@ -178,6 +182,12 @@ def _ms(value: float | None) -> str:
     return "-" if value is None else f"{value:.0f}"
 
 
+def copy_plan_row(config: StudyConfig) -> dict[str, Any]:
+    """``_score``'s row for the direct planner that sends its plan features: no training, moving targets."""
+    config = dataclasses.replace(config, moving=dataclasses.replace(config.moving, plan_observation=True))
+    return _score(config, Stage("final", "direct", "random", 0), lambda observation: observation[-PLAN_SIZE:])
+
+
 def report(paths: list[Path], rule: str = "fastest") -> str:
     """A Markdown table of probe rows (``--out`` files), scored by ``rule``'s policy, with each arm's means per approach."""
     rows = [row for path in paths for row in json.loads(path.read_text())["rows"]]
@@ -240,9 +250,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1])
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--out", type=Path, default=None, help="write every row as JSON")
+    parser.add_argument("--copy-plan", action="store_true",
+                        help="score the direct planner that sends its observation's plan features (no training)")
     args = parser.parse_args(argv)
     if args.report is not None:
         print(report(args.report, args.rule), end="")
+        return 0
+    if args.copy_plan:
+        print(json.dumps(copy_plan_row(resolve(yaml.safe_load(args.params.read_text()), "default")), indent=1))
         return 0
     if not args.arm:
         parser.error("--arm is required (or --report FILE...)")

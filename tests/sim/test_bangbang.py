@@ -150,3 +150,14 @@ def test_the_searchs_axis_time_is_the_profiles_own_total_to_the_bit():
         args = (float(s0), float(v0), float(s1), float(v1), float(v_max), float(a_max), float(slack))
         assert repr(_axis_time_s(*args)) == repr(Profile1D.solve(*args).total_time_s)
     assert repr(_axis_time_s(1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0)) == "0.0"  # the trivial axis: a float, as before
+
+
+def test_the_benchs_baseline_search_gives_the_same_plans():
+    # python -m sim.bench times plan() against the search that built both profiles at every step
+    from sim.bench import PLAN_LIMITS, _plan_building_every_profile
+
+    rng = np.random.default_rng(3)
+    for _ in range(300):
+        case = (tuple(rng.uniform(-2.8, 2.8, 2)), tuple(rng.uniform(-2.0, 2.0, 2)),
+                tuple(rng.uniform(-2.8, 2.8, 2)), tuple(rng.uniform(-1.7, 1.7, 2)))
+        assert plan(*case, PLAN_LIMITS) == _plan_building_every_profile(*case, PLAN_LIMITS)

@@ -66,3 +66,14 @@ def test_report_adds_the_held_out_pass_runs_of_moving_target_probes(tmp_path):
     path.write_text(json.dumps({"argv": [], "rows": rows}))
     assert "| g | control | 19/20 / 19/20 | 1.20 / 2.20 | 1.10 / 1.10 | 3.00 / 3.00 | 12 / 12 |" in report([path])
     assert "| - / - | 12 / 12 |" in report([path], "last")
+
+
+def test_copy_plan_scores_the_follower_command_it_observes_on_the_held_out_runs():
+    from study.config import load
+    from study.probe import PROBE_PASS_RUNS, copy_plan_row
+
+    row = copy_plan_row(load(ROOT / "params.yaml"))
+    complete, total = (int(v) for v in row["pass_complete"].split("/"))
+    assert total == PROBE_PASS_RUNS and complete >= PROBE_PASS_RUNS - 1  # the follower's command arrives at speed
+    assert 0.9 <= row["pass_median_x_plan"] < 1.3  # near the plan it reads from, held for 8 ticks
+    assert row["random_success"] >= 0.9
