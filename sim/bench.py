@@ -9,10 +9,10 @@ First it prints the robot's measured dynamics from rest (peak acceleration,
 time to 90 % of 2.5 m/s by direction, angular tracking) beside rSim's figures.
 Last, the cost of one bang-bang plan (``sim.bangbang.plan``): a follower
 replans every 25 ms step, so the plan must stay far below that; and on random
-moving queries against the search that built both axis profiles at every
-step (the moving stages plan 9 times per agent step for their plan features). It is printed
-here, not asserted in a test, because wall-clock limits fail at random on
-shared, noisy machines.
+moving queries against the search that built both axis profiles at every step
+(the moving stages plan 9 times per agent step for their plan features). It is
+printed here, not asserted in a test, because wall-clock limits fail at random
+on shared, noisy machines.
 """
 
 from __future__ import annotations
