@@ -226,6 +226,47 @@ def _check_finite(label: str, values: tuple[float, ...]) -> None:
             raise ValueError(f"{label} must be finite, got {values}")
 
 
+def _check_query(
+    start_xy_m: tuple[float, float],
+    start_v_m_s: tuple[float, float],
+    target_xy_m: tuple[float, float],
+    target_v_m_s: tuple[float, float],
+    limits: BangBangLimits,
+) -> None:
+    _check_finite("start position", tuple(start_xy_m))
+    _check_finite("start velocity", tuple(start_v_m_s))
+    _check_finite("target position", tuple(target_xy_m))
+    _check_finite("target velocity", tuple(target_v_m_s))
+    target_speed = math.hypot(*target_v_m_s)
+    if target_speed > limits.max_velocity_m_s * (1.0 + LIMIT_SLACK):
+        raise ValueError(f"target speed {target_speed:.4f} m/s exceeds max_velocity_m_s {limits.max_velocity_m_s}")
+
+
+def _check_slack(position_slack_m: float) -> None:
+    if not (position_slack_m >= 0.0 and math.isfinite(position_slack_m)):
+        raise ValueError(f"position_slack_m must be non-negative and finite, got {position_slack_m!r}")
+
+
+def _trajectory(
+    start_xy_m: tuple[float, float],
+    start_v_m_s: tuple[float, float],
+    target_xy_m: tuple[float, float],
+    target_v_m_s: tuple[float, float],
+    limits: BangBangLimits,
+    position_slack_m: float,
+    alpha: float,
+) -> Trajectory2D:
+    """Both axes' profiles for the split ``alpha``."""
+    v_max, a_max = limits.max_velocity_m_s, limits.max_acceleration_m_s2
+    c, s = math.cos(alpha), math.sin(alpha)
+    return Trajectory2D(
+        Profile1D.solve(start_xy_m[0], start_v_m_s[0], target_xy_m[0], target_v_m_s[0], v_max * c, a_max * c,
+                        position_slack_m),
+        Profile1D.solve(start_xy_m[1], start_v_m_s[1], target_xy_m[1], target_v_m_s[1], v_max * s, a_max * s,
+                        position_slack_m),
+        alpha)
+
+
 def plan(
     start_xy_m: tuple[float, float],
     start_v_m_s: tuple[float, float],
@@ -238,37 +279,31 @@ def plan(
 
     ``position_slack_m``: per axis, see ``Profile1D.solve``; 0 (the default) plans to the exact state.
     """
-    if not (position_slack_m >= 0.0 and math.isfinite(position_slack_m)):
-        raise ValueError(f"position_slack_m must be non-negative and finite, got {position_slack_m!r}")
-    _check_finite("start position", tuple(start_xy_m))
-    _check_finite("start velocity", tuple(start_v_m_s))
-    _check_finite("target position", tuple(target_xy_m))
-    _check_finite("target velocity", tuple(target_v_m_s))
+    _check_slack(position_slack_m)
+    _check_query(start_xy_m, start_v_m_s, target_xy_m, target_v_m_s, limits)
     v_max, a_max = limits.max_velocity_m_s, limits.max_acceleration_m_s2
-    target_speed = math.hypot(*target_v_m_s)
-    if target_speed > v_max * (1.0 + LIMIT_SLACK):
-        raise ValueError(f"target speed {target_speed:.4f} m/s exceeds max_velocity_m_s {v_max}")
     (x0, y0), (vx0, vy0) = start_xy_m, start_v_m_s
     (x1, y1), (vx1, vy1) = target_xy_m, target_v_m_s
 
-    def axes(alpha: float) -> Trajectory2D:
-        c, s = math.cos(alpha), math.sin(alpha)
-        return Trajectory2D(Profile1D.solve(x0, vx0, x1, vx1, v_max * c, a_max * c, position_slack_m),
-                            Profile1D.solve(y0, vy0, y1, vy1, v_max * s, a_max * s, position_slack_m), alpha)
+    def x_time(alpha: float) -> float:
+        c = math.cos(alpha)
+        return _axis_time_s(x0, vx0, x1, vx1, v_max * c, a_max * c, position_slack_m)
 
-    def times(alpha: float) -> tuple[float, float]:
-        c, s = math.cos(alpha), math.sin(alpha)
-        return (_axis_time_s(x0, vx0, x1, vx1, v_max * c, a_max * c, position_slack_m),
-                _axis_time_s(y0, vy0, y1, vy1, v_max * s, a_max * s, position_slack_m))
+    def y_time(alpha: float) -> float:
+        s = math.sin(alpha)
+        return _axis_time_s(y0, vy0, y1, vy1, v_max * s, a_max * s, position_slack_m)
+
+    def trajectory(alpha: float) -> Trajectory2D:
+        return _trajectory(start_xy_m, start_v_m_s, target_xy_m, target_v_m_s, limits, position_slack_m, alpha)
 
     # An axis that needs nothing (a straight line along x or y) takes the whole budget.
-    if times(0.0)[1] == 0.0:
-        return axes(0.0)
-    if times(0.5 * math.pi)[0] == 0.0:
-        return axes(0.5 * math.pi)
+    if y_time(0.0) == 0.0:
+        return trajectory(0.0)
+    if x_time(0.5 * math.pi) == 0.0:
+        return trajectory(0.5 * math.pi)
     low, high = 0.0, 0.5 * math.pi
     alpha = 0.25 * math.pi
-    x_s, y_s = times(alpha)
+    x_s, y_s = x_time(alpha), y_time(alpha)
     for _ in range(ALPHA_SEARCH_STEPS):
         if abs(x_s - y_s) < SYNC_TOLERANCE_S:
             break
@@ -277,8 +312,223 @@ def plan(
         else:
             low = alpha
         alpha = 0.5 * (low + high)
-        x_s, y_s = times(alpha)
-    return axes(alpha)
+        x_s, y_s = x_time(alpha), y_time(alpha)
+    return trajectory(alpha)
+
+
+def _ramp_distances(v_from: np.ndarray, v_to: np.ndarray, acceleration: np.ndarray) -> np.ndarray:
+    """``_ramp_distance`` element-wise (the same operations in the same order)."""
+    return 0.5 * (v_from + v_to) * np.abs(v_to - v_from) / acceleration
+
+
+def _axis_slots(
+    s0: np.ndarray, v0: np.ndarray, s1: np.ndarray, v1: np.ndarray, max_velocity: np.ndarray,
+    max_acceleration: np.ndarray, position_slack_m: float, accelerations: bool,
+) -> tuple[np.ndarray, list[tuple[np.ndarray, np.ndarray | None, np.ndarray]]]:
+    """``_phases`` element-wise, bit for bit: each row's profile as four slots (duration, acceleration, present).
+
+    The slots are the brake to the limit, then the single ramp within the
+    slack or the mirrored phases (up to three); a slot is present where the
+    row's own profile has that phase (``_phases`` drops phases of zero
+    duration). Every branch is computed and each row keeps its own. Also the
+    rows given no share of the limits (``_phases``' first case). Accelerations
+    only when asked (the search needs the durations alone).
+    """
+    with np.errstate(all="ignore"):  # rows whose branch divides by zero are not the rows that keep it
+        given_nothing = (max_acceleration <= 0.0) | (max_velocity <= 0.0)
+        limit_v = np.maximum(max_velocity, np.abs(v1))
+        a = max_acceleration
+        brake = np.abs(v0) > limit_v
+        limit = np.copysign(limit_v, v0)
+        s = np.where(brake, s0 + _ramp_distances(v0, limit, a), s0)
+        v = np.where(brake, limit, v0)
+        distance = s1 - s
+        ramp = _ramp_distances(v, v1, a)
+        within_slack = (np.abs(distance - ramp) <= position_slack_m if position_slack_m > 0.0
+                        else np.zeros(s0.shape, dtype=bool))
+        direction = np.where(distance >= ramp, 1.0, -1.0)
+        d, u, w = direction * distance, direction * v, direction * v1
+        peak = np.sqrt(np.maximum(0.0, a * d + 0.5 * (u * u + w * w)))
+        peak = np.maximum(np.maximum(peak, u), w)
+        below_limit = peak <= limit_v
+        cruise = (d - _ramp_distances(u, limit_v, a) - _ramp_distances(limit_v, w, a)) / limit_v
+        first = np.where(within_slack, np.abs(v1 - v) / a, np.where(below_limit, (peak - u) / a, (limit_v - u) / a))
+        second = np.where(below_limit, (peak - w) / a, np.maximum(0.0, cruise))
+        third = np.where(below_limit, 0.0, (limit_v - w) / a)
+        kept = ~given_nothing
+        presence = [brake & kept, kept & np.where(within_slack, v1 != v, first > 0.0),
+                    kept & ~within_slack & (second > 0.0), kept & ~within_slack & (third > 0.0)]
+        if not accelerations:
+            return given_nothing, [(duration, None, present) for duration, present in
+                                   zip(((np.abs(v0) - limit_v) / a, first, second, third), presence)]
+        first_acceleration = np.where(within_slack, np.copysign(a, v1 - v), direction * a)
+        second_acceleration = np.where(below_limit, direction * -a, direction * 0.0)
+        return given_nothing, [((np.abs(v0) - limit_v) / a, -np.copysign(a, v0), presence[0]),
+                               (first, first_acceleration, presence[1]), (second, second_acceleration, presence[2]),
+                               (third, direction * -a, presence[3])]
+
+
+def _axis_times_s(
+    s0: np.ndarray, v0: np.ndarray, s1: np.ndarray, v1: np.ndarray, max_velocity: np.ndarray,
+    max_acceleration: np.ndarray, position_slack_m: float,
+) -> np.ndarray:
+    """``_axis_time_s`` element-wise, bit for bit.
+
+    Each phase is non-negative, so the profile's sum is the slots' sum in
+    order with the slots a row lacks as 0.0 (adding 0.0 changes no float).
+    """
+    given_nothing, slots = _axis_slots(s0, v0, s1, v1, max_velocity, max_acceleration, position_slack_m, False)
+    total = np.zeros(s0.shape)
+    for duration, _, present in slots:
+        total = total + np.where(present, duration, 0.0)
+    at_rest_there = (s0 == s1) & (v0 == 0.0) & (v1 == 0.0)
+    return np.where(given_nothing, np.where(at_rest_there, 0.0, math.inf), total)
+
+
+def _cosines(alphas: np.ndarray) -> np.ndarray:
+    # math.cos per value: numpy's vector cos need not round as libm's does, and the plans must be plan()'s
+    return np.array([math.cos(alpha) for alpha in alphas.tolist()], dtype=float)
+
+
+def _sines(alphas: np.ndarray) -> np.ndarray:
+    return np.array([math.sin(alpha) for alpha in alphas.tolist()], dtype=float)
+
+
+def _checked_rows(
+    starts_xy_m: np.ndarray, starts_v_m_s: np.ndarray, targets_xy_m: np.ndarray, targets_v_m_s: np.ndarray,
+    limits: BangBangLimits, position_slack_m: float,
+) -> list[np.ndarray]:
+    """The four (n, 2) query arrays as float arrays, each row checked as ``plan`` checks it."""
+    _check_slack(position_slack_m)
+    arrays = [np.asarray(values, dtype=float) for values in (starts_xy_m, starts_v_m_s, targets_xy_m, targets_v_m_s)]
+    n = arrays[0].shape[0] if arrays[0].ndim == 2 else -1
+    if any(values.shape != (n, 2) for values in arrays):
+        raise ValueError(f"the start and target arrays must all have shape (n, 2), got {[v.shape for v in arrays]}")
+    for start_xy, start_v, target_xy, target_v in zip(*(values.tolist() for values in arrays), strict=True):
+        _check_query(start_xy, start_v, target_xy, target_v, limits)
+    return arrays
+
+
+def _search_alphas(
+    starts_xy: np.ndarray, starts_v: np.ndarray, targets_xy: np.ndarray, targets_v: np.ndarray,
+    limits: BangBangLimits, position_slack_m: float,
+) -> np.ndarray:
+    """The split alpha ``plan`` settles on for each row: its search, element-wise, on the rows still searching."""
+    n = starts_xy.shape[0]
+    v_max, a_max = limits.max_velocity_m_s, limits.max_acceleration_m_s2
+    # Each row's x axis and y axis side by side, so one element-wise call solves both: axes[:, i] is row i's
+    # x axis, axes[:, n + i] its y axis (the calls cost more than the arithmetic on a few hundred rows).
+    axes = np.stack([np.concatenate([starts_xy[:, k], starts_v[:, k], targets_xy[:, k], targets_v[:, k]])
+                     for k in (0, 1)]).reshape(2, 4, n).transpose(1, 0, 2).reshape(4, 2 * n)
+
+    def times(rows: np.ndarray, cosines: np.ndarray, sines: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        both = np.concatenate([rows, rows + n])
+        shares = np.concatenate([cosines, sines])
+        total = _axis_times_s(*axes[:, both], v_max * shares, a_max * shares, position_slack_m)
+        return total[:rows.size], total[rows.size:]
+
+    everything = np.arange(n)
+    alpha = np.full(n, 0.25 * math.pi)
+    along_x = times(everything, np.full(n, math.cos(0.0)), np.full(n, math.sin(0.0)))[1] == 0.0
+    alpha[along_x] = 0.0
+    along_y = ~along_x & (times(everything, np.full(n, math.cos(0.5 * math.pi)),
+                                np.full(n, math.sin(0.5 * math.pi)))[0] == 0.0)
+    alpha[along_y] = 0.5 * math.pi
+    low, high = np.zeros(n), np.full(n, 0.5 * math.pi)
+    active = np.flatnonzero(~(along_x | along_y))
+    x_s, y_s = times(active, _cosines(alpha[active]), _sines(alpha[active]))
+    for _ in range(ALPHA_SEARCH_STEPS):
+        unsynced = ~(np.abs(x_s - y_s) < SYNC_TOLERANCE_S)
+        active, x_s, y_s = active[unsynced], x_s[unsynced], y_s[unsynced]
+        if active.size == 0:
+            break
+        x_slower = x_s > y_s  # x is slower: give it a larger share
+        high[active] = np.where(x_slower, alpha[active], high[active])
+        low[active] = np.where(x_slower, low[active], alpha[active])
+        alpha[active] = 0.5 * (low[active] + high[active])
+        x_s, y_s = times(active, _cosines(alpha[active]), _sines(alpha[active]))
+    return alpha
+
+
+def plan_many(
+    starts_xy_m: np.ndarray,
+    starts_v_m_s: np.ndarray,
+    targets_xy_m: np.ndarray,
+    targets_v_m_s: np.ndarray,
+    limits: BangBangLimits,
+    position_slack_m: float = 0.0,
+) -> list[Trajectory2D]:
+    """``plan`` for each row of the (n, 2) arrays, the search on alpha run on all rows at once.
+
+    Returns exactly the trajectories ``plan`` returns row by row (the same
+    floats: the search repeats plan()'s operations element-wise), several times
+    faster for many queries.
+    """
+    arrays = _checked_rows(starts_xy_m, starts_v_m_s, targets_xy_m, targets_v_m_s, limits, position_slack_m)
+    alphas = _search_alphas(*arrays, limits, position_slack_m)
+    rows = [values.tolist() for values in arrays]
+    return [_trajectory(tuple(start_xy), tuple(start_v), tuple(target_xy), tuple(target_v), limits, position_slack_m,
+                        alpha)
+            for start_xy, start_v, target_xy, target_v, alpha in zip(*rows, alphas.tolist(), strict=True)]
+
+
+def states_at_many(
+    starts_xy_m: np.ndarray,
+    starts_v_m_s: np.ndarray,
+    targets_xy_m: np.ndarray,
+    targets_v_m_s: np.ndarray,
+    limits: BangBangLimits,
+    t_s: float,
+    position_slack_m: float = 0.0,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Positions and velocities, each (n, 2), of every row's plan at time ``t_s``, without building the plans.
+
+    Bit for bit ``plan(...).state_at(t_s)`` row by row: the search and both
+    axes' profiles repeat plan()'s and ``Profile1D``'s operations element-wise.
+    Hindsight relabelling reads a few hundred plans one action ahead per
+    episode (``sim.env.plan_features_many``); this is what makes that cheap.
+    """
+    arrays = _checked_rows(starts_xy_m, starts_v_m_s, targets_xy_m, targets_v_m_s, limits, position_slack_m)
+    alphas = _search_alphas(*arrays, limits, position_slack_m)
+    starts_xy, starts_v, targets_xy, targets_v = arrays
+    v_max, a_max = limits.max_velocity_m_s, limits.max_acceleration_m_s2
+    cosines, sines = _cosines(alphas), _sines(alphas)
+    x, v_x = _axis_states_at(starts_xy[:, 0], starts_v[:, 0], targets_xy[:, 0], targets_v[:, 0], v_max * cosines,
+                             a_max * cosines, position_slack_m, t_s)
+    y, v_y = _axis_states_at(starts_xy[:, 1], starts_v[:, 1], targets_xy[:, 1], targets_v[:, 1], v_max * sines,
+                             a_max * sines, position_slack_m, t_s)
+    return np.stack([x, y], axis=1), np.stack([v_x, v_y], axis=1)
+
+
+def _axis_states_at(
+    s0: np.ndarray, v0: np.ndarray, s1: np.ndarray, v1: np.ndarray, max_velocity: np.ndarray,
+    max_acceleration: np.ndarray, position_slack_m: float, t_s: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """``Profile1D.solve(...).state_at(t_s)`` element-wise, bit for bit: ``state_at``'s walk over the present slots."""
+    _, slots = _axis_slots(s0, v0, s1, v1, max_velocity, max_acceleration, position_slack_m, True)
+    n = s0.shape[0]
+    position, velocity, elapsed = s0.copy(), v0.copy(), np.zeros(n)
+    out_s, out_v = np.empty(n), np.empty(n)
+    done = np.zeros(n, dtype=bool)
+    with np.errstate(all="ignore"):  # the slots a row lacks may hold inf or nan; masks keep them out
+        for duration, acceleration, present in slots:
+            here = present & ~done & (t_s <= elapsed + duration)
+            tau = np.maximum(0.0, t_s - elapsed)
+            out_s[here] = (position + velocity * tau + 0.5 * acceleration * tau * tau)[here]
+            out_v[here] = (velocity + acceleration * tau)[here]
+            done |= here
+            moving_on = present & ~done
+            position = np.where(moving_on, position + (velocity * duration + 0.5 * acceleration * duration * duration),
+                                position)
+            velocity = np.where(moving_on, velocity + acceleration * duration, velocity)
+            elapsed = np.where(moving_on, elapsed + duration, elapsed)
+    no_segments = ~(slots[0][2] | slots[1][2] | slots[2][2] | slots[3][2])
+    rest = ~done & ~no_segments
+    out_s[rest] = (position + velocity * (t_s - elapsed))[rest]
+    out_v[rest] = velocity[rest]
+    out_s[no_segments] = (s1 + v1 * t_s)[no_segments]
+    out_v[no_segments] = v1[no_segments]
+    return out_s, out_v
 
 
 def minimum_time_s(

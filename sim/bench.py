@@ -10,7 +10,9 @@ time to 90 % of 2.5 m/s by direction, angular tracking) beside rSim's figures.
 Last, the cost of one bang-bang plan (``sim.bangbang.plan``): a follower
 replans every 25 ms step, so the plan must stay far below that; and on random
 moving queries against the search that built both axis profiles at every step
-(the moving stages plan 9 times per agent step for their plan features). It is
+(the moving stages plan 9 times per agent step for their plan features); and
+hindsight relabelling's retargeting, a whole episode at once against row by
+row (8 of those 9 plans per agent step). It is
 printed here, not asserted in a test, because wall-clock limits fail at random
 on shared, noisy machines.
 """
@@ -121,6 +123,48 @@ def plan_search_us(repeats: int, queries: int = 1000) -> tuple[float, float]:
     return statistics.median(times[0]), statistics.median(times[1])
 
 
+def retarget_us(repeats: int, episodes: int = 10, goals: int = 4) -> tuple[float, float, int]:
+    """Microseconds per retargeted observation, as hindsight relabelling retargets a finished episode (``goals``
+    copies of each observation and next observation, random moving goals, seeded): ``retarget_many`` on the whole
+    episode against ``retarget`` row by row, interleaved; a ``ValueError`` if they ever differ. Also the rows per
+    episode (median), the batch size ``retarget_many`` sees."""
+    from sim.entities import Target
+    from sim.env import SSLPathPlanningEnv
+
+    env = SSLPathPlanningEnv("direct", target_velocity="random", relative_observation=True,
+                             plan_observation=BangBangLimits(2.353, 2.5), action_repeat=8)
+    rng = np.random.default_rng(0)
+    batches = []
+    for episode in range(episodes):
+        observation, _ = env.reset(seed=episode)
+        rows = []
+        for _ in range(50):
+            next_observation, _, terminated, truncated, _ = env.step(rng.uniform(-1.0, 1.0, 3).astype(np.float32))
+            rows += [observation, next_observation] * goals
+            observation = next_observation
+            if terminated or truncated:
+                break
+        targets = [Target(*(float(v) for v in (*rng.uniform(-2.8, 2.8, 2), rng.uniform(-3.1, 3.1),
+                                               *rng.uniform(-1.7, 1.7, 2)))) for _ in rows]
+        batches.append((rows, targets))
+    for rows, targets in batches:
+        if env.retarget_many(rows, targets).tobytes() != np.stack([env.retarget(*pair) for pair in zip(rows, targets)]).tobytes():
+            raise ValueError("retarget_many differs from retarget row by row")
+    total = sum(len(rows) for rows, _ in batches)
+    batched, one_by_one = [], []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        for rows, targets in batches:
+            env.retarget_many(rows, targets)
+        batched.append((time.perf_counter() - start) / total * 1e6)
+        start = time.perf_counter()
+        for rows, targets in batches:
+            for pair in zip(rows, targets):
+                env.retarget(*pair)
+        one_by_one.append((time.perf_counter() - start) / total * 1e6)
+    return statistics.median(batched), statistics.median(one_by_one), int(statistics.median(len(r) for r, _ in batches))
+
+
 def info_deepcopy_us(repeats: int, calls: int = 2000) -> tuple[float, float]:
     """Microseconds per ``copy.deepcopy`` of one 8-tick step's ``info``, as SB3's DummyVecEnv copies it every
     step: with the entities' ``__deepcopy__`` (each is its own copy) and without it (field by field), interleaved."""
@@ -219,6 +263,10 @@ def main(argv: list[str] | None = None) -> int:
     searched, rebuilt = plan_search_us(args.repeats)
     print(f"bang-bang plan on 1,000 random moving queries (a plan feature's, a relabelled goal's): {searched:.1f} us, "
           f"against {rebuilt:.1f} us building both profiles at every search step ({rebuilt / searched:.2f}x; same plans)")
+    batched, one_by_one, rows = retarget_us(args.repeats)
+    print(f"hindsight retargeting with plan features (an episode's {rows} rows at once, random moving goals): "
+          f"{batched:.1f} us per row with retarget_many, against {one_by_one:.1f} us row by row "
+          f"({one_by_one / batched:.2f}x; same bytes)")
     return 0
 
 

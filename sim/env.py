@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any, Literal
 
 import gymnasium as gym
@@ -14,7 +14,7 @@ from sim.bangbang import BangBangLimits
 from sim.control import ControlParams, Motion, go_to_point, to_robot_command
 from sim.entities import Ball, Command, Frame, Robot, Target
 from sim.field import Field, get_field
-from sim.follow import STEP_S, FollowGains, follow_bangbang
+from sim.follow import STEP_S, FollowGains, follow_bangbang, follow_commands
 from sim.geometry import wrap_angle
 from sim.reward import ReachPosition, RewardFunction
 from sim.robot import RobotSpec
@@ -88,7 +88,39 @@ def plan_features(
     the answer of a planner the study already has.
     """
     robot, target = observed_state(observation, max_position_m, max_velocity_m_s)
-    motion = follow_bangbang(robot, target, limits, gains)
+    return _plan_values(follow_bangbang(robot, target, limits, gains), max_velocity_m_s, max_angular_velocity_rad_s)
+
+
+def plan_features_many(
+    observations: np.ndarray,
+    max_position_m: float,
+    max_velocity_m_s: float,
+    max_angular_velocity_rad_s: float,
+    limits: BangBangLimits,
+    gains: FollowGains,
+) -> np.ndarray:
+    """``plan_features`` of each row of ``observations`` (n, the thesis's values), shape (n, 3), bit for bit.
+
+    The plans are made together (``sim.follow.follow_commands``), which is
+    what makes hindsight relabelling's few hundred recomputations per episode cheap.
+    """
+    o = np.asarray(observations, dtype=np.float32).astype(float)  # float32 to float64 is exact, as float() is
+    headings = [math.atan2(sin_v, cos_v) for cos_v, sin_v in o[:, [15, 16]].tolist()]
+    target_headings = [math.atan2(sin_v, cos_v) for cos_v, sin_v in o[:, [4, 5]].tolist()]
+    commands = follow_commands(o[:, [10, 11]] * max_position_m, o[:, [12, 13]] * max_velocity_m_s,
+                               np.array(headings, dtype=float).reshape(-1), o[:, [0, 1]] * max_position_m,
+                               o[:, [2, 3]] * max_velocity_m_s, np.array(target_headings, dtype=float).reshape(-1),
+                               limits, gains)
+    v = commands[:, :2]
+    speeds = np.array([math.hypot(v_x, v_y) for v_x, v_y in v.tolist()], dtype=float).reshape(-1, 1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        v = np.where(speeds > max_velocity_m_s, v * max_velocity_m_s / speeds, v)
+    values = np.column_stack([v / max_velocity_m_s, commands[:, 2] / max_angular_velocity_rad_s]).astype(np.float32)
+    return np.clip(values, -OBSERVATION_CLIP, OBSERVATION_CLIP, out=values)
+
+
+def _plan_values(motion: Motion, max_velocity_m_s: float, max_angular_velocity_rad_s: float) -> np.ndarray:
+    """A follower command scaled like the direct approach's action (a speed above the limit scaled back to it)."""
     v_x, v_y = motion.v_x, motion.v_y
     speed = math.hypot(v_x, v_y)
     if speed > max_velocity_m_s:
@@ -287,8 +319,6 @@ class SSLPathPlanningEnv(gym.Env):
         self.targets_rejected = 0
         self.relative_observation = bool(relative_observation)
         self.plan_observation = plan_observation
-        # The follower looks one action ahead: the command is held for the action's ticks.
-        self._plan_gains = FollowGains(lookahead_s=action_repeat * STEP_S)
         self.perception = perception
         self.approach = approach
         self.field = field if isinstance(field, Field) else get_field(field)
@@ -297,6 +327,10 @@ class SSLPathPlanningEnv(gym.Env):
         self.control_params = control_params or ControlParams()
         self.max_velocity_m_s = float(max_velocity_m_s)
         self.max_angular_velocity_rad_s = float(max_angular_velocity_rad_s)
+        # The follower looks one action ahead (the command is held for the action's ticks) and turns no faster
+        # than the direct approach may command.
+        self._plan_gains = FollowGains(lookahead_s=action_repeat * STEP_S,
+                                       max_angular_velocity_rad_s=self.max_angular_velocity_rad_s)
         self.min_separation_m = float(min_separation_m)
         self.max_episode_steps = int(max_episode_steps)
         self.render_mode = render_mode
@@ -307,9 +341,8 @@ class SSLPathPlanningEnv(gym.Env):
         if self.min_separation_m >= playable:
             raise ValueError(f"min_separation_m {min_separation_m} does not fit on field {self.field.name!r}")
 
-        n_robots = n_blue + n_yellow
         self.observation_space = spaces.Box(
-            -OBSERVATION_CLIP, OBSERVATION_CLIP, shape=(10 + 7 * n_robots + (RELATIVE_SIZE if self.relative_observation else 0)
+            -OBSERVATION_CLIP, OBSERVATION_CLIP, shape=(self._thesis_size + (RELATIVE_SIZE if self.relative_observation else 0)
                    + (PLAN_SIZE if plan_observation is not None else 0),),
             dtype=np.float32,
         )
@@ -543,11 +576,39 @@ class SSLPathPlanningEnv(gym.Env):
         robot's, ball's and other robots' and stays. Hindsight relabelling
         (``study.hindsight``) uses it.
         """
-        base = 10 + 7 * (self.world.n_blue + self.world.n_yellow)  # the thesis's values
-        retargeted = np.array(observation[:base], dtype=np.float32, copy=True)
+        return self._append_features(self._retargeted_values(observation, target))
+
+    def retarget_many(self, observations: Sequence[np.ndarray], targets: Sequence[Target]) -> np.ndarray:
+        """``retarget`` of each observation to its target, shape (n, observation size): the same values, bit for bit.
+
+        The plan features of all rows are computed together
+        (``plan_features_many``), several times faster than row by row.
+        """
+        if len(observations) != len(targets):
+            raise ValueError(f"retarget_many needs as many observations as targets, got {len(observations)} and "
+                             f"{len(targets)}")
+        rows = [self._retargeted_values(observation, target) for observation, target in zip(observations, targets)]
+        base = np.stack(rows) if rows else np.empty((0, self._thesis_size), dtype=np.float32)
+        parts = [base]
+        if self.relative_observation:
+            parts.append(np.stack([relative_features(row) for row in rows]) if rows
+                         else np.empty((0, RELATIVE_SIZE), dtype=np.float32))
+        if self.plan_observation is not None:
+            parts.append(plan_features_many(base, self.field.max_position_m, self.max_velocity_m_s,
+                                            self.max_angular_velocity_rad_s, self.plan_observation, self._plan_gains))
+        return np.concatenate(parts, axis=1) if len(parts) > 1 else base
+
+    @property
+    def _thesis_size(self) -> int:
+        """How many of the observation's values are the thesis's: 17 and 7 per other robot."""
+        return 10 + 7 * (self.world.n_blue + self.world.n_yellow)
+
+    def _retargeted_values(self, observation: np.ndarray, target: Target) -> np.ndarray:
+        """The thesis's values of ``observation`` with ``target``'s six in place of the episode's (a new array)."""
+        retargeted = np.array(observation[:self._thesis_size], dtype=np.float32, copy=True)
         retargeted[:6] = self._target_values(target)
         np.clip(retargeted[:6], -OBSERVATION_CLIP, OBSERVATION_CLIP, out=retargeted[:6])
-        return self._append_features(retargeted)
+        return retargeted
 
     def control_action(self, control_target: Target, target: Target) -> np.ndarray | None:
         """The control approach's action that hands the control ``control_target`` when the episode's target is ``target``.

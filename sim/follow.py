@@ -30,9 +30,12 @@ and turning at the end can beat holding the target angle all the way.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
-from sim.bangbang import BangBangLimits, plan
+import numpy as np
+
+from sim.bangbang import BangBangLimits, Trajectory2D, plan, states_at_many
 from sim.control import Motion
 from sim.entities import Robot, Target
 from sim.geometry import smallest_angle_diff
@@ -120,6 +123,57 @@ def follow_bangbang(
         (robot.x, robot.y), (robot.v_x, robot.v_y), (goal.x, goal.y), (goal.v_x, goal.v_y), limits,
         position_slack_m=gains.position_slack_m,
     )
+    return _command(robot, target, trajectory, gains)
+
+
+def follow_bangbang_many(
+    robots: Sequence[Robot], targets: Sequence[Target], limits: BangBangLimits, gains: FollowGains | None = None
+) -> np.ndarray:
+    """``follow_bangbang`` for each (robot, target) pair as an (n, 3) array of <v_x, v_y, omega>, bit for bit.
+
+    The plans are made together (``sim.bangbang.states_at_many``), several
+    times faster than one ``follow_bangbang`` call per pair.
+    """
+    if len(robots) != len(targets):
+        raise ValueError(f"follow_bangbang_many needs as many robots as targets, got {len(robots)} and {len(targets)}")
+    return follow_commands(
+        np.array([(robot.x, robot.y) for robot in robots], dtype=float).reshape(-1, 2),
+        np.array([(robot.v_x, robot.v_y) for robot in robots], dtype=float).reshape(-1, 2),
+        np.array([robot.theta for robot in robots], dtype=float),
+        np.array([(target.x, target.y) for target in targets], dtype=float).reshape(-1, 2),
+        np.array([(target.v_x, target.v_y) for target in targets], dtype=float).reshape(-1, 2),
+        np.array([target.theta for target in targets], dtype=float),
+        limits, gains or FollowGains(),
+    )
+
+
+def follow_commands(
+    robots_xy: np.ndarray, robots_v: np.ndarray, robots_theta: np.ndarray,
+    targets_xy: np.ndarray, targets_v: np.ndarray, targets_theta: np.ndarray,
+    limits: BangBangLimits, gains: FollowGains,
+) -> np.ndarray:
+    """``follow_bangbang_many`` on arrays: (n, 2) positions and velocities and (n,) headings of robots and targets."""
+    speeds = np.array([math.hypot(v_x, v_y) for v_x, v_y in targets_v.tolist()], dtype=float).reshape(-1)
+    with np.errstate(divide="ignore", invalid="ignore"):  # a target at rest: its row keeps its velocity
+        scales = limits.max_velocity_m_s / speeds  # clamp_target_velocity's, for the rows over the limit
+        goals_v = np.where((speeds <= limits.max_velocity_m_s)[:, None], targets_v, targets_v * scales[:, None])
+    lead = gains.lookahead_s
+    planned_xy, planned_v = states_at_many(robots_xy, robots_v, targets_xy, goals_v, limits, lead,
+                                           position_slack_m=gains.position_slack_m)
+    ramps = robots_xy + 0.5 * (robots_v + planned_v) * lead
+    commands_v = planned_v + gains.position_kp * (planned_xy - ramps)
+    cap = gains.max_angular_velocity_rad_s
+    omegas = []
+    for (x, y), theta, (target_x, target_y), target_theta in zip(robots_xy.tolist(), robots_theta.tolist(),
+                                                                 targets_xy.tolist(), targets_theta.tolist()):
+        goal = target_theta if gains.heading == "target" else heading_goal(
+            Robot(0, False, x, y, theta), Target(target_x, target_y, target_theta), gains)
+        omegas.append(max(-cap, min(cap, gains.angle_kp * smallest_angle_diff(theta, goal))))
+    return np.column_stack([commands_v, np.array(omegas, dtype=float)])
+
+
+def _command(robot: Robot, target: Target, trajectory: Trajectory2D, gains: FollowGains) -> Motion:
+    """The follower's motion along ``trajectory``: feed-forward, position correction, heading loop."""
     lead = gains.lookahead_s
     x, y, v_x, v_y = trajectory.state_at(lead)
     ramp_x = robot.x + 0.5 * (robot.v_x + v_x) * lead

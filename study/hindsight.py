@@ -10,7 +10,8 @@ called on frames). For every transition of a finished episode,
    episode's later ones (``rng``, a generator of its own);
 2. the robot's state there (position, heading, velocity) becomes the goal;
 3. the transition is stored once more with the observations retargeted to
-   that goal (``SSLPathPlanningEnv.retarget``) and the reward and termination
+   that goal (``SSLPathPlanningEnv.retarget``, for the whole episode at once:
+   ``retarget_many``) and the reward and termination
    the stage's design gives for it, tick by tick, exactly as the environment
    sums them over an action's ticks (``info["frames"]``);
 4. the action is re-expressed for the goal where its meaning depends on the
@@ -107,7 +108,7 @@ class HindsightGoals(BaseCallback):
             first_tick.append(len(ticks))
             ticks.extend(transition.frames[1:])
         reward = self.env.reward_function
-        out = []
+        kept = []  # (observation, next observation, goal, action, reward, done), in the order the goals are drawn
         for index, (observation, next_observation, action, frames, control_target) in enumerate(episode):
             for _ in range(self.goals_per_transition):
                 goal = achieved_target(ticks[int(self.rng.integers(first_tick[index], len(ticks)))])
@@ -124,9 +125,16 @@ class HindsightGoals(BaseCallback):
                     if result.terminated:
                         terminated = True
                         break
-                out.append((self.env.retarget(observation, goal), self.env.retarget(next_observation, goal),
-                            goal_action, total, terminated))
-        return out
+                kept.append((observation, next_observation, goal, goal_action, total, terminated))
+        if not kept:
+            return []
+        # Every observation of the episode retargeted at once: retarget_many plans them together
+        # (the plan features are most of relabelling's cost), with the values retarget gives one by one.
+        goals = [goal for _, _, goal, _, _, _ in kept]
+        retargeted = self.env.retarget_many([row[0] for row in kept] + [row[1] for row in kept], goals + goals)
+        observations, next_observations = retargeted[:len(kept)], retargeted[len(kept):]
+        return [(observations[i], next_observations[i], goal_action, total, terminated)
+                for i, (_, _, _, goal_action, total, terminated) in enumerate(kept)]
 
     def _relabel(self, episode: list[Any]) -> None:
         buffer = self.model.replay_buffer

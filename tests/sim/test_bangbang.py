@@ -161,3 +161,56 @@ def test_the_benchs_baseline_search_gives_the_same_plans():
         case = (tuple(rng.uniform(-2.8, 2.8, 2)), tuple(rng.uniform(-2.0, 2.0, 2)),
                 tuple(rng.uniform(-2.8, 2.8, 2)), tuple(rng.uniform(-1.7, 1.7, 2)))
         assert plan(*case, PLAN_LIMITS) == _plan_building_every_profile(*case, PLAN_LIMITS)
+
+
+def _queries(n: int, seed: int) -> tuple[np.ndarray, ...]:
+    """Random moving-target queries with the corner cases the search and the profiles branch on."""
+    rng = np.random.default_rng(seed)
+    starts, starts_v = rng.uniform(-3.0, 3.0, (n, 2)), rng.uniform(-2.5, 2.5, (n, 2))
+    targets, targets_v = rng.uniform(-3.0, 3.0, (n, 2)), rng.uniform(-1.7, 1.7, (n, 2))
+    starts[:10, 1], starts_v[:10, 1], targets_v[:10, 1] = targets[:10, 1], 0.0, 0.0  # a line along x
+    starts[10:20, 0], starts_v[10:20, 0], targets_v[10:20, 0] = targets[10:20, 0], 0.0, 0.0  # along y
+    starts[20:30], starts_v[20:30], targets_v[20:30] = targets[20:30], 0.0, 0.0  # already there
+    starts_v[30:40] = (3.5, -3.0)  # faster than the limit: brake first
+    targets_v[40:50] = (2.5, 0.0)  # the end speed at the limit
+    starts[50:60], starts_v[50:60] = targets[50:60] + 0.01, targets_v[50:60]  # within the slack
+    return starts, starts_v, targets, targets_v
+
+
+def test_plan_many_gives_plans_trajectories_to_the_bit():
+    from sim.bangbang import plan_many
+
+    for slack in (0.0, 0.02):
+        rows = _queries(600, seed=11)
+        many = plan_many(*rows, LIMITS, position_slack_m=slack)
+        for i, trajectory in enumerate(many):
+            one = plan(*(tuple(values[i].tolist()) for values in rows), LIMITS, position_slack_m=slack)
+            assert repr(trajectory) == repr(one), i  # repr: signed zeros and every digit
+
+
+def test_states_at_many_reads_each_plan_at_a_time_to_the_bit():
+    from sim.bangbang import states_at_many
+
+    rows = _queries(600, seed=12)
+    for slack, t_s in itertools.product((0.0, 0.02), (0.025, 0.2, 1.3, 30.0)):
+        positions, velocities = states_at_many(*rows, LIMITS, t_s, position_slack_m=slack)
+        got = np.column_stack([positions, velocities])
+        expected = np.array([plan(*(tuple(values[i]) for values in rows), LIMITS, position_slack_m=slack).state_at(t_s)
+                             for i in range(600)])
+        expected = expected[:, [0, 1, 2, 3]]
+        assert got.tobytes() == expected.tobytes(), (slack, t_s)
+
+
+def test_the_batched_plans_check_their_input_as_plan_does():
+    from sim.bangbang import plan_many, states_at_many
+
+    rows = [np.zeros((3, 2)) for _ in range(4)]
+    rows[3][1] = (3.0, 0.0)
+    with pytest.raises(ValueError, match="exceeds max_velocity_m_s"):
+        plan_many(*rows, LIMITS)
+    rows[3][1], rows[0][2] = (0.0, 0.0), (float("nan"), 0.0)
+    with pytest.raises(ValueError, match="start position must be finite"):
+        states_at_many(*rows, LIMITS, 0.1)
+    with pytest.raises(ValueError, match=r"shape \(n, 2\)"):
+        plan_many(np.zeros((3, 2)), np.zeros((2, 2)), np.zeros((3, 2)), np.zeros((3, 2)), LIMITS)
+    assert plan_many(*(np.zeros((0, 2)) for _ in range(4)), LIMITS) == []

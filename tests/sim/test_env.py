@@ -374,6 +374,34 @@ def test_retarget_recomputes_the_plan_features_for_the_new_goal():
     assert not np.allclose(retargeted[-PLAN_SIZE:], observation[-PLAN_SIZE:])
 
 
+def test_retarget_many_gives_retargets_values_to_the_bit():
+    # hindsight relabelling retargets a whole episode at once; what it stores must be what retarget gives
+    from sim.env import plan_features_many
+
+    env = SSLPathPlanningEnv(approach="direct", target_velocity="random", relative_observation=True,
+                             plan_observation=PLAN_LIMITS, action_repeat=8)
+    rng = np.random.default_rng(6)
+    observations = []
+    for episode in range(4):
+        observation, _ = env.reset(seed=episode)
+        for _ in range(25):
+            observation, _, terminated, truncated, _ = env.step(env.action_space.sample())
+            observations.append(observation)
+            if terminated or truncated:
+                break
+    targets = [Target(*(float(value) for value in (*rng.uniform(-2.5, 2.5, 2), rng.uniform(-3.0, 3.0),
+                                                   *rng.uniform(-1.7, 1.7, 2))))
+               for _ in observations]
+    expected = np.stack([env.retarget(observation, target) for observation, target in zip(observations, targets)])
+    assert env.retarget_many(observations, targets).tobytes() == expected.tobytes()
+    thesis = np.stack(observations)[:, :17]
+    expected = np.stack([plan_features(row, 3.8, 2.5, 10.0, PLAN_LIMITS, FollowGains()) for row in thesis])
+    assert plan_features_many(thesis, 3.8, 2.5, 10.0, PLAN_LIMITS, FollowGains()).tobytes() == expected.tobytes()
+    assert env.retarget_many([], []).shape == (0, env.observation_space.shape[0])
+    with pytest.raises(ValueError, match="as many observations as targets"):
+        env.retarget_many(observations[:2], targets[:1])
+
+
 def test_copying_the_plan_features_meets_a_moving_target():
     # A direct planner that returns the plan features sends the follower's command, held for the action's ticks.
     env = SSLPathPlanningEnv(approach="direct", reward=reach_state, plan_observation=PLAN_LIMITS, action_repeat=8)

@@ -65,3 +65,21 @@ def test_bad_gains_and_limits_raise():
         FollowGains(angle_kp=0.0)
     with pytest.raises(ValueError, match="speed_cap_m_s must be positive"):
         measure_limits(0.0, -1.0)
+
+
+@pytest.mark.parametrize("gains", [FollowGains(), FollowGains(lookahead_s=0.2),
+                                   FollowGains(heading="travel_either", turn_distance_m=0.15)],
+                         ids=["default", "one action ahead", "travel heading"])
+def test_follow_bangbang_many_gives_each_pairs_motion_to_the_bit(gains):
+    from sim.follow import follow_bangbang_many
+
+    rng = np.random.default_rng(4)
+    limits = BangBangLimits(2.353, 2.5)
+    robots = [Robot(0, False, *rng.uniform(-3.0, 3.0, 2), rng.uniform(-3.1, 3.1), *rng.uniform(-2.5, 2.5, 2))
+              for _ in range(300)]
+    targets = [Target(*rng.uniform(-3.0, 3.0, 2), rng.uniform(-3.1, 3.1), *rng.uniform(-2.7, 2.7, 2))
+               for _ in range(300)]  # some faster than the limit: aimed at scaled down
+    robots = [Robot(0, False, *map(float, robot[2:])) for robot in robots]
+    targets = [Target(*map(float, target)) for target in targets]
+    expected = np.array([tuple(follow_bangbang(robot, target, limits, gains)) for robot, target in zip(robots, targets)])
+    assert follow_bangbang_many(robots, targets, limits, gains).tobytes() == expected.tobytes()

@@ -60,6 +60,27 @@ def test_relabelled_transitions_carry_the_goal_the_designs_reward_and_the_same_a
         assert reward == expected and done == terminated
 
 
+def test_relabelling_a_whole_episode_at_once_stores_what_retargeting_row_by_row_would():
+    from sim.bangbang import BangBangLimits
+
+    env = SSLPathPlanningEnv("direct", target_velocity="random", reward=rewards.get("final", {"k_distance": 20.0}),
+                             action_repeat=8, relative_observation=True, ball_collides=False,
+                             plan_observation=BangBangLimits(2.353, 2.5))
+    transitions = episode(env, 4, steps=20)
+    batched = HindsightGoals(env, 4, np.random.default_rng(1)).relabelled(transitions)
+    row_by_row = SSLPathPlanningEnv("direct", target_velocity="random",
+                                    reward=rewards.get("final", {"k_distance": 20.0}), action_repeat=8,
+                                    relative_observation=True, ball_collides=False,
+                                    plan_observation=BangBangLimits(2.353, 2.5))
+    row_by_row.retarget_many = lambda observations, targets: np.stack(  # the one-row path, for every row
+        [row_by_row.retarget(observation, target) for observation, target in zip(observations, targets)])
+    expected = HindsightGoals(row_by_row, 4, np.random.default_rng(1)).relabelled(transitions)
+    assert len(batched) == len(expected) == 4 * len(transitions)
+    for got, want in zip(batched, expected):
+        assert got[0].tobytes() == want[0].tobytes() and got[1].tobytes() == want[1].tobytes()
+        assert got[2].tobytes() == want[2].tobytes() and got[3:] == want[3:]
+
+
 def test_a_goal_from_the_transitions_own_ticks_is_reached_there():
     env = small_env()
     transitions = episode(env, 5, steps=1)  # one transition: every goal lies within its own ticks

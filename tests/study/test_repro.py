@@ -6,9 +6,35 @@ from study import repro
 from study.repro import local
 
 
-def test_chains_pair_each_training_stage_with_its_evaluation():
-    names = ["train@a-control-0", "evaluate@a-control-0", "train_moving@b-direct-0", "tables", "baseline"]
-    assert local.chains(names) == [["train@a-control-0", "evaluate@a-control-0"], ["train_moving@b-direct-0"]]
+def _plans(upstream: dict[str, tuple[str, ...]]) -> dict:
+    from study.repro.plan import StagePlan
+
+    return {name: StagePlan(name, f"study {name}", (), (), ups) for name, ups in upstream.items()}
+
+
+def test_chains_pair_each_training_with_its_evaluation_moving_ones_first_then_the_stand_alone_stages():
+    plans = _plans({"train@a-control-0": (), "evaluate@a-control-0": ("train@a-control-0",),
+                    "baseline": (), "train@a-direct-0": (), "evaluate@a-direct-0": ("train@a-direct-0",),
+                    "train_moving@b-direct-0": (), "evaluate_moving@b-direct-0": ("train_moving@b-direct-0",),
+                    "train_moving@c-control-0": (), "bestknown": (),
+                    "tables": ("baseline", "bestknown", "evaluate@a-control-0", "evaluate@a-direct-0")})
+    assert local.chains(plans) == [
+        ["train_moving@b-direct-0", "evaluate_moving@b-direct-0"], ["train_moving@c-control-0"],
+        ["train@a-control-0", "evaluate@a-control-0"], ["train@a-direct-0", "evaluate@a-direct-0"],
+        ["baseline"], ["bestknown"],
+    ]  # tables needs the others: the final plain dvc repro runs it
+
+
+def test_the_chains_of_the_real_study_cover_every_stage_but_the_tables_and_plots_once():
+    from study.repro import plan
+
+    plans = plan.load_stages()
+    work = local.chains(plans)
+    covered = [name for chain in work for name in chain]
+    assert len(covered) == len(set(covered))
+    assert set(plans) - set(covered) == {"tables", "plots"}
+    groups = [chain[0].partition("@")[0] for chain in work]
+    assert groups == sorted(groups, key=["train_moving", "train", "baseline", "bangbang", "bestknown"].index)
 
 
 def test_every_dvc_call_waits_for_the_repository_lock_and_a_chain_stops_at_its_first_failure(
