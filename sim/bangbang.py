@@ -45,6 +45,14 @@ ALPHA_SEARCH_STEPS = 60
 """Bisection steps on alpha at most; 60 halvings of pi/2 reach float resolution."""
 LIMIT_SLACK = 1e-9
 """Relative slack on the velocity limit, so an end speed exactly at the limit counts as feasible."""
+SCALAR_SEARCH_ROWS = 16
+"""``plan_many`` and ``states_at_many`` finish the search one row at a time once this few rows are still searching.
+
+About a fifth of random moving queries never bring their axes within ``SYNC_TOLERANCE_S`` (an axis's time
+jumps where the position slack starts to apply) and take all 60 steps; an element-wise step costs tens of
+microseconds whatever the rows, a scalar one a few per row."""
+SCALAR_QUERIES = 24
+"""``states_at_many`` on fewer queries plans them one by one: below this the element-wise calls cost more."""
 
 
 @dataclass(frozen=True)
@@ -301,10 +309,21 @@ def plan(
         return trajectory(0.0)
     if x_time(0.5 * math.pi) == 0.0:
         return trajectory(0.5 * math.pi)
-    low, high = 0.0, 0.5 * math.pi
     alpha = 0.25 * math.pi
-    x_s, y_s = x_time(alpha), y_time(alpha)
-    for _ in range(ALPHA_SEARCH_STEPS):
+    return trajectory(_finish_search((x0, vx0, x1, vx1), (y0, vy0, y1, vy1), limits, position_slack_m, 0.0,
+                                     0.5 * math.pi, alpha, x_time(alpha), y_time(alpha), ALPHA_SEARCH_STEPS))
+
+
+def _finish_search(
+    x_axis: tuple[float, float, float, float], y_axis: tuple[float, float, float, float], limits: BangBangLimits,
+    position_slack_m: float, low: float, high: float, alpha: float, x_s: float, y_s: float, steps: int,
+) -> float:
+    """The search on alpha from its state (bracket, alpha and both axes' times there), at most ``steps`` more steps.
+
+    ``plan`` runs it from the start; ``_search_alphas`` hands it the last few rows still searching.
+    """
+    v_max, a_max = limits.max_velocity_m_s, limits.max_acceleration_m_s2
+    for _ in range(steps):
         if abs(x_s - y_s) < SYNC_TOLERANCE_S:
             break
         if x_s > y_s:  # x is slower: give it a larger share
@@ -312,8 +331,10 @@ def plan(
         else:
             low = alpha
         alpha = 0.5 * (low + high)
-        x_s, y_s = x_time(alpha), y_time(alpha)
-    return trajectory(alpha)
+        c, s = math.cos(alpha), math.sin(alpha)
+        x_s = _axis_time_s(*x_axis, v_max * c, a_max * c, position_slack_m)
+        y_s = _axis_time_s(*y_axis, v_max * s, a_max * s, position_slack_m)
+    return alpha
 
 
 def _ramp_distances(v_from: np.ndarray, v_to: np.ndarray, acceleration: np.ndarray) -> np.ndarray:
@@ -437,10 +458,18 @@ def _search_alphas(
     low, high = np.zeros(n), np.full(n, 0.5 * math.pi)
     active = np.flatnonzero(~(along_x | along_y))
     x_s, y_s = times(active, _cosines(alpha[active]), _sines(alpha[active]))
-    for _ in range(ALPHA_SEARCH_STEPS):
+    for step in range(ALPHA_SEARCH_STEPS):
         unsynced = ~(np.abs(x_s - y_s) < SYNC_TOLERANCE_S)
         active, x_s, y_s = active[unsynced], x_s[unsynced], y_s[unsynced]
-        if active.size == 0:
+        if active.size <= SCALAR_SEARCH_ROWS:  # a few rows left: a call costs more than their arithmetic
+            for row, row_x_s, row_y_s in zip(active.tolist(), x_s.tolist(), y_s.tolist()):
+                alpha[row] = _finish_search(
+                    (float(starts_xy[row, 0]), float(starts_v[row, 0]), float(targets_xy[row, 0]),
+                     float(targets_v[row, 0])),
+                    (float(starts_xy[row, 1]), float(starts_v[row, 1]), float(targets_xy[row, 1]),
+                     float(targets_v[row, 1])),
+                    limits, position_slack_m, float(low[row]), float(high[row]), float(alpha[row]), row_x_s, row_y_s,
+                    ALPHA_SEARCH_STEPS - step)
             break
         x_slower = x_s > y_s  # x is slower: give it a larger share
         high[active] = np.where(x_slower, alpha[active], high[active])
@@ -489,6 +518,12 @@ def states_at_many(
     episode (``sim.env.plan_features_many``); this is what makes that cheap.
     """
     arrays = _checked_rows(starts_xy_m, starts_v_m_s, targets_xy_m, targets_v_m_s, limits, position_slack_m)
+    if arrays[0].shape[0] < SCALAR_QUERIES:
+        states = [plan(tuple(start_xy), tuple(start_v), tuple(target_xy), tuple(target_v), limits,
+                       position_slack_m).state_at(t_s)
+                  for start_xy, start_v, target_xy, target_v in zip(*(values.tolist() for values in arrays))]
+        table = np.array(states, dtype=float).reshape(-1, 4)
+        return table[:, :2].copy(), table[:, 2:].copy()
     alphas = _search_alphas(*arrays, limits, position_slack_m)
     starts_xy, starts_v, targets_xy, targets_v = arrays
     v_max, a_max = limits.max_velocity_m_s, limits.max_acceleration_m_s2

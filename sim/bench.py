@@ -123,11 +123,11 @@ def plan_search_us(repeats: int, queries: int = 1000) -> tuple[float, float]:
     return statistics.median(times[0]), statistics.median(times[1])
 
 
-def retarget_us(repeats: int, episodes: int = 10, goals: int = 4) -> tuple[float, float, int]:
+def retarget_us(repeats: int, steps: int, episodes: int = 10, goals: int = 4) -> tuple[float, float, int]:
     """Microseconds per retargeted observation, as hindsight relabelling retargets a finished episode (``goals``
-    copies of each observation and next observation, random moving goals, seeded): ``retarget_many`` on the whole
-    episode against ``retarget`` row by row, interleaved; a ``ValueError`` if they ever differ. Also the rows per
-    episode (median), the batch size ``retarget_many`` sees."""
+    copies of each observation and next observation, random moving goals, seeded; episodes of ``steps`` steps at
+    most): ``retarget_many`` on the whole episode against ``retarget`` row by row, interleaved; a ``ValueError`` if
+    they ever differ. Also the rows per episode (median), the batch size ``retarget_many`` sees."""
     from sim.entities import Target
     from sim.env import SSLPathPlanningEnv
 
@@ -138,7 +138,7 @@ def retarget_us(repeats: int, episodes: int = 10, goals: int = 4) -> tuple[float
     for episode in range(episodes):
         observation, _ = env.reset(seed=episode)
         rows = []
-        for _ in range(50):
+        for _ in range(steps):
             next_observation, _, terminated, truncated, _ = env.step(rng.uniform(-1.0, 1.0, 3).astype(np.float32))
             rows += [observation, next_observation] * goals
             observation = next_observation
@@ -263,10 +263,11 @@ def main(argv: list[str] | None = None) -> int:
     searched, rebuilt = plan_search_us(args.repeats)
     print(f"bang-bang plan on 1,000 random moving queries (a plan feature's, a relabelled goal's): {searched:.1f} us, "
           f"against {rebuilt:.1f} us building both profiles at every search step ({rebuilt / searched:.2f}x; same plans)")
-    batched, one_by_one, rows = retarget_us(args.repeats)
-    print(f"hindsight retargeting with plan features (an episode's {rows} rows at once, random moving goals): "
-          f"{batched:.1f} us per row with retarget_many, against {one_by_one:.1f} us row by row "
-          f"({one_by_one / batched:.2f}x; same bytes)")
+    for steps in (15, 50):  # a trained planner's episode (12-15 steps), an untrained one's (the 50-step limit)
+        batched, one_by_one, rows = retarget_us(args.repeats, steps)
+        print(f"hindsight retargeting with plan features, {steps}-step episodes ({rows} rows at once, random moving "
+              f"goals): {batched:.1f} us per row with retarget_many, against {one_by_one:.1f} us row by row "
+              f"({one_by_one / batched:.2f}x; same bytes)")
     return 0
 
 
