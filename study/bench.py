@@ -1,4 +1,4 @@
-"""Training speed and inference latency: ``python -m study.bench train|algorithms|inference``.
+"""Training speed and inference latency: ``python -m study.bench train|algorithms|inference|relabel``.
 
 ``train`` trains two tasks with two configs in the same run, one after the
 other on one core each time, and prints, per run:
@@ -37,6 +37,14 @@ ratio to DDPG's in the same run, and where the time goes (gradient updates,
 initialised one of the default net) three ways: SB3's ``predict``, the torch
 actor under ``torch.inference_mode``, and the deployed numpy actor
 (study/actor.py); medians over repeats.
+
+``relabel`` times hindsight relabelling (``HindsightGoals.relabelled``) of
+``--episodes`` episodes that a moving-target planner drives (``--model``, a
+trained ``final`` planner of ``--approach``, or an untrained one): with
+``SSLPathPlanningEnv.retarget_many`` retargeting each episode at once, against
+``retarget`` row by row, interleaved over ``--repeats`` rounds, one thread,
+medians; it stops with an error if the two ever store different bytes. A trained
+planner's short episodes are the small batches the moving stages relabel most.
 """
 
 from __future__ import annotations
@@ -273,6 +281,79 @@ def inference_main(args: argparse.Namespace) -> int:
     return 0
 
 
+def relabel_main(args: argparse.Namespace) -> int:
+    import torch
+
+    from study.algorithms import load_model
+    from study.hindsight import Transition
+    from study.train import hindsight_goals
+
+    torch.set_num_threads(1)
+    stage = Stage("final", args.approach, "random", 0)
+    config = load(args.params, None).for_stage("random")
+    env = make_env(config, stage)
+    if env.plan_observation is None or config.moving.hindsight_goals == 0:
+        print("study bench relabel: the params' moving stages neither observe the plan nor relabel", file=sys.stderr)
+        return 2
+    model = load_model(args.model) if args.model is not None else build_model(config, env, 0)
+    noise = np.random.default_rng(0)
+    episodes = []
+    for episode in range(args.episodes):
+        observation, _ = env.reset(seed=1_000 + episode)
+        steps: list[Transition] = []
+        for _ in range(env.max_episode_steps):
+            action, _ = model.predict(observation, deterministic=True)
+            action = np.clip(action + noise.normal(0.0, config.train.action_noise_sigma, action.shape), -1.0, 1.0)
+            action = action.astype(np.float32)
+            next_observation, _, terminated, truncated, info = env.step(action)
+            steps.append(Transition(observation, next_observation, action, info["frames"], info["control_target"]))
+            observation = next_observation
+            if terminated or truncated:
+                break
+        episodes.append(steps)
+
+    def one_by_one(observations, targets):
+        return np.stack([env.retarget(observation, target) for observation, target in zip(observations, targets)])
+
+    def relabel_all(batched: bool) -> tuple[float, list]:
+        goals = hindsight_goals(config, stage, env)  # a fresh goal sampler: both ways draw the same goals
+        goals.env = env if batched else _RowByRow(env, one_by_one)
+        began = time.perf_counter()
+        stored = [goals.relabelled(steps) for steps in episodes]
+        return time.perf_counter() - began, stored
+
+    timings: dict[bool, list[float]] = {True: [], False: []}
+    stored = {}
+    for _ in range(args.repeats):
+        for batched in (True, False):
+            seconds, stored[batched] = relabel_all(batched)
+            timings[batched].append(seconds)
+    for mine, theirs in zip(stored[True], stored[False], strict=True):
+        for row, other in zip(mine, theirs, strict=True):
+            if any(np.asarray(a).tobytes() != np.asarray(b).tobytes() for a, b in zip(row, other, strict=True)):
+                raise SystemExit("study bench relabel: retarget_many stored other bytes than retarget row by row")
+    lengths = [len(steps) for steps in episodes]
+    transitions = sum(len(rows) for rows in stored[True])
+    batched_ms = statistics.median(timings[True]) / len(episodes) * 1e3
+    row_ms = statistics.median(timings[False]) / len(episodes) * 1e3
+    print(f"final {args.approach} ({args.model or 'untrained'}): {len(episodes)} episodes, median "
+          f"{statistics.median(lengths)} steps, {transitions} relabelled transitions; relabelled() "
+          f"{batched_ms:.1f} ms per episode with retarget_many, {row_ms:.1f} row by row ({row_ms / batched_ms:.2f}x; "
+          f"median of {args.repeats}, same bytes)")
+    return 0
+
+
+class _RowByRow:
+    """The environment with ``retarget_many`` done one row at a time (the baseline ``relabel`` times)."""
+
+    def __init__(self, env, retarget_many) -> None:
+        self._env = env
+        self.retarget_many = retarget_many
+
+    def __getattr__(self, name: str):
+        return getattr(self._env, name)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m study.bench", description=__doc__.split("\n\n")[0])
     commands = parser.add_subparsers(dest="command", required=True)
@@ -296,6 +377,13 @@ def main(argv: list[str] | None = None) -> int:
     inference.add_argument("--repeats", type=int, default=7)
     inference.add_argument("--calls", type=int, default=2000)
     inference.set_defaults(handler=inference_main)
+    relabel = commands.add_parser("relabel", help="hindsight relabelling: an episode at once vs row by row")
+    relabel.add_argument("--params", type=Path, default=Path("params.yaml"))
+    relabel.add_argument("--model", type=Path, default=None, help="a trained final model.zip (default: untrained)")
+    relabel.add_argument("--approach", choices=["control", "direct"], default="direct")
+    relabel.add_argument("--episodes", type=int, default=40)
+    relabel.add_argument("--repeats", type=int, default=3)
+    relabel.set_defaults(handler=relabel_main)
     args = parser.parse_args(argv)
     return args.handler(args)
 

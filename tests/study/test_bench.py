@@ -21,3 +21,10 @@ def test_the_algorithms_benchmark_reports_every_algorithm_against_ddpg(tmp_path,
         assert len(shares) == 4 and all(-0.01 <= v <= 1.01 for v in shares)
         assert abs(sum(shares) - 1.0) < 0.01
     assert "ratio_to_ddpg" in capsys.readouterr().out
+
+
+def test_the_relabelling_benchmark_compares_both_ways_on_the_same_bytes(capsys):
+    assert main(["relabel", "--params", str(ROOT / "params.yaml"), "--approach", "control", "--episodes", "2",
+                 "--repeats", "1"]) == 0
+    out = capsys.readouterr().out
+    assert "with retarget_many" in out and "same bytes" in out and "2 episodes" in out
