@@ -58,7 +58,7 @@ reward:                      # the training reward; MAX_POSITION, MAX_VELOCITY a
     velocity_terminal: {k_distance: 20.0, terminal_velocity_penalty: 8.0}
     final: {k_distance: 20.0, k_angle: 4.0, k_velocity: 4.0}
 
-train:                       # stable-baselines3 names; the whole default study: about 50 min here
+train:                       # stable-baselines3 names; the whole default study: 92-104 min here (README)
   algorithm: ddpg            # ddpg (the thesis's), td3 or sac (study/algorithms.py)
   total_timesteps: 90000     # agent steps (x action_repeat ticks: 9,000 s of simulated driving)
   learning_rate: 0.001
@@ -69,7 +69,9 @@ train:                       # stable-baselines3 names; the whole default study:
   gamma: 0.90                # per 0.2 s decision: a 4.5 s trip discounted to 0.09. A/B: faster than 0.95 on
                              # the diagonal with both approaches (direct 4345-4540 ms against 4638-5132)
   train_freq: 4              # one gradient step every 4 env steps: in short probes this
-  gradient_steps: 1          # reached higher success sooner in wall time than 2 or 4
+  gradient_steps: 1          # reached higher success sooner in wall time than 2 or 4. A/B at 8
+                             # (results/bench/probe_update_ratio.json): 0.76x the wall time, best
+                             # evaluation 0.60-0.90 on 3 of 4 runs against 1.00 on all 4
   n_steps: 1                 # 5-step returns trained no better in probes
   net_arch: [64, 64]
   action_noise_sigma: 0.05
