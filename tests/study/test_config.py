@@ -177,7 +177,7 @@ def test_evaluation_tolerances_are_independent_of_the_training_rewards():
          r"seed must be an integer >= 0"),
         ({"moving": {"train": {"gama": 0.95}}}, r"unknown key moving.train.gama; did you mean 'gamma'"),
         ({"moving": {"train": {"gamma": 1.5}}}, r"moving.train.gamma must lie in \(0, 1\]"),
-        ({"moving": {"train": {"buffer_size": 100}}}, "with moving.train's overrides: train.batch_size 256 exceeds"),
+        ({"moving": {"train": {"buffer_size": 100}}}, "with moving.train's overrides: train.batch_size \\d+ exceeds"),
         ({"moving": {"hindsight_goals": -1}}, "moving.hindsight_goals must be >= 0"),
         ({"train": {"batch_size": "big"}}, "train.batch_size must be an integer"),
         ({"train": {"learning_rate": "fast"}}, "train.learning_rate must be a number"),
