@@ -247,9 +247,8 @@ def test_moving_train_overrides_train_for_stages_with_random_target_velocities_o
     moving, zero = config.for_stage("random"), config.for_stage("zero")
     assert (moving.train.gamma, moving.train.buffer_size) == (0.97, 400000)
     assert zero is config and config.train.gamma == 0.90
-    assert dataclasses.replace(moving.train, gamma=0.90, buffer_size=config.train.buffer_size,
-                               net_arch=config.train.net_arch,
-                               total_timesteps=config.train.total_timesteps) == config.train  # params.yaml's own stay
+    undone = {key: getattr(config.train, key) for key in config.moving.train}  # the arm's and params.yaml's own
+    assert dataclasses.replace(moving.train, **undone) == config.train  # nothing else moves
     assert load(PARAMS).for_stage("random").train == dataclasses.replace(load(PARAMS).train,
                                                                       **load(PARAMS).moving.train)
 
