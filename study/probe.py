@@ -4,6 +4,7 @@ Not a DVC stage and imported by none (so it is in no stage's deps): a tool for
 the evidence the project asks for before a training choice goes into the
 default profile, at least two seeds per arm, every arm in one go on the same
 machine. Each arm is the default profile with overrides (any dotted params key,
+``section.key`` or deeper, e.g. ``reward.weights.final.k_velocity=12``,
 validated as params.yaml is; ``algorithm=td3`` is short for
 ``train.algorithm=td3``); each (arm, approach, seed)
 trains one stage without early stopping, with the periodic evaluation of
@@ -73,7 +74,8 @@ class EveryEvaluation(PeriodicEvaluation):
 
 
 def parse_arm(text: str) -> tuple[str, dict[str, Any]]:
-    """``name`` or ``name:key=value;key=value`` (values read as YAML), e.g. ``td3:algorithm=td3;env.action_repeat=8``."""
+    """``name`` or ``name:key=value;key=value`` (values read as YAML), e.g. ``td3:algorithm=td3;env.action_repeat=8``;
+    a key may go deeper than its section, e.g. ``reward.weights.final.k_velocity=12``."""
     name, _, body = text.partition(":")
     overrides = {}
     for item in filter(None, body.split(";")):
@@ -90,10 +92,19 @@ def arm_config(raw: dict[str, Any], overrides: dict[str, Any]):
     if "algorithm" in overrides:  # shorthand for train.algorithm
         overrides["train.algorithm"] = overrides.pop("algorithm")
     for key, value in overrides.items():
-        section, _, name = key.partition(".")
-        if section not in raw or not name:
-            raise SystemExit(f"unknown params key {key!r}; use section.key, e.g. train.gamma")
-        raw[section][name] = value
+        section, *path = key.split(".")
+        if section not in raw or not path or not all(path):
+            raise SystemExit(f"unknown params key {key!r}; use section.key, e.g. train.gamma, or deeper, "
+                             f"e.g. reward.weights.final.k_velocity")
+        parent = raw[section]
+        for depth, name in enumerate(path[:-1]):  # a deeper key replaces one value inside a mapping
+            if not isinstance(parent, dict) or name not in parent:
+                raise SystemExit(f"unknown params key {key!r}: {'.'.join([section, *path[:depth + 1]])} is not "
+                                 f"in params.yaml")
+            parent = parent[name]
+        if not isinstance(parent, dict):
+            raise SystemExit(f"unknown params key {key!r}: {'.'.join([section, *path[:-1]])} holds a value, not keys")
+        parent[path[-1]] = value
     config = resolve(raw, "default")
     return config, config.train.algorithm
 

@@ -77,3 +77,17 @@ def test_copy_plan_scores_the_follower_command_it_observes_on_the_held_out_runs(
     assert total == PROBE_PASS_RUNS and complete >= PROBE_PASS_RUNS - 1  # the follower's command arrives at speed
     assert 0.9 <= row["pass_median_x_plan"] < 1.3  # near the plan it reads from, held for 8 ticks
     assert row["random_success"] >= 0.9
+
+
+def test_a_deeper_key_replaces_one_value_inside_a_mapping():
+    config, _ = arm_config(RAW, parse_arm("kv:reward.weights.final.k_velocity=12.0")[1])
+    assert config.reward.weights["final"] == {**RAW["reward"]["weights"]["final"], "k_velocity": 12.0}
+    assert config.reward.weights["initial"] == RAW["reward"]["weights"]["initial"]
+    assert RAW["reward"]["weights"]["final"]["k_velocity"] != 12.0  # the parsed params are not modified
+    config, _ = arm_config(RAW, parse_arm("b:moving.train.batch_size=512")[1])
+    assert config.for_stage("random").train.batch_size == 512 and config.train.batch_size == RAW["train"]["batch_size"]
+    for arm, message in (("x:reward.weigths.final.k_velocity=1", "reward.weigths is not in params.yaml"),
+                         ("x:train.gamma.value=1", "train.gamma holds a value, not keys"),
+                         ("x:train..gamma=1", "use section.key")):
+        with pytest.raises(SystemExit, match=message):
+            arm_config(RAW, parse_arm(arm)[1])
