@@ -27,7 +27,6 @@ what the kept ``model.zip`` and that pick score on the other two sets. It reads
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import sys
 from pathlib import Path
@@ -42,8 +41,6 @@ from study.errors import MissingInputError, StudyError
 SELECTION_SEED_OFFSET = 700_000
 """The selection set's seeds: apart from Table 4's (offset 0) and the probe's held-out runs (500,000)."""
 SETS = ("selection", "held_out", "table4")
-WITHIN_X_PLAN = 1.15
-"""Table 4's goal: a run within 1.15x of its bang-bang plan."""
 
 
 def _steps(path: Path) -> int:
@@ -74,13 +71,10 @@ def stage_of(run_dir: Path):
 
 def pass_scores(config, stage, policy, seed_offset: int, runs: int) -> dict[str, Any]:
     """``runs`` pass-like runs from ``evaluate.seed + seed_offset``: complete, mean / worst x plan, within 1.15x."""
-    from study.evaluate import evaluation_env, pass_target_runs
+    from study.probe import WITHIN_X_PLAN, pass_ratios
 
-    drawn = dataclasses.replace(config, evaluate=dataclasses.replace(
-        config.evaluate, seed=config.evaluate.seed + seed_offset, pass_runs=runs))
-    result = pass_target_runs(drawn, evaluation_env(drawn, stage, stage.variant, "random", None), policy)
-    ratios = [r["time_ms"] / r["plan_ms"] for r in result["runs"] if r["completed"]]
-    return {"runs": result["n"], "complete": len(ratios),
+    n, ratios = pass_ratios(config, stage, policy, seed_offset, runs)
+    return {"runs": n, "complete": len(ratios),
             "mean_x_plan": round(float(np.mean(ratios)), 3) if ratios else None,
             "worst_x_plan": round(float(max(ratios)), 3) if ratios else None,
             "within_1_15": sum(x <= WITHIN_X_PLAN for x in ratios)}
@@ -155,7 +149,8 @@ def main(argv: list[str] | None = None) -> int:
             raise StudyError(f"--runs must be at least 1, got {args.runs}")
         config = load(args.params, args.profile).for_stage("random")
         for run_dir in args.run_dirs:  # every input checked before anything is scored
-            stage_of(run_dir), models(run_dir)
+            stage_of(run_dir)
+            models(run_dir)
         rows = [row for run_dir in args.run_dirs for row in score_run(config, run_dir, args.runs)]
     except StudyError as error:
         print(f"python -m study.checkpoint_passes: {error}", file=sys.stderr)

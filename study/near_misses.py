@@ -77,14 +77,15 @@ def close_approaches(trace: logs.RunTrace, within_m: float = DEFAULT_WITHIN_M) -
         raise StudyError(f"--within must be a positive distance in metres, got {within_m!r}")
     steps = len(trace.x)
     states = [_state(trace, step) for step in range(steps)]
-    distances = [arrival_errors(robot, target).distance_m for robot, target in states]
+    all_errors = [arrival_errors(robot, target) for robot, target in states]
+    distances = [errors.distance_m for errors in all_errors]
     found = []
     for step in range(1, steps - 1):
         d = distances[step]
         if d >= within_m or d > distances[step - 1] or d > distances[step + 1]:
             continue
         robot, target = states[step]
-        errors = arrival_errors(robot, target)
+        errors = all_errors[step]
         speed = math.hypot(target.v_x, target.v_y)
         u_x, u_y = (target.v_x / speed, target.v_y / speed) if speed > 0.0 else (math.cos(target.theta),
                                                                                    math.sin(target.theta))

@@ -58,6 +58,17 @@ PROBE_PASS_SEED_OFFSET = 500_000
 from Table 4's (which use ``evaluate.seed``), so a choice made on them is judged on routes it was not tuned on."""
 PROBE_PASS_RUNS = 20
 """Pass-like runs per scored policy of a moving-target probe (Table 4 has ``evaluate.pass_runs``)."""
+WITHIN_X_PLAN = 1.15
+"""Table 4's goal: a pass-like run within 1.15x of its bang-bang plan."""
+
+
+def pass_ratios(config: StudyConfig, stage: Stage, policy, seed_offset: int, runs: int) -> tuple[int, list[float]]:
+    """``runs`` pass-like runs drawn from ``evaluate.seed + seed_offset``: how many, and each complete one's time
+    over its bang-bang plan."""
+    drawn = dataclasses.replace(config, evaluate=dataclasses.replace(
+        config.evaluate, seed=config.evaluate.seed + seed_offset, pass_runs=runs))
+    passes = pass_target_runs(drawn, evaluation_env(drawn, stage, stage.variant, "random", None), policy)
+    return passes["n"], [r["time_ms"] / r["plan_ms"] for r in passes["runs"] if r["completed"]]
 
 
 class EveryEvaluation(PeriodicEvaluation):
@@ -126,15 +137,12 @@ def _score(config, stage: Stage, actor: NumpyActor) -> dict[str, Any]:
     row = {"random_success": random["success_rate"], "random_own_success": random["own_success_rate"],
            "random_mean_ms": random["mean_time_ms"]}
     if stage.target_velocity == "random":
-        held_out = dataclasses.replace(config, evaluate=dataclasses.replace(
-            config.evaluate, seed=config.evaluate.seed + PROBE_PASS_SEED_OFFSET, pass_runs=PROBE_PASS_RUNS))
-        passes = pass_target_runs(held_out, evaluation_env(held_out, stage, stage.variant, "random", None), policy)
-        ratios = [r["time_ms"] / r["plan_ms"] for r in passes["runs"] if r["completed"]]
-        row.update({"pass_complete": f"{len(ratios)}/{passes['n']}",
+        n, ratios = pass_ratios(config, stage, policy, PROBE_PASS_SEED_OFFSET, PROBE_PASS_RUNS)
+        row.update({"pass_complete": f"{len(ratios)}/{n}",
                     "pass_mean_x_plan": round(float(np.mean(ratios)), 3) if ratios else None,
                     "pass_median_x_plan": round(float(np.median(ratios)), 3) if ratios else None,
                     "pass_worst_x_plan": round(float(max(ratios)), 3) if ratios else None,
-                    "pass_within_1_15": sum(x <= 1.15 for x in ratios)})
+                    "pass_within_1_15": sum(x <= WITHIN_X_PLAN for x in ratios)})
     for situation, runs in diagonal.items():
         done = [r["time_ms"] for r in runs if r["completed"]]
         row[f"{situation}_complete"] = f"{len(done)}/{len(runs)}"
