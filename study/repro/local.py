@@ -11,22 +11,30 @@ outputs in dvc.lock; without ``--wait-for-lock`` a stage that starts while the
 other chain holds the lock fails at once (a default study run lost two
 evaluations so). Torch uses
 ``train.torch_threads`` per stage, so N chains do not oversubscribe N cores.
-Each stage's output goes to ``results/logs/<stage>.log``.
+Each stage's output goes to ``results/logs/<stage>.log``; ``results/logs/repro-local.json`` keeps each stage's
+wall seconds, the chains in the order they were queued, and the run's wall time, which
+``python -m study.repro.timings results/logs/repro-local.json --jobs 2 4 8`` reads.
 """
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
+import time
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from pathlib import Path
 
 from tqdm import tqdm
 
+from study import atomic
 from study.repro.plan import StagePlan
 
 LOGS = Path("results/logs")
+SUMMARY = LOGS / "repro-local.json"
+FINAL_REPRO = "dvc repro (what is left)"
+"""The summary's name for the closing ``dvc repro``: the tables, the plots and any stage no chain ran."""
 CHAINS = {"train": "evaluate", "train_moving": "evaluate_moving"}
 
 
@@ -59,12 +67,18 @@ def chains(plans: dict[str, StagePlan]) -> list[list[str]]:
     return trained + alone
 
 
-def run_chain(chain: list[str], env: dict[str, str]) -> tuple[list[str], int]:
+def run_chain(chain: list[str], env: dict[str, str],
+              seconds: dict[str, float] | None = None) -> tuple[list[str], int]:
+    """Run ``chain``'s stages in order, each through ``dvc repro -s`` into its log, up to the first failure;
+    each stage's wall seconds go into ``seconds`` (when given)."""
     LOGS.mkdir(parents=True, exist_ok=True)
     for stage in chain:
+        started = time.monotonic()
         with (LOGS / f"{stage.replace('@', '_')}.log").open("w") as log:
             code = subprocess.run([*dvc_command(), "repro", "-s", stage], stdout=log, stderr=subprocess.STDOUT, env=env,
                                   check=False).returncode
+        if seconds is not None:
+            seconds[stage] = time.monotonic() - started
         if code != 0:
             return chain, code
     return chain, 0
@@ -77,23 +91,42 @@ def stage_env() -> dict[str, str]:
     return {**os.environ, "DVC_NO_ANALYTICS": "1", "PATH": scripts + os.pathsep + os.environ.get("PATH", "")}
 
 
+def write_summary(path: Path, *, jobs: int, work: list[list[str]], seconds: dict[str, float],
+                  failed: list[str], wall_s: float) -> None:
+    """``repro-local.json``: the wall time, each stage's command seconds (``timings``, as the Ray backend's summary
+    names them), the chains in queue order and the failed chains' first stages; written whole or not at all."""
+    summary = {"backend": "local", "jobs": jobs, "wall_s": wall_s, "chains": work, "failed": failed,
+               "timings": {stage: {"command_s": s} for stage, s in seconds.items()}}
+    atomic.write_text(path, json.dumps(summary, indent=1, sort_keys=True) + "\n")
+
+
 def run(targets: list[str], jobs: int) -> int:
     """The chains among ``targets`` and their upstream stages (every stage when empty), ``jobs`` at a time,
-    then ``dvc repro`` of the targets for what is left."""
+    then ``dvc repro`` of the targets for what is left; the timings go to ``SUMMARY``."""
     from study.repro import plan
 
     env = stage_env()
     work = chains(plan.closure(plan.load_stages(), targets))
+    started = time.monotonic()
+    seconds: dict[str, float] = {}  # each thread writes its own stages' keys
     failed = []
-    with ThreadPoolExecutor(max_workers=jobs) as pool, tqdm(total=len(work), desc="stage chains", unit="chain") as bar:
-        futures = [pool.submit(run_chain, chain, env) for chain in work]
-        for future in as_completed(futures):
-            chain, code = future.result()
-            if code != 0:
-                failed.append(chain[0])
-                tqdm.write(f"FAILED {chain[0]} (exit {code}); see {LOGS}")
-            bar.update()
-    if failed:
-        print(f"study repro: {len(failed)} chains failed: {', '.join(failed)}", file=sys.stderr)
-        return 1
-    return subprocess.run([*dvc_command(), "repro", *targets], env=env, check=False).returncode
+    try:
+        with (ThreadPoolExecutor(max_workers=jobs) as pool,
+              tqdm(total=len(work), desc="stage chains", unit="chain") as bar):
+            futures = [pool.submit(run_chain, chain, env, seconds) for chain in work]
+            for future in as_completed(futures):
+                chain, code = future.result()
+                if code != 0:
+                    failed.append(chain[0])
+                    tqdm.write(f"FAILED {chain[0]} (exit {code}); see {LOGS}")
+                bar.update()
+        if failed:
+            print(f"study repro: {len(failed)} chains failed: {', '.join(failed)}", file=sys.stderr)
+            return 1
+        final_started = time.monotonic()
+        code = subprocess.run([*dvc_command(), "repro", *targets], env=env, check=False).returncode
+        seconds[FINAL_REPRO] = time.monotonic() - final_started
+        return code
+    finally:
+        write_summary(SUMMARY, jobs=jobs, work=work, seconds=dict(seconds), failed=failed,
+                      wall_s=time.monotonic() - started)

@@ -1,7 +1,12 @@
-"""Figures of a ``study repro --backend ray`` run: ``python -m study.repro.timings [SUMMARY] [--locks A B]``.
+"""Figures of a ``study repro`` run: ``python -m study.repro.timings [SUMMARY] [--jobs N ...] [--locks A B]``.
 
-Reads the driver's ``results/logs/repro-ray.json`` and prints the wall time, the commands' time and
-the per-stage overheads (worker side: unpacking and packing; driver side: placing and recording).
+Reads the driver's ``results/logs/repro-ray.json`` or ``results/logs/repro-local.json`` and prints the
+wall time, the commands' time, each kind of stage's median and, for Ray, the per-stage overheads
+(worker side: unpacking and packing; driver side: placing and recording).
+With ``--jobs``, a local run's chains are scheduled again on that many cores, as the local backend
+queues them (in its order, each to the first free core), from the stage times this run measured:
+what the same study would take on a machine with more cores of the same speed. It is an estimate:
+stages that share a machine's memory and caches may run slower there.
 With ``--locks``, also compares the outputs two ``dvc.lock`` files record, stage by stage (a run
 with ``--backend local`` against one with ``--backend ray``). The README's "On a cluster" figures
 come from it.
@@ -20,9 +25,10 @@ import yaml
 def summary_lines(summary: dict) -> list[str]:
     timings = summary["timings"]
     commands = [t["command_s"] for t in timings.values()]
-    worker = [t["task_s"] - t["command_s"] for t in timings.values()]
+    worker = [t["task_s"] - t["command_s"] for t in timings.values() if "task_s" in t]
     record = [t["record_s"] for t in timings.values() if "record_s" in t]
-    lines = [f"wall {summary['wall_s']:.1f} s, {len(timings)} stages on Ray, commands {sum(commands):.1f} s in all"]
+    where = f"locally, {summary['jobs']} at a time" if summary.get("backend") == "local" else "on Ray"
+    lines = [f"wall {summary['wall_s']:.1f} s, {len(timings)} stages {where}, commands {sum(commands):.1f} s in all"]
     if worker:
         lines.append(f"worker unpack + pack per stage: median {statistics.median(worker):.3f} s, max {max(worker):.3f} s")
     if record:
@@ -32,6 +38,33 @@ def summary_lines(summary: dict) -> list[str]:
         times = [t["command_s"] for name, t in timings.items() if name.partition("@")[0] == kind]
         lines.append(f"{kind}: command median {statistics.median(times):.1f} s ({min(times):.1f}-{max(times):.1f}), "
                      f"{len(times)} stages")
+    return lines
+
+
+def projected_wall_s(summary: dict, jobs: int) -> float:
+    """A local run's chains, in its queue order, each to the core that frees first, then what ran after them."""
+    if "chains" not in summary:
+        raise ValueError("--jobs needs a local run's summary (results/logs/repro-local.json): it lists the chains")
+    timings = summary["timings"]
+    missing = [stage for chain in summary["chains"] for stage in chain if stage not in timings]
+    if missing:
+        raise ValueError(f"the summary has no time for {len(missing)} stages ({', '.join(missing[:3])}...): the run "
+                         "did not finish; project from a finished run")
+    free_at = [0.0] * jobs
+    for chain in summary["chains"]:
+        core = free_at.index(min(free_at))
+        free_at[core] += sum(timings[stage]["command_s"] for stage in chain)
+    after = sum(t["command_s"] for stage, t in timings.items()
+                if not any(stage in chain for chain in summary["chains"]))
+    return max(free_at) + after
+
+
+def projection_lines(summary: dict, jobs: list[int]) -> list[str]:
+    lines = []
+    for count in jobs:
+        wall = projected_wall_s(summary, count)
+        ran = f"; it ran on {count} in {summary['wall_s']:.0f} s" if count == summary.get("jobs") else ""
+        lines.append(f"{count} cores: {wall:.0f} s ({wall / 60:.1f} min) projected from this run's stage times{ran}")
     return lines
 
 
@@ -45,13 +78,26 @@ def compare_locks(first: Path, second: Path) -> list[str]:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m study.repro.timings", description=__doc__.splitlines()[0])
-    parser.add_argument("summary", nargs="?", type=Path, default=Path("results/logs/repro-ray.json"))
+    parser.add_argument("summary", nargs="?", type=Path, default=Path("results/logs/repro-local.json"),
+                        help="a run's summary (default results/logs/repro-local.json; Ray's: repro-ray.json)")
+    parser.add_argument("--jobs", nargs="+", type=int, metavar="N",
+                        help="project a local run's wall time on N cores (each N at least 1)")
     parser.add_argument("--locks", nargs=2, type=Path, metavar=("A", "B"), help="two dvc.lock files to compare")
     args = parser.parse_args(argv)
     if not args.summary.exists():
-        parser.error(f"{args.summary} not found: run study repro --backend ray first, or name the file")
-    for line in summary_lines(json.loads(args.summary.read_text())):
+        parser.error(f"{args.summary} not found: run study repro first, or name the file")
+    if args.jobs and min(args.jobs) < 1:
+        parser.error(f"--jobs must be at least 1, got {min(args.jobs)}")
+    summary = json.loads(args.summary.read_text())
+    for line in summary_lines(summary):
         print(line)
+    if args.jobs:
+        try:
+            lines = projection_lines(summary, args.jobs)
+        except ValueError as error:
+            parser.error(str(error))
+        for line in lines:
+            print(line)
     if args.locks:
         for line in compare_locks(*args.locks):
             print(line)

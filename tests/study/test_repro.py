@@ -1,5 +1,6 @@
 """study repro: the chains it builds and how it calls DVC."""
 
+import itertools
 import subprocess
 
 from study import repro
@@ -54,6 +55,85 @@ def test_every_dvc_call_waits_for_the_repository_lock_and_a_chain_stops_at_its_f
     argv = calls[0]
     assert argv.index("--wait-for-lock") < argv.index("repro") and argv[-2:] == ["-s", "train@a-control-0"]
     assert (tmp_path / "results" / "logs" / "train_a-control-0.log").exists()
+
+
+def _fake_study(monkeypatch, tmp_path, failing=()):
+    """study repro's local backend on a fake DVC: two chains and a stand-alone stage, each call taking 'seconds' of a
+    fake clock; a stage in ``failing`` exits 1."""
+    from study.repro import plan
+
+    work = {"train@a-control-0": (), "evaluate@a-control-0": ("train@a-control-0",), "baseline": (),
+            "train_moving@b-direct-0": (), "evaluate_moving@b-direct-0": ("train_moving@b-direct-0",),
+            "tables": ("baseline", "evaluate@a-control-0", "evaluate_moving@b-direct-0")}
+    clock = itertools.count(0, 5)  # next() on it is one C call: safe from the pool's threads
+    monkeypatch.setattr(local.time, "monotonic", lambda: float(next(clock)))
+    monkeypatch.setattr(plan, "load_stages", lambda: _plans(work))
+    monkeypatch.setattr(plan, "closure", lambda plans, targets: plans)
+    monkeypatch.setattr(local.subprocess, "run", lambda argv, **kwargs: subprocess.CompletedProcess(
+        argv, 1 if argv[-1] in failing else 0))
+    monkeypatch.chdir(tmp_path)
+
+
+def test_a_local_run_records_every_stage_s_seconds_and_the_chains_in_queue_order(tmp_path, monkeypatch):
+    import json
+
+    _fake_study(monkeypatch, tmp_path)
+    assert local.run([], jobs=1) == 0
+    summary = json.loads((tmp_path / local.SUMMARY).read_text())
+    assert summary["backend"] == "local" and summary["jobs"] == 1 and summary["failed"] == []
+    assert summary["chains"] == [["train_moving@b-direct-0", "evaluate_moving@b-direct-0"],
+                                 ["train@a-control-0", "evaluate@a-control-0"], ["baseline"]]
+    assert set(summary["timings"]) == {"train_moving@b-direct-0", "evaluate_moving@b-direct-0", "train@a-control-0",
+                                       "evaluate@a-control-0", "baseline", local.FINAL_REPRO}
+    assert all(t["command_s"] == 5.0 for t in summary["timings"].values())  # one tick of the fake clock each
+    assert summary["wall_s"] > 0
+    assert [p.name for p in (tmp_path / local.LOGS).iterdir() if p.name.startswith(".")] == []  # no temporary left
+
+
+def test_a_failed_chain_is_recorded_and_the_summary_still_written(tmp_path, monkeypatch):
+    import json
+
+    _fake_study(monkeypatch, tmp_path, failing={"train@a-control-0"})
+    assert local.run([], jobs=2) == 1
+    summary = json.loads((tmp_path / local.SUMMARY).read_text())
+    assert summary["failed"] == ["train@a-control-0"]
+    assert "evaluate@a-control-0" not in summary["timings"] and local.FINAL_REPRO not in summary["timings"]
+
+
+def test_the_projection_queues_the_chains_in_order_on_the_first_free_core(tmp_path, capsys):
+    import json
+
+    import pytest
+
+    from study.repro import timings
+
+    seconds = {"m@1": 50.0, "e@1": 10.0, "m@2": 40.0, "t@3": 30.0, "t@4": 20.0, "b": 5.0, "dvc repro (what is left)": 3.0}
+    summary = {"backend": "local", "jobs": 2, "wall_s": 96.0, "failed": [],
+               "chains": [["m@1", "e@1"], ["m@2"], ["t@3"], ["t@4"], ["b"]],
+               "timings": {stage: {"command_s": s} for stage, s in seconds.items()}}
+    # 1 core: every chain in turn; 2 cores: 60 | 40 + 30 = 70 | then 20 on the first (80), 5 on the second (75)
+    assert timings.projected_wall_s(summary, 1) == 158.0
+    assert timings.projected_wall_s(summary, 2) == 83.0
+    assert timings.projected_wall_s(summary, 8) == 63.0  # the longest chain, then what is left
+    (tmp_path / "repro-local.json").write_text(json.dumps(summary))
+    assert timings.main([str(tmp_path / "repro-local.json"), "--jobs", "2", "8"]) == 0
+    out = capsys.readouterr().out
+    assert "7 stages locally, 2 at a time" in out
+    assert "2 cores: 83 s (1.4 min) projected from this run's stage times; it ran on 2 in 96 s" in out
+    assert "8 cores: 63 s" in out
+    with pytest.raises(SystemExit) as exit_info:
+        timings.main([str(tmp_path / "repro-local.json"), "--jobs", "0"])
+    assert exit_info.value.code == 2 and "--jobs must be at least 1" in capsys.readouterr().err
+    del summary["timings"]["t@4"]
+    (tmp_path / "unfinished.json").write_text(json.dumps(summary))
+    with pytest.raises(SystemExit):
+        timings.main([str(tmp_path / "unfinished.json"), "--jobs", "2"])
+    assert "no time for 1 stages (t@4...)" in capsys.readouterr().err
+    ray_summary = {"wall_s": 1.0, "states": {}, "timings": {"train@a": {"command_s": 1.0, "task_s": 1.1}}}
+    (tmp_path / "repro-ray.json").write_text(json.dumps(ray_summary))
+    with pytest.raises(SystemExit):
+        timings.main([str(tmp_path / "repro-ray.json"), "--jobs", "2"])
+    assert "--jobs needs a local run's summary" in capsys.readouterr().err
 
 
 def test_study_repro_hands_its_arguments_to_study_repro_which_parses_them(monkeypatch):
