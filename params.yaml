@@ -112,7 +112,8 @@ moving:                      # read by the stages with random target velocities 
     buffer_size: 800000      # 150k steps and 4 relabelled copies of each: 750k transitions
     batch_size: 512          # A/B (results/bench/probe_moving_batch512.json): held-out pass runs within 1.15x
                              # of the plan 55 of 80 against 40 at 256; mean 1.76 / 1.61x control, 1.59 / 1.08x
-                             # direct against 1.46 / 2.29x and 2.15 / 1.98x
+                             # direct against 1.46 / 2.29x and 2.15 / 1.98x; 1024 (probe_moving_batch1024.json):
+                             # 41 of 80, best evaluation 1.00 on all 4 runs but slower
   potential_shaping: false   # progress terms as potential differences at train.gamma (rewards/params.py's
                              # progress_discount): the plain difference also pays for nearing a moving target
                              # sooner, which favours driving straight at it over the detour that meets it at speed.
