@@ -128,5 +128,5 @@ def run(targets: list[str], jobs: int) -> int:
         seconds[FINAL_REPRO] = time.monotonic() - final_started
         return code
     finally:
-        write_summary(SUMMARY, jobs=jobs, work=work, seconds=dict(seconds), failed=failed,
+        write_summary(SUMMARY, jobs=jobs, work=work, seconds=seconds, failed=failed,
                       wall_s=time.monotonic() - started)

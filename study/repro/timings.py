@@ -54,9 +54,8 @@ def projected_wall_s(summary: dict, jobs: int) -> float:
     for chain in summary["chains"]:
         core = free_at.index(min(free_at))
         free_at[core] += sum(timings[stage]["command_s"] for stage in chain)
-    after = sum(t["command_s"] for stage, t in timings.items()
-                if not any(stage in chain for chain in summary["chains"]))
-    return max(free_at) + after
+    queued = {stage for chain in summary["chains"] for stage in chain}
+    return max(free_at) + sum(t["command_s"] for stage, t in timings.items() if stage not in queued)
 
 
 def projection_lines(summary: dict, jobs: list[int]) -> list[str]:
