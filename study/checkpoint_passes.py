@@ -22,11 +22,22 @@ checkpoint the selection set would pick (most complete, then lowest mean) and
 what the kept ``model.zip`` and that pick score on the other two sets. It reads
 ``--params`` for the evaluation (the stage's own identity comes from the run's
 ``config.yaml``), writes nothing but ``--out``, and is in no stage's deps.
+
+Two more questions, each a flag (``python -m study.probe --copy-plan`` scores the
+plan's own command, held like an action, on the probe's runs):
+
+* ``--average K [K ...]``: the actor averaged over the run's last K checkpoints
+  (every weight and bias the mean of theirs), the offline form of a
+  Polyak-averaged actor kept for evaluation. Never picked by the selection set.
+* ``--exact-perception``: every set driven without the evaluation's vision noise
+  (``evaluate.position_noise_m`` and ``angle_noise_rad`` 0; the start jitter stays),
+  to separate what the noise costs from what the planner does.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 from pathlib import Path
@@ -80,25 +91,60 @@ def pass_scores(config, stage, policy, seed_offset: int, runs: int) -> dict[str,
             "within_1_15": sum(x <= WITHIN_X_PLAN for x in ratios)}
 
 
-def score_run(config, run_dir: Path, runs: int) -> list[dict[str, Any]]:
-    """One row per model of ``run_dir``: its step (None for model.zip) and its scores on the three sets."""
-    from study.actor import NumpyActor
-    from study.algorithms import load_model
+def _offsets(config, runs: int) -> dict[str, tuple[int, int]]:
     from study.probe import PROBE_PASS_SEED_OFFSET
 
+    return {"selection": (SELECTION_SEED_OFFSET, runs), "held_out": (PROBE_PASS_SEED_OFFSET, runs),
+            "table4": (0, config.evaluate.pass_runs)}
+
+
+def _scored(config, stage, runs: int, act) -> dict[str, Any]:
+    def policy(observation, env):
+        return act(observation)
+
+    return {name: pass_scores(config, stage, policy, offset, n) for name, (offset, n) in _offsets(config, runs).items()}
+
+
+def averaged_actor(actors):
+    """One actor whose every weight and bias is the mean of ``actors``' (the same layout, e.g. one run's checkpoints)."""
+    from study.actor import NumpyActor
+
+    first = actors[0]
+    if any(len(a.layers) != len(first.layers) or any(w.shape != fw.shape for (w, _), (fw, _) in zip(a.layers, first.layers))
+           for a in actors):
+        raise StudyError("the actors to average have different layouts")
+    layers = [(np.mean([a.layers[i][0] for a in actors], axis=0), np.mean([a.layers[i][1] for a in actors], axis=0))
+              for i in range(len(first.layers))]
+    return NumpyActor(layers, first.low, first.high)
+
+
+def score_run(config, run_dir: Path, runs: int, averages: tuple[int, ...] = ()) -> list[dict[str, Any]]:
+    """One row per model of ``run_dir``: its step (None for model.zip) and its scores on the three sets; then one
+    row per K of ``averages``: the actor averaged over the last K checkpoints (``average_of`` K, steps None)."""
+    from study.actor import NumpyActor
+    from study.algorithms import load_model
+
     stage = stage_of(run_dir)
-    offsets = {"selection": (SELECTION_SEED_OFFSET, runs), "held_out": (PROBE_PASS_SEED_OFFSET, runs),
-               "table4": (0, config.evaluate.pass_runs)}
-    rows = []
+    rows, checkpoint_actors = [], []
     for path in models(run_dir):
         actor = NumpyActor.from_model(load_model(path))
-
-        def policy(observation, env, actor=actor):
-            return actor(observation)
-
-        rows.append({"run": run_dir.name, "model": path.name, "steps": None if path.name == "model.zip" else _steps(path),
-                     **{name: pass_scores(config, stage, policy, offset, n) for name, (offset, n) in offsets.items()}})
+        steps = None if path.name == "model.zip" else _steps(path)
+        if steps is not None:
+            checkpoint_actors.append(actor)
+        rows.append({"run": run_dir.name, "model": path.name, "steps": steps, "average_of": None,
+                     **_scored(config, stage, runs, actor)})
+    for k in averages:
+        if k > len(checkpoint_actors):
+            continue  # a short run has fewer checkpoints than asked; the report shows which averages exist
+        rows.append({"run": run_dir.name, "model": f"average of the last {k} checkpoints", "steps": None,
+                     "average_of": k, **_scored(config, stage, runs, averaged_actor(checkpoint_actors[-k:]))})
     return rows
+
+
+def without_noise(config):
+    """``config`` with the evaluation's vision noise off (positions and angles exact; the start jitter kept)."""
+    return dataclasses.replace(config, evaluate=dataclasses.replace(config.evaluate, position_noise_m=0.0,
+                                                                    angle_noise_rad=0.0))
 
 
 def _rank(scores: dict[str, Any]) -> tuple[int, float]:
@@ -106,7 +152,8 @@ def _rank(scores: dict[str, Any]) -> tuple[int, float]:
 
 
 def picked(rows: list[dict[str, Any]]) -> dict[str, Any]:
-    """The checkpoint (not model.zip) the selection set picks: most complete, then lowest mean; the earliest on ties."""
+    """The checkpoint (not model.zip, not an average) the selection set picks: most complete, then lowest mean; the
+    earliest on ties."""
     candidates = [row for row in rows if row["steps"] is not None] or rows
     return max(candidates, key=lambda row: _rank(row["selection"]))  # max keeps the first of equals
 
@@ -125,7 +172,7 @@ def report_lines(rows: list[dict[str, Any]]) -> list[str]:
     lines += ["", "| run | policy | held-out set | Table 4's runs |", "|---|---|---|---|"]
     for run in dict.fromkeys(row["run"] for row in rows):
         members = [row for row in rows if row["run"] == run]
-        kept = next(row for row in members if row["steps"] is None)
+        kept = next(row for row in members if row["model"] == "model.zip")
         pick = picked(members)
         lines.append(f"| {run} | kept (model.zip) | {_cell(kept['held_out'])} | {_cell(kept['table4'])} |")
         lines.append(f"| {run} | selection set's pick ({pick['model']}) | {_cell(pick['held_out'])} "
@@ -140,6 +187,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--runs", type=int, default=20, help="pass-like runs in the selection and held-out sets (20)")
     parser.add_argument("--params", type=Path, default=Path("params.yaml"))
     parser.add_argument("--profile", default=None, help="the params profile (default: params.yaml's own)")
+    parser.add_argument("--average", type=int, nargs="+", default=[], metavar="K",
+                        help="also score each run's actor averaged over its last K checkpoints")
+    parser.add_argument("--exact-perception", action="store_true", help="drive every set without the vision noise")
     parser.add_argument("--out", type=Path, default=None, help="write every row as JSON")
     args = parser.parse_args(argv)
     from study.config import load
@@ -147,11 +197,16 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.runs < 1:
             raise StudyError(f"--runs must be at least 1, got {args.runs}")
+        if any(k < 1 for k in args.average):
+            raise StudyError(f"--average takes checkpoint counts of at least 1, got {args.average}")
         config = load(args.params, args.profile).for_stage("random")
+        if args.exact_perception:
+            config = without_noise(config)
         for run_dir in args.run_dirs:  # every input checked before anything is scored
             stage_of(run_dir)
             models(run_dir)
-        rows = [row for run_dir in args.run_dirs for row in score_run(config, run_dir, args.runs)]
+        rows = [row for run_dir in args.run_dirs for row in score_run(config, run_dir, args.runs, tuple(args.average))]
+
     except StudyError as error:
         print(f"python -m study.checkpoint_passes: {error}", file=sys.stderr)
         return 2
