@@ -98,24 +98,24 @@ def _offsets(config, runs: int) -> dict[str, tuple[int, int]]:
             "table4": (0, config.evaluate.pass_runs)}
 
 
-def _scored(config, stage, runs: int, act) -> dict[str, Any]:
+def _scored(config, stage, offsets: dict[str, tuple[int, int]], act) -> dict[str, Any]:
     def policy(observation, env):
         return act(observation)
 
-    return {name: pass_scores(config, stage, policy, offset, n) for name, (offset, n) in _offsets(config, runs).items()}
+    return {name: pass_scores(config, stage, policy, offset, n) for name, (offset, n) in offsets.items()}
 
 
 def averaged_actor(actors):
     """One actor whose every weight and bias is the mean of ``actors``' (the same layout, e.g. one run's checkpoints)."""
     from study.actor import NumpyActor
 
-    first = actors[0]
-    if any(len(a.layers) != len(first.layers) or any(w.shape != fw.shape for (w, _), (fw, _) in zip(a.layers, first.layers))
-           for a in actors):
+    if len({tuple(w.shape for w, _ in actor.layers) for actor in actors}) > 1:
         raise StudyError("the actors to average have different layouts")
-    layers = [(np.mean([a.layers[i][0] for a in actors], axis=0), np.mean([a.layers[i][1] for a in actors], axis=0))
-              for i in range(len(first.layers))]
-    return NumpyActor(layers, first.low, first.high)
+    layers = []
+    for same_layer in zip(*(actor.layers for actor in actors)):  # the i-th (weights, bias) of every actor
+        weights, biases = zip(*same_layer)
+        layers.append((np.mean(weights, axis=0), np.mean(biases, axis=0)))
+    return NumpyActor(layers, actors[0].low, actors[0].high)
 
 
 def score_run(config, run_dir: Path, runs: int, averages: tuple[int, ...] = ()) -> list[dict[str, Any]]:
@@ -125,6 +125,7 @@ def score_run(config, run_dir: Path, runs: int, averages: tuple[int, ...] = ()) 
     from study.algorithms import load_model
 
     stage = stage_of(run_dir)
+    offsets = _offsets(config, runs)
     rows, checkpoint_actors = [], []
     for path in models(run_dir):
         actor = NumpyActor.from_model(load_model(path))
@@ -132,12 +133,12 @@ def score_run(config, run_dir: Path, runs: int, averages: tuple[int, ...] = ()) 
         if steps is not None:
             checkpoint_actors.append(actor)
         rows.append({"run": run_dir.name, "model": path.name, "steps": steps, "average_of": None,
-                     **_scored(config, stage, runs, actor)})
+                     **_scored(config, stage, offsets, actor)})
     for k in averages:
         if k > len(checkpoint_actors):
             continue  # a short run has fewer checkpoints than asked; the report shows which averages exist
         rows.append({"run": run_dir.name, "model": f"average of the last {k} checkpoints", "steps": None,
-                     "average_of": k, **_scored(config, stage, runs, averaged_actor(checkpoint_actors[-k:]))})
+                     "average_of": k, **_scored(config, stage, offsets, averaged_actor(checkpoint_actors[-k:]))})
     return rows
 
 
@@ -206,7 +207,6 @@ def main(argv: list[str] | None = None) -> int:
             stage_of(run_dir)
             models(run_dir)
         rows = [row for run_dir in args.run_dirs for row in score_run(config, run_dir, args.runs, tuple(args.average))]
-
     except StudyError as error:
         print(f"python -m study.checkpoint_passes: {error}", file=sys.stderr)
         return 2
