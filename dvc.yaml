@@ -1,7 +1,8 @@
-# One stage per script verb; matrices read their lists from params.yaml's `matrix` section.
-# `dvc repro` (or `study repro --jobs 2`) runs everything; `dvc repro -s train@final-direct-0`
-# reruns one stage; `dvc repro tables plots` regenerates the outputs from evaluated runs.
-# The YAML anchors below (&name, *name) name each list of deps and params once.
+# One stage per verb; the matrices read their lists from params.yaml's `matrix` section.
+# `study repro --jobs 2` (or `dvc repro`) runs everything; `dvc repro -s train@final-direct-0` one stage;
+# `dvc repro tables plots` the outputs from evaluated runs. Source deps are exactly what each command
+# imports (tests/study/test_dvc_deps.py): a directory where the command imports all of it, else its files.
+# params lists are study.config.STAGE_PARAMS (tests/study/test_stage_params.py).
 stages:
   train:
     matrix:
@@ -11,56 +12,22 @@ stages:
     cmd: >-
       study train --variant ${item.variant} --approach ${item.approach} --target-velocity zero
       --seed ${item.seed} --out results/runs/${item.variant}-${item.approach}-zero-${item.seed}
-    deps: &train_deps        # exactly what `study train` imports (tests/study/test_dvc_deps.py)
-      - rewards/__init__.py
-      - rewards/measures.py
-      - rewards/params.py
-      - rewards/registry.py
-      - rewards/variants.py
-      - sim/__init__.py
-      - sim/arrival.py
-      - sim/bangbang.py
-      - sim/control.py
-      - sim/entities.py
-      - sim/env.py
-      - sim/field.py
-      - sim/follow.py
-      - sim/geometry.py
-      - sim/limits.py
-      - sim/reachable.py
-      - sim/render.py
-      - sim/reward.py
-      - sim/robot.py
-      - sim/world.py
-      - study/__init__.py
-      - study/actor.py
-      - study/atomic.py
-      - study/checkpoint.py
-      - study/cli.py
-      - study/config.py
-      - study/algorithms.py
-      - study/errors.py
-      - study/hindsight.py
-      - study/paths.py
-      - study/solve.py
-      - study/train.py
-    params: &train_params
-      - profile
-      - profiles
-      - env
-      - control
-      - reward.distance_tolerance_m
-      - reward.angle_tolerance_rad
-      - reward.velocity_tolerance_m_s
-      - reward.success_bonus
-      - reward.weights.${item.variant}
-      - train
+    deps: &train_deps [
+      rewards,
+      sim/__init__.py, sim/arrival.py, sim/bangbang.py, sim/control.py, sim/entities.py, sim/env.py,
+      sim/field.py, sim/follow.py, sim/geometry.py, sim/limits.py, sim/reachable.py, sim/render.py,
+      sim/reward.py, sim/robot.py, sim/world.py,
+      study/__init__.py, study/atomic.py, study/cli.py, study/config.py, study/errors.py, study/paths.py,
+      study/stage.py, study/learn, study/policy]
+    params: [profile, profiles, env, control, reward.distance_tolerance_m, reward.angle_tolerance_rad,
+             reward.velocity_tolerance_m_s, reward.success_bonus, "reward.weights.${item.variant}", train]
     outs:
       - results/runs/${item.variant}-${item.approach}-zero-${item.seed}/model.zip
       - results/runs/${item.variant}-${item.approach}-zero-${item.seed}/config.yaml
       - results/runs/${item.variant}-${item.approach}-zero-${item.seed}/curve.csv
       - results/runs/${item.variant}-${item.approach}-zero-${item.seed}/evals.csv
       - results/runs/${item.variant}-${item.approach}-zero-${item.seed}/checkpoints
+      - results/runs/${item.variant}-${item.approach}-zero-${item.seed}/train.complete.json
 
   train_moving:              # random target velocities: the stages matrix.moving_stages names
     foreach: ${matrix.moving_stages}
@@ -69,24 +36,15 @@ stages:
         study train --variant ${item.variant} --approach ${item.approach} --target-velocity random
         --seed ${item.seed} --out results/runs/${item.variant}-${item.approach}-random-${item.seed}
       deps: *train_deps
-      params:                # the train stage's, and moving
-        - profile
-        - profiles
-        - env
-        - control
-        - reward.distance_tolerance_m
-        - reward.angle_tolerance_rad
-        - reward.velocity_tolerance_m_s
-        - reward.success_bonus
-        - reward.weights.${item.variant}
-        - train
-        - moving
+      params: [profile, profiles, env, control, reward.distance_tolerance_m, reward.angle_tolerance_rad,
+               reward.velocity_tolerance_m_s, reward.success_bonus, "reward.weights.${item.variant}", train, moving]
       outs:
         - results/runs/${item.variant}-${item.approach}-random-${item.seed}/model.zip
         - results/runs/${item.variant}-${item.approach}-random-${item.seed}/config.yaml
         - results/runs/${item.variant}-${item.approach}-random-${item.seed}/curve.csv
         - results/runs/${item.variant}-${item.approach}-random-${item.seed}/evals.csv
         - results/runs/${item.variant}-${item.approach}-random-${item.seed}/checkpoints
+        - results/runs/${item.variant}-${item.approach}-random-${item.seed}/train.complete.json
 
   evaluate:
     matrix:
@@ -96,65 +54,23 @@ stages:
     cmd: >-
       study evaluate --variant ${item.variant} --approach ${item.approach} --target-velocity zero
       --seed ${item.seed} --run-dir results/runs/${item.variant}-${item.approach}-zero-${item.seed}
-    deps:                    # the model, then what `study evaluate` imports
-      - results/runs/${item.variant}-${item.approach}-zero-${item.seed}/model.zip
-      - rewards/__init__.py
-      - rewards/measures.py
-      - rewards/params.py
-      - rewards/registry.py
-      - rewards/variants.py
-      - sim/__init__.py
-      - sim/arrival.py
-      - sim/bangbang.py
-      - sim/control.py
-      - sim/entities.py
-      - sim/env.py
-      - sim/field.py
-      - sim/follow.py
-      - sim/geometry.py
-      - sim/limits.py
-      - sim/lower_bound.py
-      - sim/perception.py
-      - sim/reachable.py
-      - sim/render.py
-      - sim/reward.py
-      - sim/robot.py
-      - sim/world.py
-      - study/__init__.py
-      - study/actor.py
-      - study/atomic.py
-      - study/bound.py
-      - study/checkpoint.py
-      - study/cli.py
-      - study/config.py
-      - study/algorithms.py
-      - study/errors.py
-      - study/hindsight.py
-      - study/evaluate.py
-      - study/logs.py
-      - study/passes.py
-      - study/paths.py
-      - study/solve.py
-      - study/train.py
-    params:
-      - profile
-      - profiles
-      - env.field
-      - env.min_separation_m
-      - env.ball_collides
-      - env.max_velocity_m_s
-      - env.max_angular_velocity_rad_s
-      - env.action_repeat
-      - env.relative_observation
-      - env.control_action_origin
-      - env.reachable_targets
-      - control
-      - reward.success_bonus
-      - reward.weights.${item.variant}
-      - evaluate
+    deps: [                    # the model, then what `study evaluate` imports
+      "results/runs/${item.variant}-${item.approach}-zero-${item.seed}/model.zip",
+      rewards,
+      sim,
+      study/__init__.py, study/atomic.py, study/cli.py, study/config.py, study/errors.py, study/paths.py,
+      study/stage.py,
+      study/policy,
+      study/scoring/__init__.py, study/scoring/bound.py, study/scoring/evaluate.py, study/scoring/learned.py,
+      study/scoring/logs.py, study/scoring/passes.py]
+    params: [profile, profiles, env.field, env.min_separation_m, env.ball_collides, env.max_velocity_m_s,
+             env.max_angular_velocity_rad_s, env.action_repeat, env.relative_observation,
+             env.control_action_origin, env.reachable_targets, control, reward.success_bonus,
+             "reward.weights.${item.variant}", evaluate]
     outs:
       - results/runs/${item.variant}-${item.approach}-zero-${item.seed}/eval.json
       - results/runs/${item.variant}-${item.approach}-zero-${item.seed}/runs.mcap
+      - results/runs/${item.variant}-${item.approach}-zero-${item.seed}/evaluate.complete.json
 
   evaluate_moving:
     foreach: ${matrix.moving_stages}
@@ -162,123 +78,41 @@ stages:
       cmd: >-
         study evaluate --variant ${item.variant} --approach ${item.approach} --target-velocity random
         --seed ${item.seed} --run-dir results/runs/${item.variant}-${item.approach}-random-${item.seed}
-      deps:
-        - results/runs/${item.variant}-${item.approach}-random-${item.seed}/model.zip
-        - rewards/__init__.py
-        - rewards/measures.py
-        - rewards/params.py
-        - rewards/registry.py
-        - rewards/variants.py
-        - sim/__init__.py
-        - sim/arrival.py
-        - sim/bangbang.py
-        - sim/control.py
-        - sim/entities.py
-        - sim/env.py
-        - sim/field.py
-        - sim/follow.py
-        - sim/geometry.py
-        - sim/limits.py
-        - sim/lower_bound.py
-        - sim/perception.py
-        - sim/reachable.py
-        - sim/render.py
-        - sim/reward.py
-        - sim/robot.py
-        - sim/world.py
-        - study/__init__.py
-        - study/actor.py
-        - study/atomic.py
-        - study/bound.py
-        - study/checkpoint.py
-        - study/cli.py
-        - study/config.py
-        - study/algorithms.py
-        - study/errors.py
-        - study/hindsight.py
-        - study/evaluate.py
-        - study/logs.py
-        - study/passes.py
-        - study/paths.py
-        - study/solve.py
-        - study/train.py
+      deps: [
+        "results/runs/${item.variant}-${item.approach}-random-${item.seed}/model.zip",
+        rewards,
+        sim,
+        study/__init__.py, study/atomic.py, study/cli.py, study/config.py, study/errors.py, study/paths.py,
+        study/stage.py,
+        study/policy,
+        study/scoring/__init__.py, study/scoring/bound.py, study/scoring/evaluate.py, study/scoring/learned.py,
+        study/scoring/logs.py, study/scoring/passes.py]
       params:                # the evaluate stage's, and the observation its model was trained with
-        - profile
-        - profiles
-        - env.field
-        - env.min_separation_m
-        - env.ball_collides
-        - env.max_velocity_m_s
-        - env.max_angular_velocity_rad_s
-        - env.action_repeat
-        - env.relative_observation
-        - env.control_action_origin
-        - env.reachable_targets
-        - control
-        - reward.success_bonus
-        - reward.weights.${item.variant}
-        - evaluate
-        - moving.plan_observation
+        [profile, profiles, env.field, env.min_separation_m, env.ball_collides, env.max_velocity_m_s,
+         env.max_angular_velocity_rad_s, env.action_repeat, env.relative_observation,
+         env.control_action_origin, env.reachable_targets, control, reward.success_bonus,
+         "reward.weights.${item.variant}", evaluate, moving.plan_observation]
       outs:
         - results/runs/${item.variant}-${item.approach}-random-${item.seed}/eval.json
         - results/runs/${item.variant}-${item.approach}-random-${item.seed}/runs.mcap
+        - results/runs/${item.variant}-${item.approach}-random-${item.seed}/evaluate.complete.json
 
   baseline:                  # the off-field control handed the real target: the thesis's "no RL"
     cmd: study baseline --out results/runs/baseline
-    deps: &baseline_deps     # what `study baseline` and `study bangbang` import
-      - rewards/__init__.py
-      - rewards/measures.py
-      - rewards/params.py
-      - rewards/registry.py
-      - rewards/variants.py
-      - sim/__init__.py
-      - sim/arrival.py
-      - sim/bangbang.py
-      - sim/control.py
-      - sim/entities.py
-      - sim/env.py
-      - sim/field.py
-      - sim/follow.py
-      - sim/geometry.py
-      - sim/limits.py
-      - sim/lower_bound.py
-      - sim/perception.py
-      - sim/reachable.py
-      - sim/render.py
-      - sim/reward.py
-      - sim/robot.py
-      - sim/world.py
-      - study/__init__.py
-      - study/actor.py
-      - study/atomic.py
-      - study/bound.py
-      - study/checkpoint.py
-      - study/cli.py
-      - study/config.py
-      - study/algorithms.py
-      - study/errors.py
-      - study/hindsight.py
-      - study/evaluate.py
-      - study/logs.py
-      - study/passes.py
-      - study/paths.py
-      - study/solve.py
-      - study/train.py
+    deps: &baseline_deps [     # what `study baseline` and `study bangbang` import: no learning code, no torch
+      rewards,
+      sim,
+      study/__init__.py, study/atomic.py, study/cli.py, study/config.py, study/errors.py, study/paths.py,
+      study/stage.py,
+      study/scoring/__init__.py, study/scoring/bound.py, study/scoring/evaluate.py, study/scoring/logs.py,
+      study/scoring/passes.py]
     params: &baseline_params
-      - profile
-      - profiles
-      - env.field
-      - env.min_separation_m
-      - env.ball_collides
-      - env.max_velocity_m_s
-      - env.max_angular_velocity_rad_s
-      - env.relative_observation
-      - env.reachable_targets
-      - control
-      - evaluate
+      [profile, profiles, env.field, env.min_separation_m, env.ball_collides, env.max_velocity_m_s,
+       env.max_angular_velocity_rad_s, env.relative_observation, env.reachable_targets, control, evaluate]
     outs:
       - results/runs/baseline/eval.json
       - results/runs/baseline/runs.mcap
+      - results/runs/baseline/evaluate.complete.json
 
   bangbang:                  # the time-optimal follower; random targets with zero or random velocity
     matrix:
@@ -289,68 +123,31 @@ stages:
     outs:
       - results/runs/bangbang-${item.target_velocity}/eval.json
       - results/runs/bangbang-${item.target_velocity}/runs.mcap
+      - results/runs/bangbang-${item.target_velocity}/evaluate.complete.json
 
   bestknown:                 # the best follower strategy of a small search: the optimum bracketed from above
     cmd: study bestknown --out results/runs/bestknown
-    deps:
-      - rewards/__init__.py
-      - rewards/measures.py
-      - rewards/params.py
-      - rewards/registry.py
-      - rewards/variants.py
-      - sim/__init__.py
-      - sim/arrival.py
-      - sim/bangbang.py
-      - sim/control.py
-      - sim/entities.py
-      - sim/env.py
-      - sim/field.py
-      - sim/follow.py
-      - sim/geometry.py
-      - sim/limits.py
-      - sim/lower_bound.py
-      - sim/perception.py
-      - sim/reachable.py
-      - sim/render.py
-      - sim/reward.py
-      - sim/robot.py
-      - sim/world.py
-      - study/__init__.py
-      - study/actor.py
-      - study/atomic.py
-      - study/bestknown.py
-      - study/bound.py
-      - study/checkpoint.py
-      - study/cli.py
-      - study/config.py
-      - study/algorithms.py
-      - study/errors.py
-      - study/hindsight.py
-      - study/evaluate.py
-      - study/logs.py
-      - study/passes.py
-      - study/paths.py
-      - study/solve.py
-      - study/train.py
+    deps: [
+      rewards,
+      sim,
+      study/__init__.py, study/atomic.py, study/cli.py, study/config.py, study/errors.py, study/paths.py,
+      study/stage.py,
+      study/scoring/__init__.py, study/scoring/bestknown.py, study/scoring/bound.py, study/scoring/evaluate.py,
+      study/scoring/logs.py, study/scoring/passes.py]
     params: *baseline_params
     outs:
       - results/runs/bestknown/eval.json
       - results/runs/bestknown/runs.mcap
+      - results/runs/bestknown/evaluate.complete.json
 
   tables:
     cmd: study tables --runs results/runs --out results/tables --metrics results/metrics.json --bench results/bench/train.json
-    deps:
-      - results/runs
-      - results/bench/train.json  # python -m study.bench train --out (not a stage: wall-clock figures)
-      - study/__init__.py
-      - study/atomic.py
-      - study/cli.py
-      - study/errors.py
-      - study/findings.py
-      - study/paths.py
-      - study/stats.py
-      - study/tables.py
-      - study/thesis.py
+    deps: [
+      results/runs,
+      results/bench/train.json,
+      study/__init__.py, study/atomic.py, study/cli.py, study/errors.py, study/paths.py,
+      study/report/__init__.py, study/report/findings.py, study/report/stats.py, study/report/tables.py,
+      study/report/thesis.py]
     outs:
       - results/tables:
           cache: false
@@ -360,27 +157,13 @@ stages:
 
   plots:
     cmd: study plots --runs results/runs --out results/plots
-    deps:
-      - results/runs
-      - sim/__init__.py
-      - sim/control.py
-      - sim/entities.py
-      - sim/field.py
-      - sim/geometry.py
-      - sim/reward.py
-      - sim/robot.py
-      - sim/world.py
-      - study/__init__.py
-      - study/atomic.py
-      - study/cli.py
-      - study/errors.py
-      - study/findings.py
-      - study/logs.py
-      - study/paths.py
-      - study/plots.py
-      - study/stats.py
-      - study/tables.py
-      - study/thesis.py
+    deps: [
+      results/runs,
+      sim/__init__.py, sim/control.py, sim/entities.py, sim/field.py, sim/geometry.py, sim/reward.py,
+      sim/robot.py, sim/world.py,
+      study/__init__.py, study/atomic.py, study/cli.py, study/errors.py, study/paths.py,
+      study/report,
+      study/scoring/__init__.py, study/scoring/logs.py]
     outs:
       - results/plots:
           cache: false

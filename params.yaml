@@ -11,7 +11,7 @@ env:
   max_velocity_m_s: 2.5
   max_angular_velocity_rad_s: 10.0
   action_repeat: 8           # each learned action holds for 8 ticks (a 5 Hz planner over the 40 Hz
-                             # control). A/B (python -m study.probe, `final`, both approaches, seeds 0
+                             # control). A/B (python -m study.tools.probe, `final`, both approaches, seeds 0
                              # and 1, 90k steps; README "Choosing the default"): 80 of 80 diagonal runs
                              # complete, against 15 of 80 at 4 ticks and gamma 0.98
   relative_observation: true # append the target relative to the robot (7 values computed from the
@@ -59,7 +59,7 @@ reward:                      # the training reward; MAX_POSITION, MAX_VELOCITY a
     final: {k_distance: 20.0, k_angle: 4.0, k_velocity: 4.0}
 
 train:                       # stable-baselines3 names; the whole default study: 98-104 min here (README)
-  algorithm: ddpg            # ddpg (the thesis's), td3 or sac (study/algorithms.py)
+  algorithm: ddpg            # ddpg (the thesis's), td3 or sac (study/policy/algorithms.py)
   total_timesteps: 90000     # agent steps (x action_repeat ticks: 9,000 s of simulated driving)
   learning_rate: 0.001
   buffer_size: 100000
@@ -77,7 +77,7 @@ train:                       # stable-baselines3 names; the whole default study:
   action_noise_sigma: 0.05
   torch_threads: 1           # one per core: `study repro --jobs 2` runs two stages at once
   checkpoint_every: 10000    # model snapshot and resume checkpoint
-  eval_every: 5000           # deterministic success on fixed random targets (study/solve.py);
+  eval_every: 5000           # deterministic success on fixed random targets (study/learn/solve.py);
   eval_targets: 20           # model.zip keeps the best evaluation's policy: success, then mean time
   stop_at_success: null      # never stop early: 95 % came at 50-90k steps in the A/B, speed kept improving after
   patience: 4                # with stop_at_success set: evaluations in a row without a better policy
@@ -86,7 +86,7 @@ evaluate:
   max_episode_steps: 1200    # 30 s, the thesis's time limit
   diagonal_runs: 10          # per situation: angle right from the start; opposite angle
   random_targets: 30
-  pass_runs: 10              # stages with random target velocities: Table 4's pass-like runs (study/passes.py)
+  pass_runs: 10              # stages with random target velocities: Table 4's pass-like runs (study/scoring/passes.py)
   position_noise_m: 0.002    # SSL-Vision-like observation noise
   angle_noise_rad: 0.005
   start_jitter_m: 0.02
@@ -100,7 +100,7 @@ evaluate:
   velocity_estimate_window_s: 0.05  # velocity seen = difference of two noisy vision fixes this far apart
 
 moving:                      # read by the stages with random target velocities only (train_moving)
-  hindsight_goals: 4         # relabelled copies of each transition, goals reached later (study/hindsight.py).
+  hindsight_goals: 4         # relabelled copies of each transition, goals reached later (study/learn/hindsight.py).
                              # A/B (README "Reaching a moving target"): best evaluation 0.15-0.20 without,
                              # 0.40-0.75 with 4 (64-64); 8 was worse (0.25-0.55)
   train:                     # overrides of train's keys for these stages

@@ -5,7 +5,7 @@ when the distance to the target position is within 0.10 m, the heading error
 within 7.5 degrees and the speed error (the norm of robot minus target
 velocity) within 0.20 m/s, all at the same 25 ms tick. The reward designs
 (``rewards``) gate their termination on the same three errors; the study's
-evaluation (``study.evaluate``) and the demo (``sim.demo``) score runs with
+evaluation (``study.scoring.evaluate``) and the demo (``study.tools.demo``) score runs with
 ``arrived``.
 """
 

@@ -11,7 +11,7 @@ Being immutable values, each is its own deep copy (``__deepcopy__`` returns
 it, as ``copy`` does for numbers and strings). Stable-baselines3's
 ``DummyVecEnv`` deep-copies every step's ``info``, which holds the step's
 frames; copying them field by field took a fifth of a training step
-(``python -m sim.bench`` prints the cost per step both ways).
+(``python -m study.tools.sim_bench`` prints the cost per step both ways).
 """
 
 from __future__ import annotations

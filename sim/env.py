@@ -574,7 +574,7 @@ class SSLPathPlanningEnv(gym.Env):
         The target's six values are replaced and the relative features
         recomputed (relative and plan features alike); everything else is the
         robot's, ball's and other robots' and stays. Hindsight relabelling
-        (``study.hindsight``) uses it.
+        (``study.learn.hindsight``) uses it.
         """
         return self._append_features(self._retargeted_values(observation, target))
 
@@ -617,7 +617,7 @@ class SSLPathPlanningEnv(gym.Env):
         the target; with ``"target"`` it is the offset from it. None when the
         action would lie outside the action box (no action of this
         environment hands the control that intermediate target). Hindsight
-        relabelling (``study.hindsight``) re-expresses a stored action for
+        relabelling (``study.learn.hindsight``) re-expresses a stored action for
         another goal with it, so the relabelled transition is one the
         environment can produce.
         """

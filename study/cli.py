@@ -37,14 +37,14 @@ def _stage(args: argparse.Namespace):
     check_variant(args.variant)  # before torch loads
     check_approach(args.approach)
     check_target_velocity(args.target_velocity)
-    from study.train import Stage
+    from study.stage import Stage
 
     return Stage(args.variant, args.approach, args.target_velocity, args.seed)
 
 
 def _train(args: argparse.Namespace) -> int:
     config = _config(args)
-    from study.train import train
+    from study.learn.train import train
 
     stage = _stage(args)
     out = args.out if args.out is not None else paths.RUNS / stage.name
@@ -79,7 +79,7 @@ def _print_summary(name: str, summary: dict) -> None:
 
 def _evaluate(args: argparse.Namespace) -> int:
     config = _config(args)
-    from study.evaluate import evaluate_stage
+    from study.scoring.learned import evaluate_stage
 
     stage = _stage(args)
     run_dir = args.run_dir if args.run_dir is not None else paths.RUNS / stage.name
@@ -89,7 +89,7 @@ def _evaluate(args: argparse.Namespace) -> int:
 
 def _baseline(args: argparse.Namespace) -> int:
     config = _config(args)
-    from study.evaluate import evaluate_baseline
+    from study.scoring.evaluate import evaluate_baseline
 
     _print_summary("baseline (no RL)", evaluate_baseline(config, args.out))
     return 0
@@ -97,7 +97,7 @@ def _baseline(args: argparse.Namespace) -> int:
 
 def _bangbang(args: argparse.Namespace) -> int:
     config = _config(args)
-    from study.evaluate import evaluate_bangbang
+    from study.scoring.evaluate import evaluate_bangbang
 
     out = args.out if args.out is not None else paths.BANGBANG[args.target_velocity]
     _print_summary(f"bang-bang ({args.target_velocity} target velocity)",
@@ -107,7 +107,7 @@ def _bangbang(args: argparse.Namespace) -> int:
 
 def _bestknown(args: argparse.Namespace) -> int:
     config = _config(args)
-    from study.bestknown import evaluate_bestknown
+    from study.scoring.bestknown import evaluate_bestknown
 
     summary = evaluate_bestknown(config, args.out)
     print(f"best known planner: {summary['stage']['strategy']} (of {len(summary['search']['strategies'])} searched)")
@@ -116,7 +116,7 @@ def _bestknown(args: argparse.Namespace) -> int:
 
 
 def _tables(args: argparse.Namespace) -> int:
-    from study.tables import write_tables
+    from study.report.tables import write_tables
 
     metrics = write_tables(args.runs, args.out, args.metrics, args.bench)
     print(f"wrote tables to {args.out} and {len(metrics)} metrics to {args.metrics}")
@@ -124,7 +124,7 @@ def _tables(args: argparse.Namespace) -> int:
 
 
 def _plots(args: argparse.Namespace) -> int:
-    from study.plots import write_plots
+    from study.report.plots import write_plots
 
     written = write_plots(args.runs, args.out)
     print(f"wrote {len(written)} figures to {args.out}")
@@ -132,7 +132,7 @@ def _plots(args: argparse.Namespace) -> int:
 
 
 def _replay(args: argparse.Namespace) -> int:
-    from study.replay import replay
+    from study.tools.replay import replay
 
     for line in replay(args.file, args.run, args.png, args.gif):
         print(line)

@@ -170,7 +170,7 @@ class EvaluateConfig:
     random_targets: int = _key(NON_NEGATIVE)
     """Random targets for the success rate (0: none)."""
     pass_runs: int = _key(NON_NEGATIVE)
-    """Stages with random target velocities: fixed runs like receiving a pass (study/passes.py, Table 4; 0: none)."""
+    """Stages with random target velocities: fixed runs like receiving a pass (study/scoring/passes.py, Table 4; 0: none)."""
     position_noise_m: float = _key(NON_NEGATIVE)
     """Standard deviation of the observed positions, SSL-Vision-like (millimetres)."""
     angle_noise_rad: float = _key(NON_NEGATIVE, BELOW_PI)
@@ -196,7 +196,7 @@ class MovingConfig:
     """What only the stages with random target velocities read, on top of ``train``."""
 
     hindsight_goals: int = _key(NON_NEGATIVE)
-    """Relabelled copies of each transition, goals the robot reached later (study/hindsight.py; 0: none)."""
+    """Relabelled copies of each transition, goals the robot reached later (study/learn/hindsight.py; 0: none)."""
     train: dict[str, Any] = _key(check=lambda where, value: _check_section(where, TrainConfig, value))
     """Overrides of ``train`` keys for these stages only (``{}``: none); ``StudyConfig.for_stage`` applies them."""
     potential_shaping: bool = _key()
@@ -252,7 +252,7 @@ class TrainConfig:
     """The learning algorithm and its hyperparameters, named as stable-baselines3 names them; the run's budget."""
 
     algorithm: str = _key(choices=lambda: list(ALGORITHM_NAMES), noun="algorithm")
-    """ddpg (the thesis's), td3 or sac: stable-baselines3's classes (study/algorithms.py)."""
+    """ddpg (the thesis's), td3 or sac: stable-baselines3's classes (study/policy/algorithms.py)."""
     total_timesteps: int = _key(POSITIVE)
     """Environment steps per training stage."""
     learning_rate: float = _key(Bounds(0, 1, low_open=True, high_open=True))
@@ -284,7 +284,7 @@ class TrainConfig:
     eval_every: int = _key(POSITIVE)
     """Steps between evaluations of the deterministic policy on fixed random targets."""
     eval_targets: int = _key(AT_LEAST_ONE)
-    """Fixed random targets per periodic evaluation (study/solve.py)."""
+    """Fixed random targets per periodic evaluation (study/learn/solve.py)."""
     stop_at_success: float | None = _key(UNIT_OPEN_CLOSED)
     """Stop once the kept policy's success reaches this and ``patience`` evaluations did not beat it (null: never)."""
     patience: int = _key(AT_LEAST_ONE)
@@ -292,7 +292,7 @@ class TrainConfig:
 
 
 ALGORITHM_NAMES = ("ddpg", "td3", "sac")
-"""``train.algorithm``'s values: the keys of study.algorithms.ALGORITHMS (kept here so reading params
+"""``train.algorithm``'s values: the keys of study.policy.algorithms.ALGORITHMS (kept here so reading params
 needs no torch)."""
 
 SECTIONS: dict[str, type] = {

@@ -11,4 +11,4 @@ BASELINE = RUNS / "baseline"
 BESTKNOWN = RUNS / "bestknown"
 BANGBANG = {mode: RUNS / f"bangbang-{mode}" for mode in ("zero", "random")}
 """The bang-bang follower's run directories, by random-target velocity mode."""
-BENCH = RESULTS / "bench" / "train.json"  # python -m study.bench train --out
+BENCH = RESULTS / "bench" / "train.json"  # python -m study.tools.bench train --out

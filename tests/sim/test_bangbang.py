@@ -153,14 +153,14 @@ def test_the_searchs_axis_time_is_the_profiles_own_total_to_the_bit():
 
 
 def test_the_benchs_baseline_search_gives_the_same_plans():
-    # python -m sim.bench times plan() against the search that built both profiles at every step
-    from sim.bench import PLAN_LIMITS, _plan_building_every_profile
+    # python -m study.tools.sim_bench times plan() against the search that built both profiles at every step
+    from study.tools.sim_bench import PLAN_LIMITS, plan_building_every_profile
 
     rng = np.random.default_rng(3)
     for _ in range(300):
         case = (tuple(rng.uniform(-2.8, 2.8, 2)), tuple(rng.uniform(-2.0, 2.0, 2)),
                 tuple(rng.uniform(-2.8, 2.8, 2)), tuple(rng.uniform(-1.7, 1.7, 2)))
-        assert plan(*case, PLAN_LIMITS) == _plan_building_every_profile(*case, PLAN_LIMITS)
+        assert plan(*case, PLAN_LIMITS) == plan_building_every_profile(*case, PLAN_LIMITS)
 
 
 def _queries(n: int, seed: int) -> tuple[np.ndarray, ...]:

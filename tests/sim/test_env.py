@@ -420,7 +420,7 @@ def test_copying_the_plan_features_meets_a_moving_target():
 
 
 def test_the_benchs_retargeting_figures_come_from_identical_outputs():
-    from sim.bench import retarget_us
+    from study.tools.sim_bench import retarget_us
 
     batched, one_by_one, rows = retarget_us(1, steps=4, episodes=2)  # raises if retarget_many ever differed
     assert batched > 0.0 and one_by_one > 0.0 and rows == 4 * 2 * 4

@@ -82,7 +82,7 @@ def time_to_reach(frames: list[Frame], speed: float) -> float:
     return next(f.time_s for f, s in zip(frames, speed_profile(frames)) if s >= speed)
 
 
-# The README's dynamics table, as `python -m sim.bench` prints it. The simulator is deterministic, so these
+# The README's dynamics table, as `python -m study.tools.sim_bench` prints it. The simulator is deterministic, so these
 # are regression figures for our model, not bands around rSim's (the README sets the two side by side).
 # Times are frame times, multiples of the 25 ms step: 5 ms fails on a one-step shift. The peak acceleration
 # is held to rel 1e-3 (3.5 mm/s^2); speeds to half the last digit the bench prints.

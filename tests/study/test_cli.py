@@ -12,7 +12,7 @@ import pytest
 from study import cli
 from study.config import ConfigError
 from study.errors import DamagedInputError, MissingInputError, StudyError
-from study.tables import MissingResultsError
+from study.report.tables import MissingResultsError
 
 ROOT = Path(__file__).resolve().parents[2]
 HEAVY = ("sim", "torch", "stable_baselines3", "gymnasium", "pymunk", "study.config")
@@ -98,8 +98,8 @@ def test_study_tables_loads_neither_the_simulator_nor_torch(tables_probe):
 
 @pytest.mark.xfail(
     not issubclass(MissingResultsError, StudyError), strict=True,
-    reason="study.tables.MissingResultsError is a plain FileNotFoundError, not yet a study.errors.StudyError "
-           "(study/tables.py is converted separately)",
+    reason="study.report.tables.MissingResultsError is a plain FileNotFoundError, not yet a study.errors.StudyError "
+           "(study/report/tables.py is converted separately)",
 )
 def test_study_tables_without_runs_is_a_clean_exit_2(tables_probe):
     assert tables_probe["raised"] is None

@@ -42,7 +42,7 @@ def test_repository_params_resolve_for_every_profile():
 
 
 def test_the_thesis_profile_trains_on_the_thesis_observation_and_the_default_adds_relative_values():
-    from study.train import Stage, make_env
+    from study.stage import Stage, make_env
 
     stage = Stage("final", "direct", "zero", 0)
     assert make_env(load(PARAMS, "thesis"), stage).observation_space.shape == (17,)
@@ -272,8 +272,8 @@ def test_potential_shaping_discounts_the_moving_stages_progress_at_their_gamma_p
 
 
 def test_plan_observation_is_observed_by_the_moving_stages_and_their_evaluations_only():
-    from study.evaluate import evaluation_env
-    from study.train import Stage, make_env
+    from study.scoring.evaluate import evaluation_env
+    from study.stage import Stage, make_env
 
     config = resolve(raw_params({"moving": {"plan_observation": True}}))
     assert config.observes_plan("random") and not config.observes_plan("zero")

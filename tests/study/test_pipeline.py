@@ -166,7 +166,7 @@ def test_evaluation_writes_a_trajectory_log_per_stage(workdir):
 def test_plots_need_only_the_evaluation_files(workdir, tmp_path):
     """No model, no checkpoint, no rerun: eval.json, runs.mcap and curve.csv are enough."""
     for run_dir in (workdir / "runs").iterdir():
-        for name in ("eval.json", "runs.mcap", "curve.csv"):
+        for name in ("eval.json", "runs.mcap", "curve.csv", "evaluate.complete.json", "train.complete.json"):
             if (run_dir / name).is_file():
                 (tmp_path / "runs" / run_dir.name).mkdir(parents=True, exist_ok=True)
                 shutil.copy(run_dir / name, tmp_path / "runs" / run_dir.name / name)
@@ -216,7 +216,10 @@ def test_bad_params_file_exits_2_before_anything_runs(params, message, tmp_path,
 
 
 def test_corrupt_model_is_named(tmp_path, capsys):
-    (tmp_path / "model.zip").write_bytes(b"not a zip")
+    from study import atomic
+
+    with atomic.output_set(tmp_path, "train") as outputs:  # a complete set whose model is damaged
+        outputs.path("model.zip").write_bytes(b"not a zip")
     argv = ["evaluate", "--variant", "final", "--approach", "direct", "--profile", "smoke",
             "--params", str(ROOT / "params.yaml"), "--run-dir", str(tmp_path)]
     assert main(argv) == 2
@@ -241,3 +244,36 @@ def test_moving_stages_get_table4s_pass_runs_with_their_bounds_and_the_figure(wo
     metrics = json.loads((workdir / "metrics.json").read_text())
     assert metrics["table4_bangbang_complete"] == 1.0 and "table4_final_direct_complete" in metrics
     assert (workdir / "plots" / "pass_run.png").stat().st_size > 10_000
+
+
+@pytest.mark.parametrize(
+    ("run", "flags", "message"),
+    [
+        ("final-control-zero-0", ["--approach", "direct"],
+         "trained with approach 'control' and target velocity 'zero': its observation has 24 values and its action 5, "
+         "the environment of --approach direct --target-velocity zero 24 and 3; pass --approach control --target-velocity zero"),
+        ("final-direct-random-0", ["--approach", "direct"],
+         "trained with approach 'direct' and target velocity 'random': its observation has 27 values and its action 3, "
+         "the environment of --approach direct --target-velocity zero 24 and 3; pass --approach direct --target-velocity random"),
+    ],
+)
+def test_a_model_of_another_approach_is_refused_before_any_run(workdir, tmp_path, capsys, run, flags, message):
+    copy = tmp_path / run
+    shutil.copytree(workdir / "runs" / run, copy)
+    argv = ["evaluate", "--variant", "final", *flags, "--seed", "0", "--profile", "smoke",
+            "--params", str(workdir / "params.yaml"), "--run-dir", str(copy)]
+    before = {p.name: p.read_bytes() for p in copy.iterdir() if p.is_file()}
+    assert main(argv) == 2
+    assert message in capsys.readouterr().err
+    assert {p.name: p.read_bytes() for p in copy.iterdir() if p.is_file()} == before  # nothing written
+
+
+def test_tables_refuse_an_evaluation_whose_log_is_from_another_run(workdir, tmp_path, capsys):
+    runs = tmp_path / "runs"
+    shutil.copytree(workdir / "runs", runs, ignore=shutil.ignore_patterns("checkpoints", "model.zip"))
+    # what a kill between runs.mcap and eval.json leaves: the new log beside the old summary
+    shutil.copy(runs / "final-direct-zero-0" / "runs.mcap", runs / "final-control-zero-0" / "runs.mcap")
+    argv = ["tables", "--runs", str(runs), "--out", str(tmp_path / "tables"), "--metrics", str(tmp_path / "m.json")]
+    assert main(argv) == 2
+    assert "final-control-zero-0: runs.mcap is not the set evaluate.complete.json records" in capsys.readouterr().err
+    assert not (tmp_path / "tables").exists()

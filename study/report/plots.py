@@ -1,0 +1,220 @@
+"""``study plots``: the thesis's figures as PNG files, headless (matplotlib's Agg).
+
+* ``learning_<variant>.png``: mean line and standard-deviation shade over seeds
+  of episode steps and total reward against timesteps, one line per approach
+  (thesis figures 16 and 18);
+* ``routes_table1.png`` to ``routes_table3.png``: the first diagonal run of each
+  column over a drawing of the field, in the thesis's colours: direct control
+  (no RL) red, the control approach magenta, single component yellow
+  (figures 15, 20, 21);
+* ``heading_near_target.png``: heading error against distance to the target on
+  the last metre of the diagonal, for the angle variants (figure 17);
+* ``pass_run.png`` (with Table 4's runs): pass-like run 1 of the bang-bang
+  follower and of each approach's ``final`` planner trained with random target
+  velocities: the routes with the target's position, heading and motion, and
+  the speed profiles against the target's speed.
+
+The routes and headings are read from each run directory's ``runs.mcap``
+(``study.scoring.logs``): no model is loaded and no episode is rerun.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.patches import Circle, Rectangle
+from matplotlib.ticker import FuncFormatter
+
+from sim.field import Field, get_field
+from study import atomic
+from study.scoring import logs
+from sim.entities import Target
+from study.report.tables import TABLES, column_runs, learned_runs, load_runs
+
+COLORS = {"no_rl": "red", "control": "magenta", "direct": "gold", "bestknown": "deepskyblue", "bangbang": "white"}
+LABELS = {"no_rl": "direct control (no RL)", "control": "path planning for a given control", "direct": "single component",
+          "bestknown": "best known planner", "bangbang": "bang-bang follower"}
+FIELD = get_field("hardware")
+DIAGONAL_TARGET = Target(*FIELD.diagonal_end_m, 0.0)
+GRID_POINTS = 60
+
+
+def _save(figure: plt.Figure, path: Path) -> None:
+    with atomic.replacing(path) as temporary:
+        figure.savefig(temporary, format="png", dpi=110, bbox_inches="tight", metadata={"Software": None})
+    plt.close(figure)
+
+
+def _binned(curve: dict[str, list], key: str, grid: np.ndarray) -> np.ndarray:
+    """The curve's mean value per timestep bin (NaN where a bin has no episode)."""
+    timesteps = np.asarray(curve["timestep"])
+    values = np.asarray(curve[key], dtype=float)
+    index = np.searchsorted(grid, timesteps, side="left").clip(0, len(grid) - 1)
+    sums = np.bincount(index, weights=values, minlength=len(grid))
+    counts = np.bincount(index, minlength=len(grid))
+    with np.errstate(invalid="ignore"):
+        return np.where(counts > 0, sums / np.maximum(counts, 1), np.nan)
+
+
+def learning_curves(runs: list[dict[str, Any]], out_dir: Path) -> list[Path]:
+    written = []
+    variants = sorted({r["stage"]["variant"] for r in runs if r["stage"]["policy"] == "learned" and "curve" in r})
+    for variant in variants:
+        figure, axes = plt.subplots(1, 2, figsize=(11, 4))
+        for approach in ("control", "direct"):
+            members = [m for m in learned_runs(runs, variant, approach) if "curve" in m and m["curve"]["timestep"]]
+            if not members:
+                continue
+            last = max(m["curve"]["timestep"][-1] for m in members)
+            grid = np.linspace(last / GRID_POINTS, last, GRID_POINTS)
+            for axis, key, title in ((axes[0], "steps", "episode steps"), (axes[1], "total_reward", "total reward")):
+                stacked = np.vstack([_binned(m["curve"], key, grid) for m in members])
+                with warnings.catch_warnings():  # a bin no seed reached is NaN, not an error
+                    warnings.simplefilter("ignore", RuntimeWarning)
+                    mean, std = np.nanmean(stacked, axis=0), np.nanstd(stacked, axis=0)
+                axis.plot(grid, mean, color=COLORS[approach], label=f"{approach} ({len(members)} seeds)")
+                axis.fill_between(grid, mean - std, mean + std, color=COLORS[approach], alpha=0.25)
+                axis.set_title(title)
+                axis.set_xlabel("timesteps")
+                axis.xaxis.set_major_formatter(FuncFormatter(lambda x, _: f"{x / 1000:g}k"))
+        axes[0].legend()
+        figure.suptitle(f"Learning curves: {variant}, target velocity zero (mean and std over seeds)")
+        path = out_dir / f"learning_{variant}.png"
+        _save(figure, path)
+        written.append(path)
+    return written
+
+
+def draw_field(axis: plt.Axes, field: Field) -> None:
+    axis.set_facecolor("#1e6e2d")
+    hl, hw = field.half_length_m, field.half_width_m
+    axis.add_patch(Rectangle((-hl, -hw), field.length_m, field.width_m, fill=False, color="white"))
+    axis.plot([0, 0], [-hw, hw], color="white", lw=1)
+    axis.add_patch(Circle((0, 0), 0.5, fill=False, color="white"))
+    for side in (-1, 1):
+        x = side * hl if side < 0 else hl - field.penalty_depth_m
+        axis.add_patch(Rectangle((x, -field.penalty_width_m / 2), field.penalty_depth_m, field.penalty_width_m,
+                                 fill=False, color="white"))
+    axis.set_xlim(-field.wall_half_length_m, field.wall_half_length_m)
+    axis.set_ylim(-field.wall_half_width_m, field.wall_half_width_m)
+    axis.set_aspect("equal")
+
+
+def _first_run(run: dict[str, Any], situation: str) -> logs.RunTrace:
+    """The first diagonal run of ``situation``, read from the run directory's trajectory log."""
+    name = f"diagonal/{situation}/0"
+    return logs.read_log(Path(run["dir"]) / "runs.mcap", runs=[name]).traces[name]
+
+
+def route_figures(runs: list[dict[str, Any]], out_dir: Path) -> list[Path]:
+    field = FIELD
+    written = []
+    for name, (title, variant, situation, columns, _, _) in TABLES.items():
+        figure, axis = plt.subplots(figsize=(8, 5.6))
+        draw_field(axis, field)
+        for column in columns:
+            chosen = column_runs(runs, variant, column)
+            if not chosen:
+                continue
+            route = _first_run(chosen[0], situation)
+            dashed = column in ("bestknown", "bangbang")  # the planners without learning, drawn thin
+            axis.plot(route.x, route.y, "--" if dashed else "-", color=COLORS[column], lw=1.2 if dashed else 2,
+                      label=LABELS[column])
+        axis.plot(DIAGONAL_TARGET.x, DIAGONAL_TARGET.y, "o", color="orange", ms=10)
+        axis.arrow(DIAGONAL_TARGET.x, DIAGONAL_TARGET.y, 0.25 * math.cos(DIAGONAL_TARGET.theta),
+                   0.25 * math.sin(DIAGONAL_TARGET.theta), color="red", width=0.02)
+        axis.legend(loc="lower right", fontsize=8)
+        axis.set_title(f"Routes, {title.split(': ', 1)[1]} (run 1)")
+        path = out_dir / f"routes_{name}.png"
+        _save(figure, path)
+        written.append(path)
+    return written
+
+
+def heading_figure(runs: list[dict[str, Any]], out_dir: Path) -> Path:
+    figure, axis = plt.subplots(figsize=(7, 4.5))
+    for variant, style in (("angle_adjust_radius", ":"), ("angle_none", "--"), ("angle_full_path", "-"), ("final", "-.")):
+        for approach in ("control", "direct"):
+            chosen = learned_runs(runs, variant, approach)
+            if not chosen:
+                continue
+            route = _first_run(chosen[0], "right_angle")
+            distance = np.hypot(DIAGONAL_TARGET.x - route.x, DIAGONAL_TARGET.y - route.y)
+            error = np.degrees(np.abs(np.angle(np.exp(1j * (route.theta - DIAGONAL_TARGET.theta)))))
+            near = distance <= 1.0
+            axis.plot(distance[near], error[near], style, color=COLORS[approach], label=f"{variant}, {approach}")
+    axis.invert_xaxis()
+    axis.set_xlabel("distance to target (m)")
+    axis.set_ylabel("heading error (degrees)")
+    axis.set_title("Heading near the target, diagonal run 1, angle right from the start")
+    axis.legend(fontsize=7)
+    path = out_dir / "heading_near_target.png"
+    _save(figure, path)
+    return path
+
+
+PASS_RUN = "pass/0"
+PASS_VARIANT = "final"
+
+
+def pass_figure(runs: list[dict[str, Any]], out_dir: Path) -> Path | None:
+    """Pass-like run 1 (``pass/0`` in runs.mcap): routes and speed profiles; None without such runs."""
+    chosen = [("bangbang", r) for r in runs if r["stage"]["policy"] == "bangbang"
+              and r["stage"]["target_velocity"] == "random" and "passes" in r]
+    chosen += [(approach, members[0]) for approach in ("control", "direct")
+               if (members := [m for m in learned_runs(runs, PASS_VARIANT, approach, "random") if "passes" in m])]
+    if not chosen:
+        return None
+    traces = [(column, run, logs.read_log(Path(run["dir"]) / "runs.mcap", runs=[PASS_RUN]).traces[PASS_RUN])
+              for column, run in chosen]
+    target = traces[0][2].target[0]
+    x, y, theta, v_x, v_y = target
+    speed = math.hypot(v_x, v_y)
+    figure, (field_axis, speed_axis) = plt.subplots(1, 2, figsize=(14, 5), gridspec_kw={"width_ratios": [1.4, 1]})
+    draw_field(field_axis, FIELD)
+    ux, uy = v_x / speed, v_y / speed
+    reach = 2 * FIELD.wall_half_length_m
+    field_axis.plot([x - reach * ux, x + reach * ux], [y - reach * uy, y + reach * uy], ":", color="orange", lw=1,
+                    label="the target's line of motion")
+    for column, run, trace in traces:
+        label = LABELS[column] if column == "bangbang" else f"{LABELS[column]}, {PASS_VARIANT}"
+        outcome = f"{float(trace.metadata['time_ms']):.0f} ms" if trace.completed else "timeout"
+        dashed = column == "bangbang"
+        field_axis.plot(trace.x, trace.y, "--" if dashed else "-", color=COLORS[column], lw=1.2 if dashed else 2,
+                        label=f"{label} ({outcome})")
+        speed_axis.plot(trace.time_ms, np.hypot(trace.v_x, trace.v_y), "--" if dashed else "-", color=COLORS[column]
+                        if column != "bangbang" else "black", label=label)
+        speed_axis.plot(trace.time_ms, trace.v_x * ux + trace.v_y * uy, ":", color=COLORS[column]
+                        if column != "bangbang" else "black", lw=1)
+    start = traces[0][2]
+    field_axis.plot(start.x[0], start.y[0], "s", color="white", ms=7, label="start (at rest)")
+    field_axis.plot(x, y, "o", color="orange", ms=10)
+    field_axis.arrow(x, y, 0.4 * ux * speed, 0.4 * uy * speed, color="yellow", width=0.025,
+                     label=f"target velocity ({speed:.2f} m/s)")
+    field_axis.arrow(x, y, 0.25 * math.cos(theta), 0.25 * math.sin(theta), color="red", width=0.015,
+                     label="target heading")
+    field_axis.legend(loc="lower right", fontsize=7)
+    field_axis.set_title("Route of pass-like run 1 (Table 4)")
+    speed_axis.axhline(speed, color="orange", ls="--", lw=1, label="target speed")
+    speed_axis.set_xlabel("time (ms)")
+    speed_axis.set_ylabel("speed (m/s); dotted: along the target's motion")
+    speed_axis.set_title("Speed profile")
+    speed_axis.legend(fontsize=7)
+    path = out_dir / "pass_run.png"
+    _save(figure, path)
+    return path
+
+
+def write_plots(runs_dir: Path, out_dir: Path) -> list[Path]:
+    runs = load_runs(runs_dir)
+    passes = pass_figure(runs, out_dir)
+    return [*learning_curves(runs, out_dir), *route_figures(runs, out_dir), heading_figure(runs, out_dir),
+            *([passes] if passes is not None else [])]

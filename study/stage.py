@@ -1,0 +1,107 @@
+"""A stage's identity and its environment: what learning and scoring both need, and nothing of either.
+
+``Stage`` names one training stage (reward variant, approach, target-velocity
+mode, seed); ``make_env`` wires its ``SSLPathPlanningEnv`` from the config
+(reward, control, field, the feasibility filter of random targets and the plan
+observation). ``study.learn`` trains on it and ``study.scoring`` evaluates on
+it; this module imports neither, nor torch.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import rewards
+import sim
+from sim.bangbang import BangBangLimits
+from sim.env import SSLPathPlanningEnv
+from sim.limits import measure_limits
+from sim.reachable import TICK_S, ReachableTargets
+from sim.reward import RewardFunction
+from study.config import StudyConfig, check_approach, check_target_velocity, check_variant
+
+
+@dataclass(frozen=True)
+class Stage:
+    """The identity of one training stage."""
+
+    variant: str
+    """Reward variant name (rewards.names())."""
+    approach: str
+    """control or direct."""
+    target_velocity: str
+    """zero or random."""
+    seed: int
+    """Seed of the environment, the networks and the exploration noise."""
+
+    def __post_init__(self) -> None:
+        check_variant(self.variant)
+        check_approach(self.approach)
+        check_target_velocity(self.target_velocity)
+
+    @property
+    def name(self) -> str:
+        return f"{self.variant}-{self.approach}-{self.target_velocity}-{self.seed}"
+
+
+def make_env(
+    config: StudyConfig,
+    stage: Stage,
+    max_episode_steps: int | None = None,
+    render_mode: str | None = None,
+    action_repeat: int | None = None,
+    reward: RewardFunction | None = None,
+    control_action_origin: str | None = None,
+    plan_observation: bool | None = None,
+) -> SSLPathPlanningEnv:
+    """The stage's environment, wired from the config: reward, control and field.
+
+    ``max_episode_steps`` defaults to the training limit ``env.max_episode_steps``,
+    ``action_repeat`` to ``env.action_repeat`` (the baselines pass 1: they are
+    controllers at the control's own 40 Hz), ``reward`` to the stage's design
+    with the training reward's params (the evaluation passes its own),
+    ``control_action_origin`` to ``env.control_action_origin`` (the no-RL
+    baseline passes "field": it hands the control the target's coordinates),
+    ``plan_observation`` to ``StudyConfig.observes_plan`` of the stage's target
+    velocity (the evaluation passes the trained stage's: it also drives a
+    model trained on moving targets to standing ones).
+    """
+    env_config = config.env
+    episode_steps = max_episode_steps or env_config.max_episode_steps
+    if plan_observation is None:
+        plan_observation = config.observes_plan(stage.target_velocity)
+    return SSLPathPlanningEnv(
+        approach=stage.approach,
+        field=sim.get_field(env_config.field),
+        reward=reward if reward is not None else rewards.get(stage.variant, config.reward_params(stage.variant, stage.target_velocity)),
+        target_velocity=stage.target_velocity,
+        ball_collides=env_config.ball_collides,
+        control_params=config.control,
+        max_velocity_m_s=env_config.max_velocity_m_s,
+        max_angular_velocity_rad_s=env_config.max_angular_velocity_rad_s,
+        min_separation_m=env_config.min_separation_m,
+        max_episode_steps=episode_steps,
+        render_mode=render_mode,
+        action_repeat=action_repeat or env_config.action_repeat,
+        relative_observation=env_config.relative_observation,
+        control_action_origin=control_action_origin or env_config.control_action_origin,
+        target_filter=reachable_targets(config, episode_steps) if env_config.reachable_targets else None,
+        plan_observation=follower_limits(config) if plan_observation else None,
+    )
+
+
+def follower_limits(config: StudyConfig) -> BangBangLimits:
+    """The bang-bang follower's limits, measured along the field's diagonal at heading 0 (2.353 m/s^2, 2.5 m/s
+    on this robot): those ``study bangbang`` plans with."""
+    field = sim.get_field(config.env.field)
+    return measure_limits(field.diagonal_direction_rad, config.env.max_velocity_m_s).bangbang()
+
+
+def reachable_targets(config: StudyConfig, max_episode_steps: int) -> ReachableTargets:
+    """The feasibility filter of random targets: reachable at the bang-bang follower's limits within the episode.
+
+    The limits are those ``study bangbang``'s follower plans with (measured along
+    the diagonal at heading 0, 2.353 m/s^2 and 2.5 m/s on this robot), so every
+    target drawn is one that follower can reach; the field is the stage's.
+    """
+    return ReachableTargets(sim.get_field(config.env.field), follower_limits(config), max_episode_steps * TICK_S)

@@ -1,0 +1,30 @@
+"""The benchmarks run and report what they promise (their figures are measured, not tested: see the README)."""
+
+import json
+from pathlib import Path
+
+from study.tools.bench import main
+
+ROOT = Path(__file__).resolve().parents[3]
+
+
+def test_the_algorithms_benchmark_reports_every_algorithm_against_ddpg(tmp_path, capsys):
+    out = tmp_path / "algorithms.json"
+    assert main(["algorithms", "--params", str(ROOT / "params.yaml"), "--steps", "40", "--repeats", "1",
+                 "--out", str(out)]) == 0
+    report = json.loads(out.read_text())
+    assert set(report["algorithms"]) == {"ddpg", "td3", "sac"}
+    assert report["algorithms"]["ddpg"]["ratio_to_ddpg"] == 1.0
+    for figures in report["algorithms"].values():
+        assert figures["agent_steps_per_s"] > 0
+        shares = [v for k, v in figures.items() if k.endswith("_share")]
+        assert len(shares) == 4 and all(-0.01 <= v <= 1.01 for v in shares)
+        assert abs(sum(shares) - 1.0) < 0.01
+    assert "ratio_to_ddpg" in capsys.readouterr().out
+
+
+def test_the_relabelling_benchmark_compares_both_ways_on_the_same_bytes(capsys):
+    assert main(["relabel", "--params", str(ROOT / "params.yaml"), "--approach", "control", "--episodes", "2",
+                 "--repeats", "1"]) == 0
+    out = capsys.readouterr().out
+    assert "with retarget_many" in out and "same bytes" in out and "2 episodes" in out

@@ -1,0 +1,93 @@
+"""The A/B probe tool (study.tools.probe): arms are validated params overrides (the algorithms: test_algorithms.py)."""
+
+from pathlib import Path
+
+import pytest
+import yaml
+
+from study.config import ConfigError
+from study.tools.probe import arm_config, parse_arm
+
+ROOT = Path(__file__).resolve().parents[3]
+RAW = yaml.safe_load((ROOT / "params.yaml").read_text())
+
+
+def test_an_arm_overrides_dotted_keys_and_names_its_algorithm():
+    name, overrides = parse_arm("td3-r2:algorithm=td3;env.action_repeat=2;train.gamma=0.9")
+    assert name == "td3-r2" and overrides == {"algorithm": "td3", "env.action_repeat": 2, "train.gamma": 0.9}
+    config, algorithm = arm_config(RAW, overrides)
+    assert algorithm == "td3" and config.env.action_repeat == 2 and config.train.gamma == 0.9
+    assert RAW["env"]["action_repeat"] != 2  # the parsed params are not modified
+
+
+@pytest.mark.parametrize("arm", ["x:train.gama=0.9", "x:algorithm=ppo", "x:gamma=0.9"])
+def test_a_bad_arm_is_refused_before_anything_trains(arm):
+    with pytest.raises((SystemExit, ConfigError)):
+        arm_config(RAW, parse_arm(arm)[1])
+
+
+def test_report_tabulates_the_kept_policy_and_each_arms_means(tmp_path):
+    import json
+
+    from study.tools.probe import report
+
+    def scored(ms):
+        return {"timestep": 90000, "eval_mean_ms": 2000.0, "random_success": 0.9, "random_own_success": 1.0,
+                "random_mean_ms": 1800.0, "right_angle_complete": "10/10", "right_angle_mean_ms": ms,
+                "opposite_angle_complete": "9/10", "opposite_angle_mean_ms": ms + 100}
+
+    rows = [{"arm": "a", "overrides": {"train.gamma": 0.9}, "variant": "final", "approach": "direct", "seed": seed,
+             "wall_s": 100.0, "best_eval_success": 1.0, "last3_eval_success": 0.95,
+             "best": scored(9000.0), "fastest": scored(4000.0 + seed * 200), "last": scored(5000.0)}
+            for seed in (0, 1)]
+    path = tmp_path / "probe.json"
+    path.write_text(json.dumps({"argv": [], "rows": rows}))
+    text = report([path])
+    assert "| a | train.gamma=0.9 | final direct 0 | 1.00 (0.95) | 90000 | 0.90 | 10/10 / 9/10 | 4000 / 4100 | 100 |" in text
+    assert "| a | direct | 2 | 1.00 / 1.00 | 0.90 / 0.90 | 38/40 | 4100 (2) / - |" in text  # opposite: none all complete
+    assert "| 9000 / 9100 |" in report([path], "best") and "| 9000 / 9100 |" not in text
+
+
+def test_report_adds_the_held_out_pass_runs_of_moving_target_probes(tmp_path):
+    import json
+
+    from study.tools.probe import report
+
+    def scored(mean, worst):
+        return {"timestep": 150000, "eval_mean_ms": 2000.0, "random_success": 0.9, "random_own_success": 1.0,
+                "random_mean_ms": 1800.0, "right_angle_complete": "10/10", "right_angle_mean_ms": 4000.0,
+                "opposite_angle_complete": "10/10", "opposite_angle_mean_ms": 4100.0, "pass_complete": "19/20",
+                "pass_mean_x_plan": mean, "pass_median_x_plan": 1.1, "pass_worst_x_plan": worst, "pass_within_1_15": 12}
+
+    rows = [{"arm": "g", "overrides": {}, "variant": "final", "approach": "control", "seed": seed, "wall_s": 1.0,
+             "best_eval_success": 0.95, "last3_eval_success": 0.9, "best": scored(9.0, 9.0),
+             "fastest": scored(1.2 + seed, 3.0), "last": scored(9.0, None)} for seed in (0, 1)]
+    path = tmp_path / "probe.json"
+    path.write_text(json.dumps({"argv": [], "rows": rows}))
+    assert "| g | control | 19/20 / 19/20 | 1.20 / 2.20 | 1.10 / 1.10 | 3.00 / 3.00 | 12 / 12 |" in report([path])
+    assert "| - / - | 12 / 12 |" in report([path], "last")
+
+
+def test_copy_plan_scores_the_follower_command_it_observes_on_the_held_out_runs():
+    from study.config import load
+    from study.tools.probe import PROBE_PASS_RUNS, copy_plan_row
+
+    row = copy_plan_row(load(ROOT / "params.yaml"))
+    complete, total = (int(v) for v in row["pass_complete"].split("/"))
+    assert total == PROBE_PASS_RUNS and complete >= PROBE_PASS_RUNS - 1  # the follower's command arrives at speed
+    assert 0.9 <= row["pass_median_x_plan"] < 1.3  # near the plan it reads from, held for 8 ticks
+    assert row["random_success"] >= 0.9
+
+
+def test_a_deeper_key_replaces_one_value_inside_a_mapping():
+    config, _ = arm_config(RAW, parse_arm("kv:reward.weights.final.k_velocity=12.0")[1])
+    assert config.reward.weights["final"] == {**RAW["reward"]["weights"]["final"], "k_velocity": 12.0}
+    assert config.reward.weights["initial"] == RAW["reward"]["weights"]["initial"]
+    assert RAW["reward"]["weights"]["final"]["k_velocity"] != 12.0  # the parsed params are not modified
+    config, _ = arm_config(RAW, parse_arm("b:moving.train.batch_size=512")[1])
+    assert config.for_stage("random").train.batch_size == 512 and config.train.batch_size == RAW["train"]["batch_size"]
+    for arm, message in (("x:reward.weigths.final.k_velocity=1", "reward.weigths is not in params.yaml"),
+                         ("x:train.gamma.value=1", "train.gamma holds a value, not keys"),
+                         ("x:train..gamma=1", "use section.key")):
+        with pytest.raises(SystemExit, match=message):
+            arm_config(RAW, parse_arm(arm)[1])
