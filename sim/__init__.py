@@ -7,8 +7,10 @@ vision noise model; limits: the robot's measured limits and envelope;
 bangbang, follow: time-optimal plans and their follower; reachable: which
 target states a plan can reach on the field; lower_bound: the bound no policy
 beats) import neither gymnasium, nor the study's rewards, nor
-stable-baselines3; only ``sim.env`` sits on gymnasium, and it is loaded lazily
-by ``gym.make``.
+stable-baselines3; only ``sim.env`` and the observation and action types it
+composes (``sim.observation``, ``sim.action``: gymnasium's spaces) sit on
+gymnasium, and they are loaded lazily by ``gym.make``; its options
+(``sim.options``) are plain values.
 """
 
 from gymnasium.envs.registration import register, registry

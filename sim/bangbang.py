@@ -515,7 +515,7 @@ def states_at_many(
     Bit for bit ``plan(...).state_at(t_s)`` row by row: the search and both
     axes' profiles repeat plan()'s and ``Profile1D``'s operations element-wise.
     Hindsight relabelling reads a few hundred plans one action ahead per
-    episode (``sim.env.plan_features_many``); this is what makes that cheap.
+    episode (``sim.observation.plan_features_many``); this is what makes that cheap.
     """
     arrays = _checked_rows(starts_xy_m, starts_v_m_s, targets_xy_m, targets_v_m_s, limits, position_slack_m)
     if arrays[0].shape[0] < SCALAR_QUERIES:

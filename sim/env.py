@@ -8,126 +8,60 @@ from typing import Any, Literal
 
 import gymnasium as gym
 import numpy as np
-from gymnasium import spaces
 
+from sim.action import ControlAction, DirectAction, action_factory
 from sim.bangbang import BangBangLimits
-from sim.control import ControlParams, Motion, go_to_point, to_robot_command
-from sim.entities import Ball, Command, Frame, Robot, Target
-from sim.field import Field, get_field
-from sim.follow import STEP_S, FollowGains, follow_bangbang, follow_commands
-from sim.geometry import wrap_angle
-from sim.reward import ReachPosition, RewardFunction
+from sim.control import ControlParams
+from sim.entities import Ball, Frame, Robot, Target
+from sim.field import Field
+from sim.observation import (  # re-exported: study and the tests import these from sim.env
+    MAX_BALL_SPEED_M_S,
+    OBSERVATION_CLIP,
+    PLAN_SIZE,
+    RELATIVE_SIZE,
+    Observation,
+    observation_factory,
+    observed_state,
+    plan_features,
+    plan_features_many,
+    relative_features,
+)
+from sim.options import (  # re-exported likewise
+    APPROACHES,
+    CONTROL_ACTION_ORIGINS,
+    RENDER_MODES,
+    START_INSET_M,
+    TARGET_VELOCITY_MODES,
+    EnvOptions,
+)
+from sim.reward import RewardFunction
 from sim.robot import RobotSpec
 from sim.world import BALL_RADIUS_M, World
 
-APPROACHES = ("control", "direct")
-CONTROL_ACTION_ORIGINS = ("field", "target")
-TARGET_VELOCITY_MODES = ("zero", "random")
-OBSERVATION_CLIP = 1.2
-MAX_BALL_SPEED_M_S = 6.5  # SSL rules: the ball may not be kicked faster
-START_INSET_M = 0.2  # random starts and targets keep this far inside the field lines
-RELATIVE_SIZE = 7  # values relative_features appends
-PLAN_SIZE = 3  # values plan_features appends
+__all__ = [
+    "APPROACHES",
+    "CONTROL_ACTION_ORIGINS",
+    "MAX_BALL_SPEED_M_S",
+    "MAX_TARGET_DRAWS",
+    "OBSERVATION_CLIP",
+    "PLAN_SIZE",
+    "RELATIVE_SIZE",
+    "START_INSET_M",
+    "TARGET_VELOCITY_MODES",
+    "EnvOptions",
+    "SSLPathPlanningEnv",
+    "observed_state",
+    "plan_features",
+    "plan_features_many",
+    "relative_features",
+]
+
 MAX_TARGET_DRAWS = 1000  # a target_filter rejecting this many in a row is an error, not bad luck
 
 
-def relative_features(observation: np.ndarray) -> np.ndarray:
-    """The target relative to the controlled robot, from the thesis's observation values alone.
-
-    Target minus robot position and velocity (halved, so the field's diagonal
-    and opposite full speeds stay within +-1), the distance on the same scale,
-    and the cos and sin of the target angle minus the robot's heading. Being a
-    function of the thesis's values, it adds no information, only features a
-    small network would otherwise have to learn (observation noise applied to
-    the thesis's values carries over when this is recomputed from them).
-    """
-    o = observation
-    dx, dy = 0.5 * (o[0] - o[10]), 0.5 * (o[1] - o[11])
-    cos_t, sin_t, cos_r, sin_r = o[4], o[5], o[15], o[16]
-    return np.array(
-        [
-            dx,
-            dy,
-            math.hypot(dx, dy),
-            0.5 * (o[2] - o[12]),
-            0.5 * (o[3] - o[13]),
-            cos_t * cos_r + sin_t * sin_r,
-            sin_t * cos_r - cos_t * sin_r,
-        ],
-        dtype=np.float32,
-    )
-
-
-def observed_state(observation: np.ndarray, max_position_m: float, max_velocity_m_s: float) -> tuple[Robot, Target]:
-    """The controlled robot (position, heading, velocity) and the target as the thesis's observation values read."""
-    o = observation
-    target = Target(float(o[0]) * max_position_m, float(o[1]) * max_position_m, math.atan2(o[5], o[4]),
-                    float(o[2]) * max_velocity_m_s, float(o[3]) * max_velocity_m_s)
-    robot = Robot(0, False, float(o[10]) * max_position_m, float(o[11]) * max_position_m, math.atan2(o[16], o[15]),
-                  float(o[12]) * max_velocity_m_s, float(o[13]) * max_velocity_m_s)
-    return robot, target
-
-
-def plan_features(
-    observation: np.ndarray,
-    max_position_m: float,
-    max_velocity_m_s: float,
-    max_angular_velocity_rad_s: float,
-    limits: BangBangLimits,
-    gains: FollowGains,
-) -> np.ndarray:
-    """The bang-bang follower's field-frame command <v_x, v_y, omega>, from the thesis's observation values alone.
-
-    ``sim.follow.follow_bangbang`` from the observed robot to the observed
-    target: the time-optimal trajectory's velocity ``gains.lookahead_s`` ahead
-    with its position correction, and the heading loop. Scaled like the direct
-    approach's action (a speed above ``max_velocity_m_s`` scaled back to it),
-    so a direct planner that returns these values sends the follower's command.
-    Like ``relative_features`` it adds no information the observation lacks,
-    only a feature that a small network would otherwise have to learn: here
-    the answer of a planner the study already has.
-    """
-    robot, target = observed_state(observation, max_position_m, max_velocity_m_s)
-    return _plan_values(follow_bangbang(robot, target, limits, gains), max_velocity_m_s, max_angular_velocity_rad_s)
-
-
-def plan_features_many(
-    observations: np.ndarray,
-    max_position_m: float,
-    max_velocity_m_s: float,
-    max_angular_velocity_rad_s: float,
-    limits: BangBangLimits,
-    gains: FollowGains,
-) -> np.ndarray:
-    """``plan_features`` of each row of ``observations`` (n, the thesis's values), shape (n, 3), bit for bit.
-
-    The plans are made together (``sim.follow.follow_commands``), which is
-    what makes hindsight relabelling's few hundred recomputations per episode cheap.
-    """
-    o = np.asarray(observations, dtype=np.float32).astype(float)  # float32 to float64 is exact, as float() is
-    headings = [math.atan2(sin_v, cos_v) for cos_v, sin_v in o[:, [15, 16]].tolist()]
-    target_headings = [math.atan2(sin_v, cos_v) for cos_v, sin_v in o[:, [4, 5]].tolist()]
-    commands = follow_commands(o[:, [10, 11]] * max_position_m, o[:, [12, 13]] * max_velocity_m_s,
-                               np.array(headings, dtype=float).reshape(-1), o[:, [0, 1]] * max_position_m,
-                               o[:, [2, 3]] * max_velocity_m_s, np.array(target_headings, dtype=float).reshape(-1),
-                               limits, gains)
-    v = commands[:, :2]
-    speeds = np.array([math.hypot(v_x, v_y) for v_x, v_y in v.tolist()], dtype=float).reshape(-1, 1)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        v = np.where(speeds > max_velocity_m_s, v * max_velocity_m_s / speeds, v)
-    values = np.column_stack([v / max_velocity_m_s, commands[:, 2] / max_angular_velocity_rad_s]).astype(np.float32)
-    return np.clip(values, -OBSERVATION_CLIP, OBSERVATION_CLIP, out=values)
-
-
-def _plan_values(motion: Motion, max_velocity_m_s: float, max_angular_velocity_rad_s: float) -> np.ndarray:
-    """A follower command scaled like the direct approach's action (a speed above the limit scaled back to it)."""
-    v_x, v_y = motion.v_x, motion.v_y
-    speed = math.hypot(v_x, v_y)
-    if speed > max_velocity_m_s:
-        v_x, v_y = v_x * max_velocity_m_s / speed, v_y * max_velocity_m_s / speed
-    values = np.array([v_x / max_velocity_m_s, v_y / max_velocity_m_s, motion.omega / max_angular_velocity_rad_s],
-                      dtype=np.float32)
-    return np.clip(values, -OBSERVATION_CLIP, OBSERVATION_CLIP, out=values)
+def _option(name: str) -> property:
+    """The environment's read-only attribute ``name``: ``env.options.<name>``."""
+    return property(lambda env: getattr(env.options, name), doc=f"``options.{name}`` (read-only).")
 
 
 class SSLPathPlanningEnv(gym.Env):
@@ -138,26 +72,35 @@ class SSLPathPlanningEnv(gym.Env):
     simulator: an omnidirectional robot with four torque-limited omni wheels on
     an SSL field, one ball and optionally other robots that stand still.
 
-    ## Action Space
-    ``Box(-1, 1)``; values outside are clipped, NaN or inf raise ``ValueError``.
+    The environment composes its action type (``env.action_type``, from
+    ``sim.action``) and its observation (``env.observation_type``, from
+    ``sim.observation``) from its options (``env.options``, a frozen
+    ``sim.options.EnvOptions``); the options also read as attributes
+    (``env.approach``, ``env.plan_observation``, ...).
 
-    * ``approach="control"`` (path planning for a given control): shape (5,),
-      an intermediate target <s_x, s_y, v_x, v_y, theta> handed to the off-field
+    ## Action Space
+    ``Box(-1, 1)``; values outside are clipped, NaN or inf raise ``ValueError``
+    (``sim.action.ActionType.validated``).
+
+    * ``approach="control"`` (path planning for a given control;
+      ``sim.action.ControlAction``): shape (5,), an intermediate target <s_x, s_y, v_x, v_y, theta> handed to the off-field
       control (thesis Algorithm 1, ``sim.control.go_to_point``). Positions scale
       by the half field length and width (so the box covers the field),
       velocities by ``max_velocity_m_s``, the angle by pi. With
       ``control_action_origin="target"`` (not the thesis's) the same five
       values are offsets from the final target, on the same scales: action 0
       hands the control the target itself, as the no-RL baseline does.
-    * ``approach="direct"`` (single component): shape (3,), the command
+    * ``approach="direct"`` (single component; ``sim.action.DirectAction``): shape (3,), the command
       <v_x, v_y, omega> in the field frame, scaled by ``max_velocity_m_s`` and
       ``max_angular_velocity_rad_s``; a linear speed above ``max_velocity_m_s``
       is scaled back to it. It is rotated into the robot's frame before it
       reaches the wheels.
 
     ## Observation Space
-    ``Box(-1.2, 1.2, (17 + 7 * extra_robots,), float32)``, thesis chapter 4.1.
-    Every value is divided by its maximum and clipped to +-1.2:
+    ``Box(-1.2, 1.2, (17 + 7 * extra_robots,), float32)``, thesis chapter 4.1
+    (``sim.observation.ThesisObservation``), then the features switched on
+    (``sim.observation.Observation`` composes them). Every value is divided by
+    its maximum and clipped to +-1.2:
 
     | index | observation | divided by |
     |---|---|---|
@@ -174,7 +117,7 @@ class SSLPathPlanningEnv(gym.Env):
 
     With ``relative_observation=True`` (not the thesis's; the study's default
     profile) 7 values follow, computed from the ones above
-    (``relative_features``): target minus robot position /2, their distance /2,
+    (``sim.observation.RelativeObservation``, ``relative_features``): target minus robot position /2, their distance /2,
     target minus robot velocity /2, cos and sin of the target angle minus the
     robot heading. They add features, not information (what they did to
     training is measured beside ``env.relative_observation`` in params.yaml).
@@ -182,7 +125,8 @@ class SSLPathPlanningEnv(gym.Env):
     With ``plan_observation`` (bang-bang limits; not the thesis's) 3 values
     follow those: the bang-bang follower's field-frame command towards the
     target, <v_x, v_y, omega> scaled like the direct approach's action
-    (``plan_features``: ``sim.follow.follow_bangbang`` from the observed robot
+    (``sim.observation.PlanObservation``, ``plan_features``:
+    ``sim.follow.follow_bangbang`` from the observed robot
     state, at those limits, looking one action, ``action_repeat`` ticks, ahead).
     Again computed from the values above: a feature, not information.
 
@@ -242,6 +186,9 @@ class SSLPathPlanningEnv(gym.Env):
     ``frames`` (the true frame before the step, then after each of its ticks).
 
     ## Arguments
+    Every argument is an ``EnvOptions`` field, validated there: an invalid
+    value raises ``ValueError`` naming the argument and the valid values.
+
     * ``approach``: ``"control"`` or ``"direct"``.
     * ``field``: ``"hardware"`` (6 x 4 m, default), ``"div_b"``, ``"div_a"``, or a ``Field``.
     * ``reward``: the reward object; default ``ReachPosition()``.
@@ -265,7 +212,7 @@ class SSLPathPlanningEnv(gym.Env):
     * ``render_mode``: None or ``"rgb_array"``.
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 40}
+    metadata = {"render_modes": list(RENDER_MODES), "render_fps": 40}  # 40 Hz: one frame per 25 ms tick
 
     def __init__(
         self,
@@ -290,69 +237,25 @@ class SSLPathPlanningEnv(gym.Env):
         target_filter: Callable[[Robot, Target], bool] | None = None,
         plan_observation: BangBangLimits | None = None,
     ) -> None:
-        if approach not in APPROACHES:
-            raise ValueError(f"unknown approach {approach!r}; valid approaches: {', '.join(APPROACHES)}")
-        if target_velocity not in TARGET_VELOCITY_MODES:
-            raise ValueError(
-                f"unknown target_velocity {target_velocity!r}; valid modes: {', '.join(TARGET_VELOCITY_MODES)}"
-            )
-        if control_action_origin not in CONTROL_ACTION_ORIGINS:
-            raise ValueError(f"unknown control_action_origin {control_action_origin!r}; "
-                             f"valid: {', '.join(CONTROL_ACTION_ORIGINS)}")
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"unknown render_mode {render_mode!r}; valid: None, 'rgb_array'")
-        for label, value in (
-            ("max_velocity_m_s", max_velocity_m_s),
-            ("max_angular_velocity_rad_s", max_angular_velocity_rad_s),
-            ("min_separation_m", min_separation_m),
-        ):
-            if not (value > 0.0 and math.isfinite(value)):
-                raise ValueError(f"{label} must be positive and finite, got {value}")
-        if max_episode_steps < 1:
-            raise ValueError(f"max_episode_steps must be at least 1, got {max_episode_steps}")
-        if isinstance(action_repeat, bool) or not isinstance(action_repeat, int) or action_repeat < 1:
-            raise ValueError(f"action_repeat must be an integer >= 1, got {action_repeat!r}")
-        self.action_repeat = action_repeat
-        self.control_action_origin = control_action_origin
-        self.target_filter = target_filter
+        self.options = EnvOptions(
+            approach=approach, field=field, reward=reward, target_velocity=target_velocity, n_blue=n_blue,
+            n_yellow=n_yellow, ball_collides=ball_collides, robot_spec=robot_spec, control_params=control_params,
+            max_velocity_m_s=max_velocity_m_s, max_angular_velocity_rad_s=max_angular_velocity_rad_s,
+            min_separation_m=min_separation_m, max_episode_steps=max_episode_steps, render_mode=render_mode,
+            action_repeat=action_repeat, relative_observation=relative_observation, perception=perception,
+            control_action_origin=control_action_origin, target_filter=target_filter,
+            plan_observation=plan_observation,
+        )
+        options = self.options
         self.targets_drawn = 0
         self.targets_rejected = 0
-        self.relative_observation = bool(relative_observation)
-        self.plan_observation = plan_observation
-        self.perception = perception
-        self.approach = approach
-        self.field = field if isinstance(field, Field) else get_field(field)
-        self.reward_function: RewardFunction = reward if reward is not None else ReachPosition()
-        self.target_velocity = target_velocity
-        self.control_params = control_params or ControlParams()
-        self.max_velocity_m_s = float(max_velocity_m_s)
-        self.max_angular_velocity_rad_s = float(max_angular_velocity_rad_s)
-        # The follower looks one action ahead (the command is held for the action's ticks) and turns no faster
-        # than the direct approach may command.
-        self._plan_gains = FollowGains(lookahead_s=action_repeat * STEP_S,
-                                       max_angular_velocity_rad_s=self.max_angular_velocity_rad_s)
-        self.min_separation_m = float(min_separation_m)
-        self.max_episode_steps = int(max_episode_steps)
-        self.render_mode = render_mode
-        self.world = World(
-            self.field, robot_spec, n_blue=n_blue, n_yellow=n_yellow, ball_collides=ball_collides
-        )
-        playable = 2 * (min(self.field.half_length_m, self.field.half_width_m) - START_INSET_M)
-        if self.min_separation_m >= playable:
-            raise ValueError(f"min_separation_m {min_separation_m} does not fit on field {self.field.name!r}")
+        self.world = World(self.field, options.robot_spec, n_blue=options.n_blue, n_yellow=options.n_yellow,
+                           ball_collides=options.ball_collides)
+        self.observation_type: Observation = observation_factory(options)
+        self.action_type: ControlAction | DirectAction = action_factory(options)
+        self.observation_space = self.observation_type.space
+        self.action_space = self.action_type.space
 
-        self.observation_space = spaces.Box(
-            -OBSERVATION_CLIP, OBSERVATION_CLIP, shape=(self._thesis_size + (RELATIVE_SIZE if self.relative_observation else 0)
-                   + (PLAN_SIZE if plan_observation is not None else 0),),
-            dtype=np.float32,
-        )
-        action_size = 5 if approach == "control" else 3
-        self.action_space = spaces.Box(-1.0, 1.0, shape=(action_size,), dtype=np.float32)
-
-        self._inv_position = 1.0 / self.field.max_position_m
-        self._inv_velocity = 1.0 / self.max_velocity_m_s
-        self._inv_angular = 1.0 / self.max_angular_velocity_rad_s
-        self._inv_ball_speed = 1.0 / MAX_BALL_SPEED_M_S
         self._step_ms = round(self.world.step_s * 1000.0, 9)
         self._frame: Frame | None = None
         self._perceived: Frame | None = None
@@ -360,6 +263,34 @@ class SSLPathPlanningEnv(gym.Env):
         self._steps = 0
         self._trail: list[tuple[float, float]] = []
         self._control_target: Target | None = None
+
+    # ---------------------------------------------------------------- options
+    # Every option reads as the attribute it was before EnvOptions (study reads several); only perception is
+    # assignable, the others are fixed at construction like the spaces built from them.
+    approach = _option("approach")
+    field = _option("field")  # the Field, also when given by name
+    reward_function = _option("reward")
+    target_velocity = _option("target_velocity")
+    control_params = _option("control_params")
+    max_velocity_m_s = _option("max_velocity_m_s")
+    max_angular_velocity_rad_s = _option("max_angular_velocity_rad_s")
+    min_separation_m = _option("min_separation_m")
+    max_episode_steps = _option("max_episode_steps")
+    render_mode = _option("render_mode")  # type: ignore[assignment]  # gym.Env's is a plain class attribute
+    action_repeat = _option("action_repeat")
+    relative_observation = _option("relative_observation")
+    control_action_origin = _option("control_action_origin")
+    target_filter = _option("target_filter")
+    plan_observation = _option("plan_observation")
+
+    @property
+    def perception(self) -> Callable[[Frame], Frame] | None:
+        return self.options.perception
+
+    @perception.setter
+    def perception(self, perception: Callable[[Frame], Frame] | None) -> None:
+        """Assignable between episodes (the evaluation draws a new noise per run); the options follow."""
+        self.options = self.options.replace(perception=perception)
 
     # ------------------------------------------------------------------ reset
     def reset(
@@ -448,22 +379,8 @@ class SSLPathPlanningEnv(gym.Env):
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         if self._frame is None or self._target is None:
             raise RuntimeError("call reset() before step()")
-        values = self._validated_action(action)
-        control_target = None
-        if self.approach == "control":
-            fld = self.field
-            control_target = Target(
-                values[0] * fld.half_length_m,
-                values[1] * fld.half_width_m,
-                values[4] * math.pi,
-                values[2] * self.max_velocity_m_s,
-                values[3] * self.max_velocity_m_s,
-            )
-            if self.control_action_origin == "target":
-                goal = self._target
-                control_target = Target(goal.x + control_target.x, goal.y + control_target.y,
-                                        goal.theta + control_target.theta,
-                                        goal.v_x + control_target.v_x, goal.v_y + control_target.v_y)
+        values = self.action_type.validated(action)
+        control_target = self.action_type.control_target(values, self._target)  # None: the direct approach
         total = 0.0
         terms: dict[str, float] = {}
         terminated = truncated = False
@@ -471,10 +388,7 @@ class SSLPathPlanningEnv(gym.Env):
         for _ in range(self.action_repeat):
             previous = self._frame
             robot = self._perceived.blue[0]  # what the planner and the control see of it
-            if control_target is None:
-                command = self._direct_command(values, robot.theta)
-            else:
-                command = to_robot_command(go_to_point(robot, control_target, self.control_params), robot.theta)
+            command = self.action_type.command(values, robot, control_target)
             frame = self.world.step((command,))
             self._frame = frame
             frames.append(frame)
@@ -503,80 +417,21 @@ class SSLPathPlanningEnv(gym.Env):
             self._control_target = control_target
         return self._observe(self._perceived), float(total), terminated, truncated, info
 
-    def _validated_action(self, action: np.ndarray) -> list[float]:
-        array = np.asarray(action, dtype=np.float64)
-        if array.shape != self.action_space.shape:
-            raise ValueError(
-                f"action must have shape {self.action_space.shape} for approach {self.approach!r}, "
-                f"got {array.shape}"
-            )
-        values = array.tolist()
-        for v in values:
-            if not math.isfinite(v):
-                raise ValueError(f"action contains NaN or inf: {values}")
-        return [-1.0 if v < -1.0 else min(v, 1.0) for v in values]
-
-    def _direct_command(self, values: list[float], theta: float) -> Command:
-        v_x = values[0] * self.max_velocity_m_s
-        v_y = values[1] * self.max_velocity_m_s
-        speed = math.hypot(v_x, v_y)
-        if speed > self.max_velocity_m_s:
-            scale = self.max_velocity_m_s / speed
-            v_x *= scale
-            v_y *= scale
-        return to_robot_command(Motion(v_x, v_y, values[2] * self.max_angular_velocity_rad_s), theta)
-
     # ------------------------------------------------------------ observation
-    def _target_values(self, target: Target) -> list[float]:
-        """The observation's first six values: the target's position, velocity and angle, scaled."""
-        p, v = self._inv_position, self._inv_velocity
-        return [target.x * p, target.y * p, target.v_x * v, target.v_y * v, math.cos(target.theta), math.sin(target.theta)]
-
     def _observe(self, frame: Frame) -> np.ndarray:
         target = self._target
         assert target is not None
-        p, v, w = self._inv_position, self._inv_velocity, self._inv_angular
-        ball = frame.ball
-        values = [
-            *self._target_values(target),
-            ball.x * p,
-            ball.y * p,
-            ball.v_x * self._inv_ball_speed,
-            ball.v_y * self._inv_ball_speed,
-        ]
-        for robot in frame.blue + frame.yellow:
-            values += (
-                robot.x * p,
-                robot.y * p,
-                robot.v_x * v,
-                robot.v_y * v,
-                robot.v_theta * w,
-                math.cos(robot.theta),
-                math.sin(robot.theta),
-            )
-        observation = np.array(values, dtype=np.float32)
-        np.clip(observation, -OBSERVATION_CLIP, OBSERVATION_CLIP, out=observation)
-        return self._append_features(observation)
-
-    def _append_features(self, observation: np.ndarray) -> np.ndarray:
-        """The thesis's values with the optional features computed from them appended."""
-        parts = [observation]
-        if self.relative_observation:
-            parts.append(relative_features(observation))
-        if self.plan_observation is not None:
-            parts.append(plan_features(observation, self.field.max_position_m, self.max_velocity_m_s,
-                                       self.max_angular_velocity_rad_s, self.plan_observation, self._plan_gains))
-        return np.concatenate(parts) if len(parts) > 1 else observation
+        return self.observation_type.observe(frame, target)
 
     def retarget(self, observation: np.ndarray, target: Target) -> np.ndarray:
         """``observation`` as it would read with ``target`` as the episode's target (a new array).
 
-        The target's six values are replaced and the relative features
-        recomputed (relative and plan features alike); everything else is the
-        robot's, ball's and other robots' and stays. Hindsight relabelling
-        (``study.hindsight``) uses it.
+        The target's six values are replaced and the features computed from
+        the thesis's values recomputed (relative and plan features alike);
+        everything else is the robot's, ball's and other robots' and stays.
+        Hindsight relabelling (``study.hindsight``) uses it.
         """
-        return self._append_features(self._retargeted_values(observation, target))
+        return self.observation_type.retarget(observation, target)
 
     def retarget_many(self, observations: Sequence[np.ndarray], targets: Sequence[Target]) -> np.ndarray:
         """``retarget`` of each observation to its target, shape (n, observation size): the same values, bit for bit.
@@ -584,31 +439,7 @@ class SSLPathPlanningEnv(gym.Env):
         The plan features of all rows are computed together
         (``plan_features_many``), several times faster than row by row.
         """
-        if len(observations) != len(targets):
-            raise ValueError(f"retarget_many needs as many observations as targets, got {len(observations)} and "
-                             f"{len(targets)}")
-        rows = [self._retargeted_values(observation, target) for observation, target in zip(observations, targets)]
-        base = np.stack(rows) if rows else np.empty((0, self._thesis_size), dtype=np.float32)
-        parts = [base]
-        if self.relative_observation:
-            parts.append(np.stack([relative_features(row) for row in rows]) if rows
-                         else np.empty((0, RELATIVE_SIZE), dtype=np.float32))
-        if self.plan_observation is not None:
-            parts.append(plan_features_many(base, self.field.max_position_m, self.max_velocity_m_s,
-                                            self.max_angular_velocity_rad_s, self.plan_observation, self._plan_gains))
-        return np.concatenate(parts, axis=1) if len(parts) > 1 else base
-
-    @property
-    def _thesis_size(self) -> int:
-        """How many of the observation's values are the thesis's: 17 and 7 per other robot."""
-        return 10 + 7 * (self.world.n_blue + self.world.n_yellow)
-
-    def _retargeted_values(self, observation: np.ndarray, target: Target) -> np.ndarray:
-        """The thesis's values of ``observation`` with ``target``'s six in place of the episode's (a new array)."""
-        retargeted = np.array(observation[:self._thesis_size], dtype=np.float32, copy=True)
-        retargeted[:6] = self._target_values(target)
-        np.clip(retargeted[:6], -OBSERVATION_CLIP, OBSERVATION_CLIP, out=retargeted[:6])
-        return retargeted
+        return self.observation_type.retarget_many(observations, targets)
 
     def control_action(self, control_target: Target, target: Target) -> np.ndarray | None:
         """The control approach's action that hands the control ``control_target`` when the episode's target is ``target``.
@@ -619,19 +450,11 @@ class SSLPathPlanningEnv(gym.Env):
         environment hands the control that intermediate target). Hindsight
         relabelling (``study.hindsight``) re-expresses a stored action for
         another goal with it, so the relabelled transition is one the
-        environment can produce.
+        environment can produce (``ControlAction.action``).
         """
-        if self.approach != "control":
-            raise ValueError(f"control_action needs approach 'control', not {self.approach!r}")
-        fld = self.field
-        origin = target if self.control_action_origin == "target" else Target(0.0, 0.0, 0.0)
-        theta = wrap_angle(control_target.theta - origin.theta)  # the control reads the angle modulo 2 pi
-        values = ((control_target.x - origin.x) / fld.half_length_m, (control_target.y - origin.y) / fld.half_width_m,
-                  (control_target.v_x - origin.v_x) / self.max_velocity_m_s,
-                  (control_target.v_y - origin.v_y) / self.max_velocity_m_s, theta / math.pi)
-        if any(not -1.0 <= v <= 1.0 for v in values):
-            return None
-        return np.array(values, dtype=np.float32)
+        if not isinstance(self.action_type, ControlAction):
+            raise ValueError(f"control_action needs approach 'control', not {self.approach!r}")  # noqa: TRY004 (as before)
+        return self.action_type.action(control_target, target)
 
     # ---------------------------------------------------------------- access
     @property

@@ -1,0 +1,126 @@
+"""Every option of ``sim.env.SSLPathPlanningEnv``, validated once, in one frozen dataclass.
+
+The environment keeps its ``EnvOptions`` as ``env.options`` and builds its
+observation (``sim.observation``) and action (``sim.action``) from it. Like
+the physics modules this one imports no gymnasium: the options are plain values.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import numbers
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Literal
+
+from sim.bangbang import BangBangLimits
+from sim.control import ControlParams
+from sim.entities import Frame, Robot, Target
+from sim.field import Field, get_field
+from sim.reward import ReachPosition, RewardFunction
+from sim.robot import RobotSpec
+
+APPROACHES = ("control", "direct")  # sim.action's two action types
+CONTROL_ACTION_ORIGINS = ("field", "target")  # what the control approach's action is relative to
+TARGET_VELOCITY_MODES = ("zero", "random")
+RENDER_MODES = ("rgb_array",)
+START_INSET_M = 0.2  # random starts and targets keep this far inside the field lines
+
+
+def _choice(name: str, value: object, valid: tuple[str, ...], noun: str) -> None:
+    if value not in valid:
+        raise ValueError(f"unknown {name} {value!r}; valid {noun}: {', '.join(valid)}")
+
+
+def _optional_callable(name: str, value: object, what: str) -> None:
+    if value is not None and not callable(value):
+        raise ValueError(f"{name} must be None or {what}, got {type(value).__name__}")
+
+
+@dataclass(frozen=True)
+class EnvOptions:
+    """The environment's options; see ``SSLPathPlanningEnv``'s "Arguments" for what each means.
+
+    ``field`` may be given by name and is stored as the ``Field``; ``reward``
+    and ``control_params`` left None are stored as their defaults
+    (``ReachPosition()``, ``ControlParams()``); the three scales are stored as
+    floats and the two counts of steps as ints. ``robot_spec`` None stays None
+    (``sim.world.World`` takes its default). Invalid values raise
+    ``ValueError`` naming the option and what is valid. Change one with
+    ``dataclasses.replace`` (validated again).
+    """
+
+    approach: Literal["control", "direct"] = "control"
+    field: str | Field = "hardware"
+    reward: RewardFunction | None = None
+    target_velocity: Literal["zero", "random"] = "zero"
+    n_blue: int = 1
+    n_yellow: int = 0
+    ball_collides: bool = True
+    robot_spec: RobotSpec | None = None
+    control_params: ControlParams | None = None
+    max_velocity_m_s: float = 2.5
+    max_angular_velocity_rad_s: float = 10.0
+    min_separation_m: float = 0.5
+    max_episode_steps: int = 1200
+    render_mode: str | None = None
+    action_repeat: int = 1
+    relative_observation: bool = False
+    perception: Callable[[Frame], Frame] | None = None
+    control_action_origin: Literal["field", "target"] = "field"
+    target_filter: Callable[[Robot, Target], bool] | None = None
+    plan_observation: BangBangLimits | None = None
+
+    def __post_init__(self) -> None:
+        # The first checks and their messages are the environment's from before it had EnvOptions, in that order.
+        _choice("approach", self.approach, APPROACHES, "approaches")
+        _choice("target_velocity", self.target_velocity, TARGET_VELOCITY_MODES, "modes")
+        _choice("control_action_origin", self.control_action_origin, CONTROL_ACTION_ORIGINS, "control action origins")
+        if self.render_mode is not None and self.render_mode not in RENDER_MODES:
+            raise ValueError(f"unknown render_mode {self.render_mode!r}; valid: None, "
+                             f"{', '.join(repr(m) for m in RENDER_MODES)}")
+        for name in ("max_velocity_m_s", "max_angular_velocity_rad_s", "min_separation_m"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, numbers.Real):
+                raise ValueError(f"{name} must be a positive finite number, got {value!r}")  # noqa: TRY004
+            if not (value > 0.0 and math.isfinite(value)):
+                raise ValueError(f"{name} must be positive and finite, got {value}")
+        for name, least in (("max_episode_steps", 1), ("action_repeat", 1), ("n_blue", 1), ("n_yellow", 0)):
+            value = getattr(self, name)  # numbers.Integral: numpy's integers too
+            if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < least:
+                raise ValueError(f"{name} must be an integer >= {least}, got {value!r}")
+        field = self.field if isinstance(self.field, Field) else get_field(self.field)  # names the valid fields
+        _optional_callable("reward", self.reward, "a sim.reward.RewardFunction")
+        _optional_callable("perception", self.perception, "a callable from the true frame to the perceived one")
+        _optional_callable("target_filter", self.target_filter, "a predicate of (start robot, target)")
+        if self.plan_observation is not None and not isinstance(self.plan_observation, BangBangLimits):
+            raise ValueError(f"plan_observation must be None or a sim.bangbang.BangBangLimits, "
+                             f"got {type(self.plan_observation).__name__}")
+        if self.robot_spec is not None and not isinstance(self.robot_spec, RobotSpec):
+            raise ValueError(f"robot_spec must be None or a sim.robot.RobotSpec, got {type(self.robot_spec).__name__}")
+        if self.control_params is not None and not isinstance(self.control_params, ControlParams):
+            raise ValueError(f"control_params must be None or a sim.control.ControlParams, "
+                             f"got {type(self.control_params).__name__}")
+        playable = 2 * (min(field.half_length_m, field.half_width_m) - START_INSET_M)
+        if self.min_separation_m >= playable:
+            raise ValueError(f"min_separation_m {self.min_separation_m} does not fit on field {field.name!r}")
+        resolved = {
+            "field": field,
+            "reward": self.reward if self.reward is not None else ReachPosition(),
+            "control_params": self.control_params or ControlParams(),
+            "max_velocity_m_s": float(self.max_velocity_m_s),
+            "max_angular_velocity_rad_s": float(self.max_angular_velocity_rad_s),
+            "min_separation_m": float(self.min_separation_m),
+            "max_episode_steps": int(self.max_episode_steps),
+            "action_repeat": int(self.action_repeat),
+            "n_blue": int(self.n_blue),
+            "n_yellow": int(self.n_yellow),
+            "relative_observation": bool(self.relative_observation),
+        }
+        for name, value in resolved.items():
+            object.__setattr__(self, name, value)  # frozen: the one place the stored values are set
+
+    def replace(self, **changes: object) -> EnvOptions:
+        """These options with ``changes``, validated again."""
+        return dataclasses.replace(self, **changes)
