@@ -1,4 +1,6 @@
+import dataclasses
 import math
+import re
 
 import gymnasium as gym
 import numpy as np
@@ -11,6 +13,7 @@ from sim.bangbang import BangBangLimits, plan
 from sim.entities import Ball, Frame, Robot, Target
 from sim.env import PLAN_SIZE, RELATIVE_SIZE, SSLPathPlanningEnv, plan_features, relative_features
 from sim.follow import FollowGains, follow_bangbang
+from sim.options import EnvOptions
 from sim.reward import RewardResult
 
 
@@ -424,3 +427,82 @@ def test_the_benchs_retargeting_figures_come_from_identical_outputs():
 
     batched, one_by_one, rows = retarget_us(1, steps=4, episodes=2)  # raises if retarget_many ever differed
     assert batched > 0.0 and one_by_one > 0.0 and rows == 4 * 2 * 4
+
+
+# ------------------------------------------------------------------ options
+def test_the_keyword_arguments_become_one_frozen_options_object():
+    limits = BangBangLimits(2.353, 2.5)
+    env = SSLPathPlanningEnv(approach="direct", field="div_b", target_velocity="random", max_velocity_m_s=2,
+                             action_repeat=2, relative_observation=1, control_action_origin="target",
+                             plan_observation=limits)
+    options = env.options
+    assert isinstance(options, EnvOptions)
+    assert options == EnvOptions(approach="direct", field="div_b", target_velocity="random", max_velocity_m_s=2,
+                                 action_repeat=2, relative_observation=True, control_action_origin="target",
+                                 plan_observation=limits)
+    assert options.field is sim.get_field("div_b") and env.field is options.field  # a name is stored as its Field
+    assert type(options.max_velocity_m_s) is float and options.relative_observation is True
+    assert env.reward_function == sim.ReachPosition() and env.control_params == sim.ControlParams()  # the defaults
+    assert (env.approach, env.target_velocity, env.action_repeat, env.plan_observation) == ("direct", "random", 2, limits)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        options.approach = "control"
+    with pytest.raises(AttributeError):
+        env.approach = "control"  # fixed at construction, like the spaces built from it
+
+
+def test_perception_stays_assignable_and_the_options_follow():
+    env = SSLPathPlanningEnv()
+    noise = lambda frame: frame
+    env.perception = noise
+    assert env.perception is noise and env.options.perception is noise
+    assert env.options == EnvOptions(perception=noise)
+
+
+@pytest.mark.parametrize(("kwargs", "message"), [
+    ({"approach": "drive"}, "unknown approach 'drive'; valid approaches: control, direct"),
+    ({"target_velocity": "fast"}, "unknown target_velocity 'fast'; valid modes: zero, random"),
+    ({"control_action_origin": "robot"}, "unknown control_action_origin 'robot'; valid control action origins: field, target"),
+    ({"render_mode": "human"}, "unknown render_mode 'human'; valid: None, 'rgb_array'"),
+    ({"field": "div_c"}, "unknown field 'div_c'; valid fields: div_a, div_b, hardware"),
+    ({"max_velocity_m_s": 0.0}, "max_velocity_m_s must be positive and finite, got 0.0"),
+    ({"max_angular_velocity_rad_s": math.inf}, "max_angular_velocity_rad_s must be positive and finite"),
+    ({"min_separation_m": "far"}, "min_separation_m must be a positive finite number, got 'far'"),
+    ({"max_episode_steps": 0}, "max_episode_steps must be an integer >= 1, got 0"),
+    ({"action_repeat": 1.5}, "action_repeat must be an integer >= 1, got 1.5"),
+    ({"action_repeat": True}, "action_repeat must be an integer >= 1, got True"),
+    ({"n_blue": 0}, "n_blue must be an integer >= 1, got 0"),
+    ({"n_yellow": -1}, "n_yellow must be an integer >= 0, got -1"),
+    ({"plan_observation": True}, "plan_observation must be None or a sim.bangbang.BangBangLimits, got bool"),
+    ({"target_filter": 3}, "target_filter must be None or a predicate"),
+    ({"control_params": {"angle_kp": 5.0}}, "control_params must be None or a sim.control.ControlParams"),
+    ({"min_separation_m": 3.6}, "min_separation_m 3.6 does not fit on field 'hardware'"),
+])
+def test_an_invalid_option_is_refused_naming_it_and_what_is_valid(kwargs, message):
+    with pytest.raises(ValueError, match=re.escape(message)):
+        EnvOptions(**kwargs)
+    with pytest.raises(ValueError, match=re.escape(message)):
+        SSLPathPlanningEnv(**kwargs)
+
+
+def test_replacing_an_option_validates_it_again():
+    options = EnvOptions()
+    assert options.replace(approach="direct").approach == "direct"
+    with pytest.raises(ValueError, match="unknown approach 'drive'"):
+        options.replace(approach="drive")
+
+
+def test_numpy_integers_are_accepted_as_counts():
+    options = EnvOptions(max_episode_steps=np.int64(300), n_yellow=np.int32(1))
+    assert type(options.max_episode_steps) is int and options.max_episode_steps == 300 and options.n_yellow == 1
+
+
+def test_the_names_other_modules_import_from_sim_env_stay_there():
+    import sim.env
+    import sim.observation
+    import sim.options
+
+    for name in ("APPROACHES", "CONTROL_ACTION_ORIGINS", "START_INSET_M", "TARGET_VELOCITY_MODES", "EnvOptions"):
+        assert getattr(sim.env, name) is getattr(sim.options, name)
+    for name in ("PLAN_SIZE", "RELATIVE_SIZE", "OBSERVATION_CLIP", "relative_features", "plan_features",
+                 "plan_features_many"):
+        assert getattr(sim.env, name) is getattr(sim.observation, name)

@@ -28,3 +28,8 @@ def test_physics_module_imports_nothing_above_it(module):
 def test_no_sim_module_imports_rewards_or_training():
     for path in SIM.glob("*.py"):
         assert not imported_roots(path) & {"rewards", "study", "stable_baselines3", "torch"}, path
+
+
+def test_the_environments_options_are_plain_values():
+    # sim.observation and sim.action build gymnasium spaces; the options they are built from need none.
+    assert not imported_roots(SIM / "options.py") & FORBIDDEN
