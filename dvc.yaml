@@ -14,9 +14,9 @@ stages:
       --seed ${item.seed} --out results/runs/${item.variant}-${item.approach}-zero-${item.seed}
     deps: &train_deps [
       rewards,
-      sim/__init__.py, sim/arrival.py, sim/bangbang.py, sim/control.py, sim/entities.py, sim/env.py,
-      sim/field.py, sim/follow.py, sim/geometry.py, sim/limits.py, sim/reachable.py, sim/render.py,
-      sim/reward.py, sim/robot.py, sim/world.py,
+      sim/__init__.py, sim/action.py, sim/arrival.py, sim/bangbang.py, sim/control.py, sim/entities.py,
+      sim/env.py, sim/field.py, sim/follow.py, sim/geometry.py, sim/limits.py, sim/observation.py,
+      sim/options.py, sim/reachable.py, sim/render.py, sim/reward.py, sim/robot.py, sim/world.py,
       study/__init__.py, study/atomic.py, study/cli.py, study/config.py, study/errors.py, study/paths.py,
       study/stage.py, study/learn, study/policy]
     params: [profile, profiles, env, control, reward.distance_tolerance_m, reward.angle_tolerance_rad,
