@@ -32,12 +32,17 @@ STOP_GRACE_S = 10.0
 """How long a stage's process gets after SIGTERM (a cancelled task) before SIGKILL."""
 PACKAGES = ("torch", "stable-baselines3", "gymnasium", "numpy", "pymunk", "foxglove-sdk", "mcap", "pyyaml")
 """Whose versions shape a stage's bytes; the driver refuses outputs made with other versions than its own."""
+BYTECODE_DIR = "__pycache__"
+"""Left out of a directory input's digest and tar: Python writes bytecode there whenever anything in the checkout
+imports the sources (a driver stage, a test run), and bytecode is no input: counted, it would change the digest of
+sources that did not change (and fail a stage as "its inputs changed while it ran"); a worker compiles its own."""
 _SHELL_CHARACTERS = set("|&;<>()$`\\\"'*?[]#~{}")
 _PYTHON_STUDY = "import sys; sys.argv[0] = 'study'; from study.cli import main; sys.exit(main())"
 
 
 def digest(root: Path, paths) -> str:
-    """SHA-256 over every file under ``paths`` (relative names and bytes): equal digests, equal inputs."""
+    """SHA-256 over every file under ``paths`` (relative names and bytes; ``__pycache__`` aside): equal digests,
+    equal inputs."""
     hasher = hashlib.sha256()
     for path in sorted(paths):
         for file in _files(Path(root) / path):
@@ -47,7 +52,8 @@ def digest(root: Path, paths) -> str:
 
 
 def pack(root: Path, paths) -> bytes:
-    """An uncompressed tar of every file under ``paths``, named relative to ``root``, in a fixed order."""
+    """An uncompressed tar of every file under ``paths`` (``__pycache__`` aside), named relative to ``root``, in a
+    fixed order."""
     buffer = io.BytesIO()
     with tarfile.open(fileobj=buffer, mode="w") as archive:
         for path in sorted(paths):
@@ -88,7 +94,8 @@ def command(cmd: str) -> tuple[list[str] | str, bool]:
 
 def _files(path: Path) -> list[Path]:
     if path.is_dir():
-        return sorted(file for file in path.rglob("*") if file.is_file())
+        return sorted(file for file in path.rglob("*")
+                      if file.is_file() and BYTECODE_DIR not in file.relative_to(path).parts)
     return [path] if path.is_file() else []
 
 

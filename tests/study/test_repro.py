@@ -212,6 +212,22 @@ def test_packed_inputs_unpack_to_the_same_digest_and_changed_bytes_change_it(tmp
     assert worker.digest(copy, paths) != worker.digest(source, paths)
 
 
+def test_bytecode_in_pycache_changes_neither_the_digest_nor_the_tar(tmp_path):
+    from study.repro import worker
+
+    (tmp_path / "pkg" / "sub").mkdir(parents=True)
+    (tmp_path / "pkg" / "sub" / "a.py").write_text("A = 1\n")
+    paths = ["pkg"]
+    before, packed = worker.digest(tmp_path, paths), worker.pack(tmp_path, paths)
+    for cache in (tmp_path / "pkg" / "__pycache__", tmp_path / "pkg" / "sub" / "__pycache__"):
+        cache.mkdir()
+        (cache / "a.cpython-311.pyc").write_bytes(b"bytecode")
+    assert worker.digest(tmp_path, paths) == before
+    assert worker.pack(tmp_path, paths) == packed
+    (tmp_path / "pkg" / "sub" / "a.py").write_text("A = 2\n")  # a source still counts
+    assert worker.digest(tmp_path, paths) != before
+
+
 def test_a_stage_runs_in_its_own_copy_and_returns_its_outputs_and_log(tmp_path, monkeypatch):
     from study.repro import worker
 
