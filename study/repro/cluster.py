@@ -22,6 +22,10 @@ is 1. Ctrl-C cancels the running tasks (each takes its stage's process down with
 nothing half-written and exits 130. Each stage's log goes to ``results/logs/<stage>.log`` with a
 provenance header (node, host, versions, times) that no DVC output carries, so the outputs' bytes
 depend on the stage's inputs alone; ``results/logs/repro-ray.json`` keeps the per-stage timings.
+
+``ClusterRun`` does the I/O of one run (Ray, DVC, the workspace); what it decides from a stage's
+upstream states and from a worker's result are plain functions on plain data, which
+tests/study/test_cluster_checks.py tests without Ray.
 """
 
 from __future__ import annotations
@@ -33,8 +37,9 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Sequence
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 from tqdm import tqdm
@@ -57,19 +62,121 @@ CANCEL_WAIT_S = worker.STOP_GRACE_S + 5.0
 SUMMARY = LOGS / "repro-ray.json"
 
 
-@dataclass
-class _Running:
-    plan: planning.StagePlan
-    planned_digest: str
-    sent: float
+RAN, FRESH, FAILED, SKIPPED = "ran", "fresh", "failed", "skipped"
+"""A stage's state in the summary: it ran and is recorded; it was up to date; it failed; a stage upstream failed."""
+WAITING, SKIP, READY = "waiting", "skip", "ready"
+"""``upstream_verdict``'s answers."""
+STALE, RECHECK = "stale", "recheck"
+"""``freshness``'s answers besides ``FRESH``."""
+INPUTS_CHANGED = "its inputs changed while it ran (an edit in the workspace?); rerun study repro"
 
 
-@dataclass
-class _Book:
-    """Each stage's state: ``ran``, ``fresh`` (up to date), ``failed`` or ``skipped`` (upstream failed)."""
+# The driver's decisions, kept apart from Ray, DVC and the filesystem: plain data in, plain data out
+# (tests/study/test_cluster_checks.py tests them without Ray). ClusterRun below does the I/O around them.
 
-    state: dict[str, str] = field(default_factory=dict)
-    timings: dict[str, dict] = field(default_factory=dict)
+def upstream_verdict(upstream_states: Sequence[str | None]) -> str:
+    """``WAITING`` while a stage upstream of it is unresolved (``None``); then ``SKIP`` when one of them failed or
+    was skipped (its chain failed: the stage would read missing or stale outputs), else ``READY``."""
+    if None in upstream_states:
+        return WAITING
+    if {FAILED, SKIPPED} & set(upstream_states):
+        return SKIP
+    return READY
+
+
+def freshness(planned_stale: bool, upstream_states: Sequence[str | None]) -> str:
+    """Whether a ready stage runs: ``STALE`` when DVC said so when the run began; ``FRESH`` when it did not and
+    nothing upstream ran since; ``RECHECK`` (ask DVC again) when something upstream ran, since an upstream stage
+    whose outputs came out byte-identical leaves it up to date."""
+    if planned_stale:
+        return STALE
+    return RECHECK if RAN in upstream_states else FRESH
+
+
+def exit_failure(returncode: int) -> str | None:
+    """A stage's command exited non-zero (on a worker, or a driver stage)."""
+    return f"exit {returncode}" if returncode != 0 else None
+
+
+def task_failure(error_text: str) -> str:
+    """What to report when the task itself raised (Ray's retries spent on dead workers, or the task broke)."""
+    return f"the task failed: {error_text.splitlines()[0]}"
+
+
+def environment_differences(node: dict[str, str], driver: dict[str, str]) -> dict[str, tuple[str, str | None]]:
+    """Each package whose version on the node differs from the driver's: (node's, driver's)."""
+    return {package: (version, driver.get(package)) for package, version in node.items()
+            if driver.get(package) != version}
+
+
+def worker_failure(result: dict, planned_digest: str, driver_environment: dict[str, str]) -> str | None:
+    """Why a worker's ``result`` (``worker.run_stage``'s dict) cannot be recorded, or None: its command failed, it
+    ran other package versions than the driver (they shape the bytes), or it did not run on the inputs the
+    driver planned with and sent."""
+    failure = exit_failure(result["returncode"])
+    if failure:
+        return failure
+    if result["environment"] != driver_environment:
+        differ = environment_differences(result["environment"], driver_environment)
+        return (f"node {result['host']} ran other versions than the driver (node, driver): {differ}; install the "
+                "same environment on every node")
+    if result["inputs_digest"] != planned_digest:
+        return INPUTS_CHANGED
+    return None
+
+
+def workspace_failure(planned_digest: str, workspace_digest: str) -> str | None:
+    """The check after ``worker_failure`` passed: the workspace's inputs are still those the stage was sent with,
+    or ``dvc commit`` would record deps that did not make its outputs. (Separate because the digest reads the
+    workspace, and a failed result need not pay for it.)"""
+    return INPUTS_CHANGED if workspace_digest != planned_digest else None
+
+
+def log_header(stage_name: str, revision: str, result: dict) -> dict[str, object]:
+    """The provenance a stage's log starts with: no DVC output carries it, so the outputs' bytes stay the inputs'."""
+    return {"stage": stage_name, "backend": "ray", "driver revision": revision,
+            "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(result["started"])),
+            "node": result["node"], "host": result["host"],
+            "exit": result["returncode"], "command_s": f"{result['command_s']:.1f}",
+            "versions": json.dumps(result["environment"], sort_keys=True)}
+
+
+def log_text(header: dict[str, object], body: str) -> str:
+    return "\n".join(f"# {key}: {value}" for key, value in header.items()) + "\n" + body
+
+
+def stage_timing(result: dict, turnaround_s: float) -> dict[str, object]:
+    """A stage's entry in the summary's ``timings`` (``record_s`` is added once its outputs are recorded)."""
+    return {"node": result["node"], "host": result["host"], "command_s": result["command_s"],
+            "task_s": result["task_s"], "turnaround_s": turnaround_s}
+
+
+def failure_line(stage_name: str, message: str, log: Path | None) -> str:
+    return f"FAILED {stage_name}: {message}" + (f"; log: {log}" if log else "")
+
+
+def stages_in(states: dict[str, str], state: str) -> list[str]:
+    """The stages in ``state``, in the order they were resolved."""
+    return [name for name, current in states.items() if current == state]
+
+
+def progress(running: int, states: dict[str, str]) -> str:
+    return f"running or queued {running}, failed {len(stages_in(states, FAILED))}"
+
+
+def failure_report(states: dict[str, str]) -> str | None:
+    """The closing message when a stage failed (the run then exits 1), or None."""
+    failures = stages_in(states, FAILED)
+    if not failures:
+        return None
+    return (f"study repro: {len(failures)} stages failed ({', '.join(failures)}); "
+            f"{len(stages_in(states, SKIPPED))} downstream of them skipped; logs in {LOGS}")
+
+
+def summary_text(states: dict[str, str], timings: dict[str, dict], wall_s: float) -> str:
+    """``repro-ray.json``'s text (``study.repro.timings`` reads it)."""
+    summary = {"wall_s": wall_s, "states": states, "timings": timings}
+    return json.dumps(summary, indent=1, sort_keys=True) + "\n"
 
 
 class _InterruptFlag:
@@ -159,13 +266,6 @@ def _commit(root: Path, name: str) -> None:
         repo.commit(name, force=True)
 
 
-def _write_log(root: Path, stage: planning.StagePlan, header: dict, body: str) -> Path:
-    path = root / LOGS / f"{stage.log_name}.log"
-    lines = [f"# {key}: {value}" for key, value in header.items()]
-    atomic.write_text(path, "\n".join(lines) + "\n" + body)
-    return path
-
-
 def _driver_stage(root: Path, stage: planning.StagePlan) -> tuple[int, Path]:
     path = root / LOGS / f"{stage.log_name}.log"
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -183,122 +283,163 @@ def run(targets: list[str], address: str | None, jobs: int | None, root: Path = 
         print("study repro: every stage is up to date")
         return 0
     ray = _connect(address, jobs or os.cpu_count() or 1)
-    remote = ray.remote(num_cpus=1, max_retries=MAX_RETRIES)(worker.run_stage)
-    driver_environment = worker.environment()
-    revision = _revision(root)
-    book, running = _Book(), {}
-    interrupt = _DeferredInterrupt()
-    started = time.time()
-    bar = tqdm(total=len(stages), desc="stages", unit="stage")
+    return ClusterRun(root, stages, stale, ray, jobs, shut_down=not address).execute()
 
-    def failed() -> list[str]:
-        return [name for name, state in book.state.items() if state == "failed"]
 
-    def resolve(name: str, state: str) -> None:
-        book.state[name] = state
-        bar.update()
-        bar.set_postfix_str(f"running or queued {len(running)}, failed {len(failed())}")
+@dataclass
+class _Sent:
+    """A stage handed to Ray, with what its result is checked against."""
 
-    def fail(stage: planning.StagePlan, message: str, log: Path | None) -> None:
-        resolve(stage.name, "failed")
-        tqdm.write(f"FAILED {stage.name}: {message}" + (f"; log: {log}" if log else ""))
+    plan: planning.StagePlan
+    planned_digest: str
+    sent: float
 
-    def finish(ref) -> None:
-        job = running.pop(ref)
-        stage = job.plan
+
+class ClusterRun:
+    """One ``study repro --backend ray`` on a connected cluster: hand each ready stage to Ray (or run it here),
+    check and record each result, write the summary. The decisions are the functions above; these methods do
+    the I/O around them (Ray, DVC, the workspace, the progress bar)."""
+
+    def __init__(self, root: Path, stages: dict[str, planning.StagePlan], stale: set[str], ray, jobs: int | None,
+                 shut_down: bool) -> None:
+        self.root, self.stages, self.stale, self.ray, self.jobs = root, stages, stale, ray, jobs
+        self.shut_down = shut_down  # a one-machine cluster this run started; a cluster it joined stays up
+        self.remote = ray.remote(num_cpus=1, max_retries=MAX_RETRIES)(worker.run_stage)
+        self.driver_environment = worker.environment()
+        self.revision = _revision(root)
+        self.states: dict[str, str] = {}  # resolved stages in the order they were resolved: the summary's "states"
+        self.timings: dict[str, dict] = {}
+        self.waiting = dict(stages)  # DAG order, so a pass over it meets a stage after its upstream stages
+        self.running: dict[object, _Sent] = {}  # by Ray's object ref
+        self.recording = _DeferredInterrupt()
+        self.started = time.time()
+        self.bar = tqdm(total=len(stages), desc="stages", unit="stage")
+
+    def execute(self) -> int:
+        """Every stage, then the summary: 0 when each is recorded or up to date, 1 when one failed, 130 on Ctrl-C."""
+        stop = _InterruptFlag()
+        previous_handler = signal.signal(signal.SIGINT, stop)
         try:
-            result = ray.get(ref)
-        except ray.exceptions.RayError as error:  # retries exhausted, or the task itself broke
-            fail(stage, f"the task failed: {str(error).splitlines()[0]}", None)
+            while self.waiting or self.running:
+                stop.check()
+                self._dispatch()
+                self._collect(stop)
+        except KeyboardInterrupt:
+            return self._abandon()
+        finally:
+            signal.signal(signal.SIGINT, previous_handler)
+            self.bar.close()
+            if self.shut_down:
+                self.ray.shutdown()
+        self._write_summary()
+        report = failure_report(self.states)
+        if report:
+            print(report, file=sys.stderr)
+            return 1
+        return 0
+
+    def _dispatch(self) -> None:
+        """One pass over the waiting stages in DAG order: resolve or start each whose upstream stages are resolved,
+        up to ``--jobs`` running."""
+        for name, stage in list(self.waiting.items()):
+            upstream = [self.states.get(up) for up in stage.upstream]
+            verdict = upstream_verdict(upstream)
+            if verdict == WAITING:
+                continue
+            if self.jobs and len(self.running) >= self.jobs and name not in DRIVER_STAGES:
+                break
+            del self.waiting[name]
+            if verdict == SKIP:
+                self._resolve(name, SKIPPED)
+            elif self._is_fresh(name, upstream):
+                self._resolve(name, FRESH)
+            elif name not in DRIVER_STAGES:
+                self._send(stage)
+            elif self.running:  # a driver stage reads the workers' results: it waits for them, at the queue's head
+                self.waiting = {name: stage, **self.waiting}
+                break
+            else:
+                self._run_on_driver(stage)
+
+    def _is_fresh(self, name: str, upstream: list[str | None]) -> bool:
+        verdict = freshness(name in self.stale, upstream)
+        return verdict == FRESH or (verdict == RECHECK and not planning.stale(self.root, [name]))
+
+    def _send(self, stage: planning.StagePlan) -> None:
+        """Pack the stage's inputs and queue it at Ray, which starts it when a CPU is free."""
+        planned = worker.digest(self.root, stage.deps)
+        inputs = worker.pack(self.root, stage.deps)
+        ref = self.remote.options(name=stage.name).remote(stage.name, stage.cmd, list(stage.deps), list(stage.outs),
+                                                          inputs, planned)
+        self.running[ref] = _Sent(stage, planned, time.time())
+        self.bar.set_postfix_str(progress(len(self.running), self.states))
+
+    def _run_on_driver(self, stage: planning.StagePlan) -> None:
+        code, log = _driver_stage(self.root, stage)
+        failure = exit_failure(code)
+        if failure:
+            self._fail(stage, failure, log)
+        else:
+            self._resolve(stage.name, RAN)
+
+    def _collect(self, stop: _InterruptFlag) -> None:
+        """Take in the tasks that end within a second: short enough that Ctrl-C and newly ready stages wait no longer."""
+        if not self.running:
             return
-        header = {"stage": stage.name, "backend": "ray", "driver revision": revision,
-                  "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(result["started"])),
-                  "node": result["node"], "host": result["host"],
-                  "exit": result["returncode"], "command_s": f"{result['command_s']:.1f}",
-                  "versions": json.dumps(result["environment"], sort_keys=True)}
-        log = _write_log(root, stage, header, result["log"])
-        timing = {"node": result["node"], "host": result["host"], "command_s": result["command_s"],
-                  "task_s": result["task_s"], "turnaround_s": time.time() - job.sent}
-        book.timings[stage.name] = timing
-        if result["returncode"] != 0:
-            fail(stage, f"exit {result['returncode']}", log)
+        done, _ = self.ray.wait(list(self.running), num_returns=1, timeout=1.0)
+        for ref in done:
+            stop.check()
+            self._finish(ref)
+
+    def _finish(self, ref) -> None:
+        """Log a finished task's stage, check its result and record it, or fail it."""
+        sent = self.running.pop(ref)
+        stage = sent.plan
+        try:
+            result = self.ray.get(ref)
+        except self.ray.exceptions.RayError as error:  # retries exhausted, or the task itself broke
+            self._fail(stage, task_failure(str(error)), None)
             return
-        if result["environment"] != driver_environment:
-            differ = {k: (v, driver_environment.get(k)) for k, v in result["environment"].items()
-                      if driver_environment.get(k) != v}
-            fail(stage, f"node {result['host']} ran other versions than the driver (node, driver): {differ}; install "
-                 "the same environment on every node", log)
-            return
-        if result["inputs_digest"] != job.planned_digest or worker.digest(root, stage.deps) != job.planned_digest:
-            fail(stage, "its inputs changed while it ran (an edit in the workspace?); rerun study repro", log)
+        log = self.root / LOGS / f"{stage.log_name}.log"
+        atomic.write_text(log, log_text(log_header(stage.name, self.revision, result), result["log"]))
+        timing = self.timings[stage.name] = stage_timing(result, time.time() - sent.sent)
+        failure = worker_failure(result, sent.planned_digest, self.driver_environment)
+        if failure is None:
+            failure = workspace_failure(sent.planned_digest, worker.digest(self.root, stage.deps))
+        if failure:
+            self._fail(stage, failure, log)
             return
         recording = time.time()
-        with interrupt.guard():
-            _place(root, stage, result["outputs"])
-            _commit(root, stage.name)
+        self._record(stage, result["outputs"])
         timing["record_s"] = time.time() - recording
-        timing["turnaround_s"] = time.time() - job.sent
-        resolve(stage.name, "ran")
+        timing["turnaround_s"] = time.time() - sent.sent
+        self._resolve(stage.name, RAN)
 
-    stop = _InterruptFlag()
-    previous_handler = signal.signal(signal.SIGINT, stop)
-    try:
-        waiting = dict(stages)
-        while waiting or running:
-            stop.check()
-            for name, stage in list(waiting.items()):
-                upstream = [book.state.get(up) for up in stage.upstream]
-                if None in upstream:
-                    continue
-                if jobs and len(running) >= jobs and name not in DRIVER_STAGES:
-                    break
-                del waiting[name]
-                if {"failed", "skipped"} & set(upstream):
-                    resolve(name, "skipped")
-                    continue
-                if name not in stale and ("ran" not in upstream or not planning.stale(root, [name])):
-                    resolve(name, "fresh")
-                    continue
-                if name in DRIVER_STAGES:
-                    if running:  # wait for the workers before a stage that reads their results
-                        waiting = {name: stage, **waiting}
-                        break
-                    code, log = _driver_stage(root, stage)
-                    if code:
-                        fail(stage, f"exit {code}", log)
-                    else:
-                        resolve(name, "ran")
-                    continue
-                planned = worker.digest(root, stage.deps)
-                inputs = worker.pack(root, stage.deps)
-                ref = remote.options(name=name).remote(name, stage.cmd, list(stage.deps), list(stage.outs),
-                                                       inputs, planned)
-                running[ref] = _Running(stage, planned, time.time())
-                bar.set_postfix_str(f"running or queued {len(running)}, failed {len(failed())}")
-            if running:
-                done, _ = ray.wait(list(running), num_returns=1, timeout=1.0)
-                for ref in done:
-                    stop.check()
-                    finish(ref)
-    except KeyboardInterrupt:
-        bar.close()
-        print(f"study repro: interrupted; cancelling {len(running)} running stages", file=sys.stderr)
-        _cancel(ray, list(running))
-        _summary(root, book, time.time() - started)
+    def _record(self, stage: planning.StagePlan, outputs: bytes) -> None:
+        """Place the outputs and ``dvc commit`` them with Ctrl-C held back, so dvc.lock names only whole outputs."""
+        with self.recording.guard():
+            _place(self.root, stage, outputs)
+            _commit(self.root, stage.name)
+
+    def _resolve(self, name: str, state: str) -> None:
+        self.states[name] = state
+        self.bar.update()
+        self.bar.set_postfix_str(progress(len(self.running), self.states))
+
+    def _fail(self, stage: planning.StagePlan, message: str, log: Path | None) -> None:
+        self._resolve(stage.name, FAILED)
+        tqdm.write(failure_line(stage.name, message, log))
+
+    def _abandon(self) -> int:
+        """Ctrl-C: cancel the running tasks, keep what was recorded, write the summary; exit code 130."""
+        self.bar.close()
+        print(f"study repro: interrupted; cancelling {len(self.running)} running stages", file=sys.stderr)
+        _cancel(self.ray, list(self.running))
+        self._write_summary()
         return 130
-    finally:
-        signal.signal(signal.SIGINT, previous_handler)
-        bar.close()
-        if not address:
-            ray.shutdown()
-    _summary(root, book, time.time() - started)
-    failures = failed()
-    if failures:
-        skipped = [name for name, state in book.state.items() if state == "skipped"]
-        print(f"study repro: {len(failures)} stages failed ({', '.join(failures)}); "
-              f"{len(skipped)} downstream of them skipped; logs in {LOGS}", file=sys.stderr)
-        return 1
-    return 0
+
+    def _write_summary(self) -> None:
+        atomic.write_text(self.root / SUMMARY, summary_text(self.states, self.timings, time.time() - self.started))
 
 
 def _revision(root: Path) -> str:
@@ -318,8 +459,3 @@ def _cancel(ray, refs: list) -> None:
         _, left = ray.wait(refs, num_returns=len(refs), timeout=CANCEL_WAIT_S)
         for ref in left:
             ray.cancel(ref, force=True)
-
-
-def _summary(root: Path, book: _Book, wall_s: float) -> None:
-    summary = {"wall_s": wall_s, "states": book.state, "timings": book.timings}
-    atomic.write_text(root / SUMMARY, json.dumps(summary, indent=1, sort_keys=True) + "\n")
