@@ -1,7 +1,9 @@
 """study repro: the chains it builds and how it calls DVC."""
 
 import itertools
+import os
 import subprocess
+import sys
 
 from study import repro
 from study.repro import local
@@ -311,3 +313,108 @@ def test_dvc_reads_its_lock_file_with_ruamels_c_loader():
     from study.repro.overhead import has_c_loader
 
     assert has_c_loader(), "ruamel.yaml.clib is missing: pip install -e . installs it"
+
+
+class _InProcessRay:
+    """Just enough of Ray for ClusterRun: each task runs at once, in this process, when it is sent;
+    ``tamper`` may change a result before the driver sees it."""
+
+    class exceptions:  # noqa: N801 - mirrors ray.exceptions
+        class RayError(Exception):
+            pass
+
+    def __init__(self, tamper=lambda name, result: result):
+        self.results, self.tamper, self.shut_down = {}, tamper, False
+
+    def remote(self, **_options):
+        fake = self
+
+        class Task:
+            def __init__(self, function):
+                self.function = function
+
+            def options(self, **_):
+                return self
+
+            def remote(self, name, *args):
+                ref = object()
+                fake.results[ref] = fake.tamper(name, self.function(name, *args))
+                return ref
+
+        return Task
+
+    def wait(self, refs, num_returns, timeout):
+        return refs[:num_returns], refs[num_returns:]
+
+    def get(self, ref):
+        return self.results.pop(ref)
+
+    def shutdown(self):
+        self.shut_down = True
+
+
+def _failing_chain_repo(tmp_path):
+    repo = tmp_path / "repo"
+    repo.mkdir()
+    (repo / "make.py").write_text(
+        "import pathlib, sys\n"
+        "if sys.argv[1] == 'fail':\n    print('boom'); sys.exit(3)\n"
+        "pathlib.Path(sys.argv[2]).write_text(sys.argv[1])\n")
+    stages = {
+        "broken": {"cmd": "python make.py fail broken.txt", "deps": ["make.py"], "outs": ["broken.txt"]},
+        "after_broken": {"cmd": "python make.py after after_broken.txt", "deps": ["make.py", "broken.txt"],
+                         "outs": ["after_broken.txt"]},
+        "fine": {"cmd": "python make.py fine fine.txt", "deps": ["make.py"], "outs": ["fine.txt"]},
+        "after_fine": {"cmd": "python make.py after after_fine.txt", "deps": ["make.py", "fine.txt"],
+                       "outs": ["after_fine.txt"]},
+    }
+    import yaml
+
+    (repo / "dvc.yaml").write_text(yaml.safe_dump({"stages": stages}))
+    env = {**os.environ, "DVC_NO_ANALYTICS": "1"}
+    subprocess.run([sys.executable, "-m", "dvc", "init", "--no-scm", "-q"], cwd=repo, check=True, env=env)
+    return repo
+
+
+def test_the_ray_driver_records_the_chain_that_passed_and_skips_below_the_one_that_failed(tmp_path, monkeypatch):
+    import json
+
+    import yaml
+
+    from study.repro import cluster, plan, worker
+
+    monkeypatch.setenv(worker.WORKDIR_ENV, str(tmp_path / "work"))
+    repo = _failing_chain_repo(tmp_path)
+    stages = plan.load_stages(repo)
+    fake = _InProcessRay()
+    run = cluster.ClusterRun(repo, stages, plan.stale(repo, list(stages)), fake, jobs=2, shut_down=True)
+    assert run.execute() == 1 and fake.shut_down
+    summary = json.loads((repo / cluster.SUMMARY).read_text())
+    assert summary["states"] == {"broken": "failed", "after_broken": "skipped", "fine": "ran", "after_fine": "ran"}
+    assert set(summary["timings"]) == {"broken", "fine", "after_fine"} and summary["wall_s"] > 0
+    assert "record_s" in summary["timings"]["fine"] and "record_s" not in summary["timings"]["broken"]
+    assert set(yaml.safe_load((repo / "dvc.lock").read_text())["stages"]) == {"fine", "after_fine"}
+    assert (repo / "after_fine.txt").read_text() == "after" and not (repo / "after_broken.txt").exists()
+    log = (repo / "results" / "logs" / "broken.log").read_text()
+    assert "# backend: ray" in log and "# exit: 3" in log and "boom" in log
+
+
+def test_the_ray_driver_refuses_outputs_made_with_other_versions(tmp_path, monkeypatch, capsys):
+    import json
+
+    from study.repro import cluster, plan, worker
+
+    monkeypatch.setenv(worker.WORKDIR_ENV, str(tmp_path / "work"))
+    repo = _failing_chain_repo(tmp_path)
+    stages = {name: stage for name, stage in plan.load_stages(repo).items() if name == "fine"}
+
+    def older_numpy(name, result):
+        return {**result, "environment": {**result["environment"], "numpy": "0.1"}}
+
+    run = cluster.ClusterRun(repo, stages, {"fine"}, _InProcessRay(older_numpy), jobs=None, shut_down=False)
+    assert run.execute() == 1
+    assert json.loads((repo / cluster.SUMMARY).read_text())["states"] == {"fine": "failed"}
+    assert not (repo / "fine.txt").exists() and not (repo / "dvc.lock").exists()
+    printed = capsys.readouterr()
+    assert "FAILED fine: node " in printed.out and "'numpy': ('0.1', " in printed.out  # tqdm.write: stdout
+    assert "1 stages failed (fine)" in printed.err
