@@ -302,7 +302,7 @@ class ClusterRun:
 
     def __init__(self, root: Path, stages: dict[str, planning.StagePlan], stale: set[str], ray, jobs: int | None,
                  shut_down: bool) -> None:
-        self.root, self.stages, self.stale, self.ray, self.jobs = root, stages, stale, ray, jobs
+        self.root, self.stale, self.ray, self.jobs = root, stale, ray, jobs
         self.shut_down = shut_down  # a one-machine cluster this run started; a cluster it joined stays up
         self.remote = ray.remote(num_cpus=1, max_retries=MAX_RETRIES)(worker.run_stage)
         self.driver_environment = worker.environment()
