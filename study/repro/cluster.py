@@ -25,7 +25,7 @@ depend on the stage's inputs alone; ``results/logs/repro-ray.json`` keeps the pe
 
 ``ClusterRun`` does the I/O of one run (Ray, DVC, the workspace); what it decides from a stage's
 upstream states and from a worker's result are plain functions on plain data, which
-tests/study/test_cluster_checks.py tests without Ray.
+tests/study/repro/test_cluster_checks.py tests without Ray.
 """
 
 from __future__ import annotations
@@ -72,7 +72,7 @@ INPUTS_CHANGED = "its inputs changed while it ran (an edit in the workspace?); r
 
 
 # The driver's decisions, kept apart from Ray, DVC and the filesystem: plain data in, plain data out
-# (tests/study/test_cluster_checks.py tests them without Ray). ClusterRun below does the I/O around them.
+# (tests/study/repro/test_cluster_checks.py tests them without Ray). ClusterRun below does the I/O around them.
 
 def upstream_verdict(upstream_states: Sequence[str | None]) -> str:
     """``WAITING`` while a stage upstream of it is unresolved (``None``); then ``SKIP`` when one of them failed or

@@ -30,7 +30,7 @@ os.environ["RAY_AUTH_TOKEN"] = TOKEN
 ray = pytest.importorskip("ray", reason="the ray extra is not installed (pip install -e \".[ray]\")")
 pytestmark = pytest.mark.ray
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[3]
 TARGETS = ["evaluate@final-control-0", "evaluate_moving@final-direct-0", "bangbang@random"]
 """Two train-and-evaluate chains (zero and random target velocity) and a baseline stage."""
 MATRIX = {"variants": ["final"], "approaches": ["control", "direct"], "seeds": [0],
