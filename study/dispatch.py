@@ -1,0 +1,136 @@
+"""One CPU code path for torch's and MKL's kernels, whatever processor runs the study.
+
+torch 2.13's CPU build picks its ATen kernels by the processor's instruction set
+(AVX-512, AVX2 or the plain "default" build) and calls MKL's SGEMM for every
+``nn.Linear``; MKL in turn picks its own code path (AVX-512, AVX2, ...). Each
+path rounds differently, so the same seed trained different bytes on an
+AVX2-only host than on an AVX-512 one. Measured on an AVX-512 Xeon, a
+1000-step stage with 187 gradient steps (``python study/tools/dispatch_bench.py``;
+results/bench/dispatch.json):
+
+* ``ATEN_CPU_CAPABILITY=default`` trains other bytes than the host's AVX512;
+  ``avx2`` and ``avx512`` trained the same bytes here (pinned anyway: the host
+  would otherwise pick AVX512 or AVX2 by itself, and the two need only differ
+  in one kernel for that to show);
+* MKL's code path changes the bytes: ``MKL_ENABLE_INSTRUCTIONS=AVX2`` (which an
+  AVX2-only Intel host picks by itself, and ``MKL_CBWR=AVX2`` too),
+  ``MKL_ENABLE_INSTRUCTIONS=SSE4_2`` and ``MKL_CBWR=COMPATIBLE`` each trained
+  other bytes than the AVX-512 default (``MKL_CBWR=AUTO``: the default's);
+* ``DNNL_MAX_CPU_ISA`` does not: no oneDNN primitive runs for these MLPs
+  (``nn.Linear`` is MKL's SGEMM on this build), so it is not pinned.
+
+The variables are read once, when torch (ATen) and MKL initialise, so they must
+be in the environment before ``import torch``: :func:`environ` builds a
+subprocess's environment (the local backend, a Ray worker), :func:`impose` sets
+them in this process and refuses when torch is already loaded without them.
+
+This module imports nothing heavy: importing it must not load torch.
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import sys
+from collections.abc import Mapping
+from importlib import metadata
+
+from study.errors import StudyError
+
+PINNED: dict[str, str] = {
+    # ATen's kernels (Adam's update, activations, reductions) for AVX2, the widest set every host of
+    # the project has (AMD EPYC included). "default" (no vector kernels) trains other bytes than
+    # avx2; avx2 and avx512 agreed on this host, and a host picks either by itself.
+    "ATEN_CPU_CAPABILITY": "avx2",
+    # MKL's SGEMM (every nn.Linear) along its conditional-numerical-reproducibility path that MKL
+    # documents for Intel and non-Intel processors alike (its AVX2 and wider branches are
+    # Intel-only; MKL_ENABLE_INSTRUCTIONS=AVX2 / SSE4_2 each trained other bytes than AVX-512).
+    # COMPATIBLE overrides MKL_ENABLE_INSTRUCTIONS: outer values of that variable trained the
+    # pinned bytes (so it is not pinned).
+    "MKL_CBWR": "COMPATIBLE",
+}
+"""The environment that fixes the CPU code path; only variables measured to change the bytes."""
+
+CAPABILITY = PINNED["ATEN_CPU_CAPABILITY"].upper()
+"""What ``torch.backends.cpu.get_cpu_capability()`` reports under the pin."""
+
+
+class DispatchError(StudyError, RuntimeError):
+    """torch was loaded on another code path than the pinned one (or the host cannot run the pinned one)."""
+
+
+def environ(base: Mapping[str, str] | None = None) -> dict[str, str]:
+    """A copy of ``base`` (default ``os.environ``) with the pinned values imposed over any outer ones."""
+    env = dict(os.environ if base is None else base)
+    env.update(PINNED)
+    return env
+
+
+def check_torch() -> None:
+    """Raise :class:`DispatchError` unless the loaded torch runs the pinned ATen capability.
+
+    ATen falls back to a lower capability when the processor lacks the pinned
+    one (a host without AVX2), so the environment alone does not prove the path.
+    """
+    torch = sys.modules.get("torch")
+    if torch is None:
+        return
+    capability = torch.backends.cpu.get_cpu_capability()
+    if capability != CAPABILITY:
+        raise DispatchError(
+            f"torch runs its {capability} CPU kernels, not the pinned {CAPABILITY} "
+            f"(ATEN_CPU_CAPABILITY={os.environ.get('ATEN_CPU_CAPABILITY')!r}): "
+            + ("this processor lacks AVX2; run the study on one that has it"
+               if os.environ.get("ATEN_CPU_CAPABILITY") == PINNED["ATEN_CPU_CAPABILITY"]
+               else "call study.dispatch.impose() before anything imports torch, or start the process "
+                    "with study.dispatch.environ()")
+        )
+
+
+def impose() -> None:
+    """Set the pinned values in ``os.environ`` of this process, before torch loads.
+
+    Raises :class:`DispatchError` when torch is already imported and either a
+    pinned variable was not already in force (torch and MKL read them once, at
+    load) or torch runs another capability than the pinned one.
+    """
+    if "torch" in sys.modules:
+        stale = {name: os.environ.get(name) for name, value in PINNED.items() if os.environ.get(name) != value}
+        if stale:
+            found = ", ".join(f"{name}={value!r}" for name, value in stale.items())
+            raise DispatchError(
+                f"torch was imported before the CPU code path was pinned ({found}; pinned: "
+                + ", ".join(f"{name}={value}" for name, value in PINNED.items())
+                + "): call study.dispatch.impose() before anything imports torch, or start the process "
+                  "with study.dispatch.environ()"
+            )
+        check_torch()
+        return
+    os.environ.update(PINNED)
+
+
+def _version(distribution: str) -> str | None:
+    try:
+        return metadata.version(distribution)
+    except metadata.PackageNotFoundError:
+        return None
+
+
+def versions() -> dict[str, object]:
+    """The exact versions that made a result, for config.yaml: the packages, the pin and the capability in use.
+
+    ``cpu_capability`` is the loaded torch's (None while torch is not imported:
+    this function never imports it); ``dispatch`` is the pinned values this
+    process's environment holds (None for those it lacks).
+    """
+    torch = sys.modules.get("torch")
+    return {
+        "python": platform.python_version(),
+        "torch": _version("torch"),
+        "numpy": _version("numpy"),
+        "stable-baselines3": _version("stable-baselines3"),
+        "gymnasium": _version("gymnasium"),
+        "pymunk": _version("pymunk"),
+        "dispatch": {name: os.environ.get(name) for name in PINNED},
+        "cpu_capability": torch.backends.cpu.get_cpu_capability() if torch is not None else None,
+    }

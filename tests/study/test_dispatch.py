@@ -1,0 +1,123 @@
+"""study.dispatch pins torch's and MKL's CPU code path: the same bytes whatever the outer environment picks."""
+
+import json
+import os
+import subprocess
+import sys
+import types
+from pathlib import Path
+
+import pytest
+
+from study import dispatch
+
+ROOT = Path(__file__).resolve().parents[2]
+
+OUTER = {
+    # unpinned, these pick other kernels than the host would (ATen without vector kernels, MKL's SSE4.2
+    # branch), and each trained other bytes than the host default (results/bench/dispatch.json)
+    "host": {},
+    "narrow": {"ATEN_CPU_CAPABILITY": "default", "MKL_ENABLE_INSTRUCTIONS": "SSE4_2", "MKL_CBWR": "AUTO"},
+}
+
+# A short DDPG on the study's environment (the smoke profile's): 100 gradient steps of a 64-64 network.
+TRAIN = """
+import hashlib, json, sys
+from study import dispatch
+import torch
+if sys.argv[1] == "pinned":
+    dispatch.check_torch()
+from stable_baselines3 import DDPG
+from study.config import load
+from study.train import Stage, make_env, seed_everything
+config = load(sys.argv[2], "smoke")
+seed_everything(0, 1)
+env = make_env(config, Stage("final", "direct", "zero", 0))
+model = DDPG("MlpPolicy", env, learning_starts=50, batch_size=64, buffer_size=1000, train_freq=(1, "step"),
+             policy_kwargs={"net_arch": [64, 64]}, seed=0, device="cpu", verbose=0)
+model.learn(total_timesteps=150)
+digest = hashlib.md5()
+for key, tensor in model.policy.state_dict().items():
+    digest.update(key.encode())
+    digest.update(tensor.contiguous().numpy().tobytes())
+print(json.dumps({"md5": digest.hexdigest(), "capability": torch.backends.cpu.get_cpu_capability(),
+                  "updates": model._n_updates}))
+"""
+
+
+def _clean(env):
+    return {name: value for name, value in env.items()
+            if name not in ("ATEN_CPU_CAPABILITY", "MKL_CBWR", "MKL_ENABLE_INSTRUCTIONS", "DNNL_MAX_CPU_ISA")}
+
+
+def _train(outer, pinned):
+    env = _clean(os.environ) | outer
+    if pinned:
+        env = dispatch.environ(env)
+    completed = subprocess.run([sys.executable, "-c", TRAIN, "pinned" if pinned else "free", str(ROOT / "params.yaml")],
+                               env=env, cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert completed.returncode == 0, completed.stderr[-3000:]
+    return json.loads(completed.stdout.strip().splitlines()[-1])
+
+
+def test_the_environment_helper_imposes_the_pinned_values_over_conflicting_outer_ones():
+    outer = {"ATEN_CPU_CAPABILITY": "avx512", "MKL_CBWR": "AVX2", "MKL_ENABLE_INSTRUCTIONS": "SSE4_2", "HOME": "/x"}
+    env = dispatch.environ(outer)
+    assert env == outer | dispatch.PINNED
+    assert outer["ATEN_CPU_CAPABILITY"] == "avx512"  # a copy: the outer mapping is left alone
+    assert dispatch.PINNED == {"ATEN_CPU_CAPABILITY": "avx2", "MKL_CBWR": "COMPATIBLE"}
+    assert dispatch.environ()["MKL_CBWR"] == "COMPATIBLE"
+
+
+def _fake_torch(capability):
+    return types.SimpleNamespace(backends=types.SimpleNamespace(cpu=types.SimpleNamespace(
+        get_cpu_capability=lambda: capability)))
+
+
+def test_impose_sets_the_environment_before_torch_loads(monkeypatch):
+    monkeypatch.delitem(sys.modules, "torch", raising=False)
+    for name in dispatch.PINNED:
+        monkeypatch.setenv(name, "default")
+    dispatch.impose()
+    assert {name: os.environ[name] for name in dispatch.PINNED} == dispatch.PINNED
+
+
+def test_impose_refuses_once_torch_has_loaded_without_the_pin(monkeypatch):
+    monkeypatch.setitem(sys.modules, "torch", _fake_torch("AVX512"))
+    monkeypatch.delenv("ATEN_CPU_CAPABILITY", raising=False)
+    monkeypatch.setenv("MKL_CBWR", "COMPATIBLE")
+    with pytest.raises(dispatch.DispatchError, match="imported before the CPU code path was pinned.*ATEN_CPU"):
+        dispatch.impose()
+    assert "ATEN_CPU_CAPABILITY" not in os.environ  # nothing half-imposed
+
+
+def test_impose_refuses_a_loaded_torch_on_another_capability_and_accepts_the_pinned_one(monkeypatch):
+    for name, value in dispatch.PINNED.items():
+        monkeypatch.setenv(name, value)
+    monkeypatch.setitem(sys.modules, "torch", _fake_torch("DEFAULT"))  # a host without AVX2 falls back
+    with pytest.raises(dispatch.DispatchError, match="DEFAULT CPU kernels, not the pinned AVX2.*lacks AVX2"):
+        dispatch.impose()
+    monkeypatch.setitem(sys.modules, "torch", _fake_torch("AVX2"))
+    dispatch.impose()
+
+
+def test_versions_name_the_packages_the_pin_and_the_capability(monkeypatch):
+    monkeypatch.setitem(sys.modules, "torch", _fake_torch("AVX2"))
+    for name, value in dispatch.PINNED.items():
+        monkeypatch.setenv(name, value)
+    found = dispatch.versions()
+    assert set(found) == {"python", "torch", "numpy", "stable-baselines3", "gymnasium", "pymunk", "dispatch",
+                          "cpu_capability"}
+    assert found["torch"].startswith("2.") and found["stable-baselines3"] and found["pymunk"]
+    assert found["dispatch"] == dispatch.PINNED and found["cpu_capability"] == "AVX2"
+    monkeypatch.delitem(sys.modules, "torch")
+    assert dispatch.versions()["cpu_capability"] is None
+
+
+def test_pinned_training_gives_the_same_bytes_under_outer_settings_that_unpinned_train_others():
+    pinned = {name: _train(outer, pinned=True) for name, outer in OUTER.items()}
+    assert all(run["capability"] == dispatch.CAPABILITY and run["updates"] >= 90 for run in pinned.values())
+    assert pinned["host"]["md5"] == pinned["narrow"]["md5"]
+    free = {name: _train(outer, pinned=False) for name, outer in OUTER.items()}
+    assert free["narrow"]["capability"] == "DEFAULT"
+    assert free["host"]["md5"] != free["narrow"]["md5"], "unpinned, the outer settings should pick other kernels"
