@@ -25,6 +25,10 @@ subprocess's environment (the local backend, a Ray worker), :func:`impose` sets
 them in this process and refuses when torch is already loaded without them.
 
 This module imports nothing heavy: importing it must not load torch.
+
+Not yet imposed by ``study train``, the local backend or the Ray worker: pinning
+trains other bytes than the committed study's (``MKL_CBWR=COMPATIBLE`` above), so
+it is wired in together with the next fresh-clone study (docs/reproducibility.md).
 """
 
 from __future__ import annotations

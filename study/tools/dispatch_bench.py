@@ -1,6 +1,6 @@
 """Which CPU dispatch variables change a training stage's bytes, and what pinning them costs in agent steps/s.
 
-Each setting trains one short stage (``study.train.train``: the project's own
+Each setting trains one short stage (``study.learn.train.train``: the project's own
 code path, the smoke profile's environment with enough steps past
 ``learning_starts`` for gradient updates to run) in a fresh subprocess, because
 ATen and MKL read their variables once, when torch loads. Per setting it prints
@@ -119,7 +119,8 @@ def worker(params: Path, train_overrides: dict, out: Path) -> dict:
     import torch
     from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 
-    from study.train import Stage, train
+    from study.learn.train import train
+    from study.stage import Stage
 
     learn = OffPolicyAlgorithm.learn
     learn_seconds = []

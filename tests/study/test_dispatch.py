@@ -29,7 +29,8 @@ if sys.argv[1] == "pinned":
     dispatch.check_torch()
 from stable_baselines3 import DDPG
 from study.config import load
-from study.train import Stage, make_env, seed_everything
+from study.learn.train import seed_everything
+from study.stage import Stage, make_env
 config = load(sys.argv[2], "smoke")
 seed_everything(0, 1)
 env = make_env(config, Stage("final", "direct", "zero", 0))
