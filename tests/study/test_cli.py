@@ -105,3 +105,24 @@ def test_study_tables_without_runs_is_a_clean_exit_2(tables_probe):
     assert tables_probe["raised"] is None
     assert tables_probe["result"] == 2
     assert "study tables: nowhere not found" in tables_probe["stderr"]
+
+
+LEARNING = ("torch", "stable_baselines3", "study.learn", "study.policy")
+NO_RL_PROBE = textwrap.dedent("""
+    import json, sys
+    import study.cli
+    result = study.cli.main([{verb!r}, *{flags!r}, "--params", {params!r}, "--profile", "smoke", "--out", "out"])
+    print(json.dumps({{"result": result, "loaded": sorted(m for m in {learning!r} if m in sys.modules)}}))
+""")
+
+
+@pytest.mark.parametrize(("verb", "flags"), [("baseline", []), ("bangbang", ["--target-velocity", "random"])])
+def test_the_no_rl_stages_load_no_learning_code_nor_torch(verb, flags, tmp_path):
+    probe = NO_RL_PROBE.format(verb=verb, flags=flags, params=str(ROOT / "params.yaml"), learning=LEARNING)
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")]))}
+    done = subprocess.run([sys.executable, "-c", probe], cwd=tmp_path, env=env, capture_output=True, text=True,
+                          timeout=600, check=False)
+    assert done.returncode == 0, done.stderr
+    report = json.loads(done.stdout.splitlines()[-1])
+    assert report == {"result": 0, "loaded": []}
+    assert (tmp_path / "out" / "eval.json").is_file() and (tmp_path / "out" / "evaluate.complete.json").is_file()
