@@ -14,32 +14,41 @@ evaluations so). Torch uses
 Each stage's output goes to ``results/logs/<stage>.log``; ``results/logs/repro-local.json`` keeps each stage's
 wall seconds, the chains in the order they were queued, and the run's wall time, which
 ``python -m study.repro.timings results/logs/repro-local.json --jobs 2 4 8`` reads.
+SIGINT or SIGTERM to the driver (a terminal's Ctrl-C among them) stops the running stages, starts no queued chain,
+leaves dvc.lock holding whole stages only (``study/repro/processes.py`` says how), writes the summary with what was
+interrupted, prints one line naming it and exits 130.
 """
 
 from __future__ import annotations
 
 import json
 import os
-import subprocess
 import sys
 import time
-from concurrent.futures import ThreadPoolExecutor, as_completed
+from collections.abc import Iterable, Iterator
+from concurrent.futures import FIRST_COMPLETED, Future, ThreadPoolExecutor, wait
 from pathlib import Path
 
 from tqdm import tqdm
 
 from study import atomic
 from study.repro.plan import StagePlan
+from study.repro.processes import StageProcesses, StopSignals, stoppable_dvc_command
 
 LOGS = Path("results/logs")
 SUMMARY = LOGS / "repro-local.json"
 FINAL_REPRO = "dvc repro (what is left)"
 """The summary's name for the closing ``dvc repro``: the tables, the plots and any stage no chain ran."""
 CHAINS = {"train": "evaluate", "train_moving": "evaluate_moving"}
+INTERRUPTED_EXIT = 130
+"""128 + SIGINT: what a shell reports for a command Ctrl-C stopped; the Ray backend exits so too."""
+SIGNAL_POLL_S = 0.2
+"""How often the driver looks for a stop signal while it waits on the stages."""
 
 
 def dvc_command() -> list[str]:
-    """DVC through this interpreter, waiting for the repository lock instead of failing on it."""
+    """DVC through this interpreter, waiting for the repository lock instead of failing on it (the Ray driver's
+    stages; the local backend's run as ``processes.stoppable_dvc_command``, which it can stop)."""
     return [sys.executable, "-m", "dvc", "--wait-for-lock"]
 
 
@@ -67,16 +76,19 @@ def chains(plans: dict[str, StagePlan]) -> list[list[str]]:
     return trained + alone
 
 
-def run_chain(chain: list[str], env: dict[str, str],
-              seconds: dict[str, float] | None = None) -> tuple[list[str], int]:
+def run_chain(chain: list[str], env: dict[str, str], seconds: dict[str, float] | None = None,
+              processes: StageProcesses | None = None) -> tuple[list[str], int | None]:
     """Run ``chain``'s stages in order, each through ``dvc repro -s`` into its log, up to the first failure;
-    each stage's wall seconds go into ``seconds`` (when given)."""
+    each stage's wall seconds go into ``seconds`` (when given). The code is None when ``processes`` was stopped:
+    the stage it was running was stopped (and has no seconds), or the next one was not started."""
+    processes = processes if processes is not None else StageProcesses()
     LOGS.mkdir(parents=True, exist_ok=True)
     for stage in chain:
         started = time.monotonic()
-        with (LOGS / f"{stage.replace('@', '_')}.log").open("w") as log:
-            code = subprocess.run([*dvc_command(), "repro", "-s", stage], stdout=log, stderr=subprocess.STDOUT, env=env,
-                                  check=False).returncode
+        code = processes.run(stage, [*stoppable_dvc_command(), "repro", "-s", stage], env,
+                             LOGS / f"{stage.replace('@', '_')}.log")
+        if code is None:
+            return chain, None
         if seconds is not None:
             seconds[stage] = time.monotonic() - started
         if code != 0:
@@ -92,41 +104,95 @@ def stage_env() -> dict[str, str]:
 
 
 def write_summary(path: Path, *, jobs: int, work: list[list[str]], seconds: dict[str, float],
-                  failed: list[str], wall_s: float) -> None:
+                  failed: list[str], wall_s: float, interrupted: dict | None = None) -> None:
     """``repro-local.json``: the wall time, each stage's command seconds (``timings``, as the Ray backend's summary
-    names them), the chains in queue order and the failed chains' first stages; written whole or not at all."""
+    names them), the chains in queue order, the failed chains' first stages and, for a run a signal stopped,
+    ``interrupted`` (``interruption``'s dict; null otherwise); written whole or not at all."""
     summary = {"backend": "local", "jobs": jobs, "wall_s": wall_s, "chains": work, "failed": failed,
-               "timings": {stage: {"command_s": s} for stage, s in seconds.items()}}
+               "timings": {stage: {"command_s": s} for stage, s in seconds.items()}, "interrupted": interrupted}
     atomic.write_text(path, json.dumps(summary, indent=1, sort_keys=True) + "\n")
+
+
+def interruption(signal_name: str, work: list[list[str]], processes: StageProcesses) -> dict:
+    """What a stop signal interrupted: the signal, the stages it stopped mid-run (``FINAL_REPRO`` among them when
+    that was running), and the chains of which no stage started. A stage in none of these and not in ``timings``
+    was next in a chain whose earlier stages ran."""
+    started = set(processes.started)
+    return {"signal": signal_name, "stopped": list(processes.stopped),
+            "not_started": [chain for chain in work if not started & set(chain)]}
+
+
+def interruption_line(interrupted: dict) -> str:
+    """The one line a stopped run prints."""
+    stopped = interrupted["stopped"]
+    what = f"stopped {', '.join(stopped)}" if stopped else "no stage was running"
+    return (f"study repro: interrupted ({interrupted['signal']}): {what}; "
+            f"{len(interrupted['not_started'])} queued chains not started")
+
+
+def finished(futures: Iterable[Future], signals: StopSignals) -> Iterator[Future]:
+    """``futures`` as they finish, until all have or a stop signal came: the wait is short, so the signal (which
+    only Python's main thread sees, between its waits) is acted on within ``SIGNAL_POLL_S``."""
+    pending = set(futures)
+    while pending and not signals.received:
+        done, pending = wait(pending, timeout=SIGNAL_POLL_S, return_when=FIRST_COMPLETED)
+        yield from done
 
 
 def run(targets: list[str], jobs: int) -> int:
     """The chains among ``targets`` and their upstream stages (every stage when empty), ``jobs`` at a time,
-    then ``dvc repro`` of the targets for what is left; the timings go to ``SUMMARY``."""
+    then ``dvc repro`` of the targets for what is left; the timings go to ``SUMMARY``. 0 when all ran, 1 when a
+    chain failed, ``INTERRUPTED_EXIT`` when SIGINT or SIGTERM stopped the run."""
     from study.repro import plan
 
-    env = stage_env()
-    work = chains(plan.closure(plan.load_stages(), targets))
-    started = time.monotonic()
-    seconds: dict[str, float] = {}  # each thread writes its own stages' keys
-    failed = []
-    try:
-        with (ThreadPoolExecutor(max_workers=jobs) as pool,
-              tqdm(total=len(work), desc="stage chains", unit="chain") as bar):
-            futures = [pool.submit(run_chain, chain, env, seconds) for chain in work]
-            for future in as_completed(futures):
-                chain, code = future.result()
-                if code != 0:
-                    failed.append(chain[0])
-                    tqdm.write(f"FAILED {chain[0]} (exit {code}); see {LOGS}")
-                bar.update()
-        if failed:
-            print(f"study repro: {len(failed)} chains failed: {', '.join(failed)}", file=sys.stderr)
-            return 1
-        final_started = time.monotonic()
-        code = subprocess.run([*dvc_command(), "repro", *targets], env=env, check=False).returncode
+    with StopSignals().noted() as signals:
+        env = stage_env()
+        work = chains(plan.closure(plan.load_stages(), targets))
+        started = time.monotonic()
+        seconds: dict[str, float] = {}  # each thread writes its own stages' keys
+        failed = []
+        processes = StageProcesses()
+        interrupted = None
+        try:
+            with ThreadPoolExecutor(max_workers=jobs) as pool:
+                if signals.received:  # it came while DVC listed the stages: let no chain start a stage
+                    processes.stop()
+                futures = [pool.submit(run_chain, chain, env, seconds, processes) for chain in work]
+                with tqdm(total=len(work), desc="stage chains", unit="chain") as bar:
+                    for future in finished(futures, signals):
+                        chain, code = future.result()
+                        if code != 0:
+                            failed.append(chain[0])
+                            tqdm.write(f"FAILED {chain[0]} (exit {code}); see {LOGS}")
+                        bar.update()
+                code = None
+                if not failed and not signals.received:
+                    final = pool.submit(_final_repro, targets, env, seconds, processes)
+                    for future in finished([final], signals):
+                        code = future.result()
+                if signals.received:  # before the pool's exit, which waits for every chain it started
+                    processes.stop()  # from now on a chain taken from the queue starts no stage
+                    for future in futures:
+                        future.cancel()  # and what is still queued is dropped
+            if signals.received:
+                interrupted = interruption(signals.received, work, processes)
+                print(interruption_line(interrupted), file=sys.stderr)
+                return INTERRUPTED_EXIT
+            if failed:
+                print(f"study repro: {len(failed)} chains failed: {', '.join(failed)}", file=sys.stderr)
+                return 1
+            return code
+        finally:
+            write_summary(SUMMARY, jobs=jobs, work=work, seconds=seconds, failed=failed,
+                          wall_s=time.monotonic() - started, interrupted=interrupted)
+
+
+def _final_repro(targets: list[str], env: dict[str, str], seconds: dict[str, float],
+                 processes: StageProcesses) -> int | None:
+    """The closing ``dvc repro`` (the tables, the plots, any stage no chain ran), its output on this terminal; None
+    when it was stopped."""
+    final_started = time.monotonic()
+    code = processes.run(FINAL_REPRO, [*stoppable_dvc_command(), "repro", *targets], env, None)
+    if code is not None:
         seconds[FINAL_REPRO] = time.monotonic() - final_started
-        return code
-    finally:
-        write_summary(SUMMARY, jobs=jobs, work=work, seconds=seconds, failed=failed,
-                      wall_s=time.monotonic() - started)
+    return code

@@ -40,17 +40,30 @@ def test_the_chains_of_the_real_study_cover_every_stage_but_the_tables_and_plots
     assert groups == sorted(groups, key=["train_moving", "train", "baseline", "bangbang", "bestknown"].index)
 
 
+class _EndedStage:
+    """What subprocess.Popen returns for a fake stage call: a process that has already exited with ``returncode``."""
+
+    def __init__(self, argv, returncode):
+        self.args, self.pid, self.returncode = argv, -1, returncode
+
+    def wait(self, timeout=None):
+        return self.returncode
+
+    def poll(self):
+        return self.returncode
+
+
 def test_every_dvc_call_waits_for_the_repository_lock_and_a_chain_stops_at_its_first_failure(
     tmp_path, monkeypatch
 ):
     calls = []
 
-    def fake_run(argv, **kwargs):
+    def fake_popen(argv, **kwargs):
         calls.append(argv)
-        return subprocess.CompletedProcess(argv, 1 if len(calls) == 1 else 0)
+        return _EndedStage(argv, 1 if len(calls) == 1 else 0)
 
     monkeypatch.chdir(tmp_path)
-    monkeypatch.setattr(local.subprocess, "run", fake_run)
+    monkeypatch.setattr(subprocess, "Popen", fake_popen)
     chain, code = local.run_chain(["train@a-control-0", "evaluate@a-control-0"], {})
     assert (chain, code) == (["train@a-control-0", "evaluate@a-control-0"], 1)
     assert len(calls) == 1  # the evaluation does not run on a failed training
@@ -71,8 +84,7 @@ def _fake_study(monkeypatch, tmp_path, failing=()):
     monkeypatch.setattr(local.time, "monotonic", lambda: float(next(clock)))
     monkeypatch.setattr(plan, "load_stages", lambda: _plans(work))
     monkeypatch.setattr(plan, "closure", lambda plans, targets: plans)
-    monkeypatch.setattr(local.subprocess, "run", lambda argv, **kwargs: subprocess.CompletedProcess(
-        argv, 1 if argv[-1] in failing else 0))
+    monkeypatch.setattr(subprocess, "Popen", lambda argv, **kwargs: _EndedStage(argv, 1 if argv[-1] in failing else 0))
     monkeypatch.chdir(tmp_path)
 
 
