@@ -8,8 +8,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -18,6 +16,10 @@ from sim.arrival import arrival_errors, arrived
 from sim.entities import Ball, Frame, Robot, Target
 from sim.env import SSLPathPlanningEnv
 from sim.reward import RewardResult
+from study import atomic
+from study.tools import inputs
+
+PROG = "python -m study.tools.demo"
 
 
 def arrival(previous: Frame, current: Frame, target: Target) -> RewardResult:
@@ -45,23 +47,29 @@ def run_demo(out: Path, start_theta_rad: float = 0.0) -> float:
             elapsed_ms = info["elapsed_ms"] if terminated else math.nan
             break
     image = env.render()
-    out.parent.mkdir(parents=True, exist_ok=True)
     from PIL import Image
 
-    with tempfile.NamedTemporaryFile(dir=out.parent, suffix=".png", delete=False) as handle:
-        Image.fromarray(image).save(handle, format="PNG")
-    os.replace(handle.name, out)
+    with atomic.replacing(out) as temporary:  # no temporary file is left if the save fails
+        Image.fromarray(image).save(temporary, format="PNG")
     return elapsed_ms
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m study.tools.demo", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("results/demo/diagonal.png"), help="PNG to write")
     args = parser.parse_args(argv)
-    for label, theta in (("angle right from the start", 0.0), ("opposite angle", math.pi)):
-        out = args.out if theta == 0.0 else args.out.with_name(args.out.stem + "_opposite.png")
-        elapsed = run_demo(out, theta)
-        print(f"diagonal, {label}: {elapsed:.0f} ms simulated; wrote {out}")
+    return inputs.run(PROG, lambda: _main(args.out))
+
+
+def _main(out: Path) -> int:
+    inputs.output_file("--out", out, ".png")
+    outs = {"angle right from the start": (out, 0.0),
+            "opposite angle": (out.with_name(out.stem + "_opposite.png"), math.pi)}
+    for path, _ in outs.values():  # both outputs checked before the first episode runs
+        inputs.output_file("--out", path, ".png")
+    for label, (path, theta) in outs.items():
+        elapsed = run_demo(path, theta)
+        print(f"diagonal, {label}: {elapsed:.0f} ms simulated; wrote {path}")
     return 0
 
 

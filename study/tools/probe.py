@@ -45,6 +45,8 @@ import yaml
 from stable_baselines3.common.callbacks import CallbackList
 
 from study import atomic
+from study.errors import DamagedInputError, StudyError
+from study.tools import inputs
 from study.policy.actor import NumpyActor
 from study.config import StudyConfig, resolve
 from study.scoring.evaluate import diagonal_runs, evaluation_env, pass_target_runs, random_target_runs
@@ -89,12 +91,18 @@ def parse_arm(text: str) -> tuple[str, dict[str, Any]]:
     """``name`` or ``name:key=value;key=value`` (values read as YAML), e.g. ``td3:algorithm=td3;env.action_repeat=8``;
     a key may go deeper than its section, e.g. ``reward.weights.final.k_velocity=12``."""
     name, _, body = text.partition(":")
+    if not name.strip():
+        raise StudyError(f"--arm {text!r} has no name; write name[:key=value;...], e.g. td3:algorithm=td3")
     overrides = {}
     for item in filter(None, body.split(";")):
         key, sep, value = item.partition("=")
         if not sep:
-            raise SystemExit(f"--arm {text!r}: {item!r} is not key=value")
-        overrides[key.strip()] = yaml.safe_load(value)
+            raise StudyError(f"--arm {text!r}: {item!r} is not key=value; write e.g. train.gamma=0.9")
+        try:
+            overrides[key.strip()] = yaml.safe_load(value)
+        except yaml.YAMLError:
+            raise StudyError(f"--arm {text!r}: the value of {key.strip()!r} ({value!r}) is not a YAML value; "
+                             f"quote it or write e.g. [64, 64]") from None
     return name, overrides
 
 
@@ -106,16 +114,16 @@ def arm_config(raw: dict[str, Any], overrides: dict[str, Any]):
     for key, value in overrides.items():
         section, *path = key.split(".")
         if section not in raw or not path or not all(path):
-            raise SystemExit(f"unknown params key {key!r}; use section.key, e.g. train.gamma, or deeper, "
+            raise StudyError(f"unknown params key {key!r}; use section.key, e.g. train.gamma, or deeper, "
                              f"e.g. reward.weights.final.k_velocity")
         parent = raw[section]
         for depth, name in enumerate(path[:-1]):  # a deeper key replaces one value inside a mapping
             if not isinstance(parent, dict) or name not in parent:
-                raise SystemExit(f"unknown params key {key!r}: {'.'.join([section, *path[:depth + 1]])} is not "
+                raise StudyError(f"unknown params key {key!r}: {'.'.join([section, *path[:depth + 1]])} is not "
                                  f"in params.yaml")
             parent = parent[name]
         if not isinstance(parent, dict):
-            raise SystemExit(f"unknown params key {key!r}: {'.'.join([section, *path[:-1]])} holds a value, not keys")
+            raise StudyError(f"unknown params key {key!r}: {'.'.join([section, *path[:-1]])} holds a value, not keys")
         parent[path[-1]] = value
     config = resolve(raw, "default")
     return config, config.train.algorithm
@@ -256,8 +264,57 @@ def report(paths: list[Path], rule: str = "fastest") -> str:
     return "\n".join(lines) + "\n"
 
 
+PROG = "python -m study.tools.probe"
+REPORT_FIX = "pass JSON files that python -m study.tools.probe --out wrote"
+
+
+def _report_files(paths: list[Path], rule: str) -> None:
+    """Every ``--report`` file read and tabulated on its own first, so a damaged one is named."""
+    for path in paths:
+        data = inputs.json_mapping("--report", path, REPORT_FIX, keys=("rows",))
+        if not isinstance(data["rows"], list) or not all(isinstance(row, dict) for row in data["rows"]):
+            raise DamagedInputError(f"--report {path}: 'rows' is not a list of rows; {REPORT_FIX}")
+        try:
+            report([path], rule)
+        except (KeyError, TypeError, ValueError, AttributeError, IndexError) as error:
+            raise DamagedInputError(f"--report {path} has a row without what the table needs "
+                                    f"({type(error).__name__}: {error}); {REPORT_FIX}") from None
+
+
+def check_arms(raw: dict[str, Any], texts: list[str]) -> list[tuple[str, dict[str, Any]]]:
+    """Every ``--arm`` parsed and its config validated (a bad one names itself), before anything trains."""
+    arms = []
+    for text in texts:
+        name, overrides = parse_arm(text)
+        if name in (other for other, _ in arms):
+            raise StudyError(f"--arm {text!r}: the arm name {name!r} is given twice; give each arm its own name")
+        try:
+            arm_config(raw, dict(overrides))
+        except StudyError as error:
+            raise type(error)(f"--arm {text!r}: {error}") from None
+        arms.append((name, overrides))
+    return arms
+
+
+def _check(args: argparse.Namespace) -> None:
+    """Every training argument, before any worker starts."""
+    from study.config import check_approach, check_variant
+
+    for flag, values, check in (("--variant", args.variant, check_variant), ("--approach", args.approach, check_approach)):
+        for value in values:
+            try:
+                check(value)
+            except StudyError as error:
+                raise type(error)(f"{flag} {value}: {error}") from None
+    for seed in args.seeds:
+        inputs.integer("--seeds", seed, 0)
+    inputs.integer("--jobs", args.jobs, 1)
+    if args.out is not None:
+        inputs.output_file("--out", args.out, ".json")
+
+
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m study.tools.probe", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
     parser.add_argument("--params", type=Path, default=Path("params.yaml"))
     parser.add_argument("--report", type=Path, nargs="+", default=None,
                         help="print a Markdown table of earlier --out files instead of training")
@@ -273,18 +330,29 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--copy-plan", action="store_true",
                         help="score the direct planner that sends its observation's plan features (no training)")
     args = parser.parse_args(argv)
+    if args.report is None and not args.copy_plan and not args.arm:
+        parser.error("--arm is required (or --report FILE...)")
+    return inputs.run(PROG, lambda: _main(args, argv))
+
+
+def _main(args: argparse.Namespace, argv: list[str] | None) -> int:
     if args.report is not None:
+        _report_files(args.report, args.rule)
         print(report(args.report, args.rule), end="")
         return 0
+    raw, config = inputs.params(args.params, "default")  # the arms override the default profile
     if args.copy_plan:
-        print(json.dumps(copy_plan_row(resolve(yaml.safe_load(args.params.read_text()), "default")), indent=1))
+        print(json.dumps(copy_plan_row(config), indent=1))
         return 0
-    if not args.arm:
-        parser.error("--arm is required (or --report FILE...)")
-    raw = yaml.safe_load(args.params.read_text())
-    arms = [parse_arm(text) for text in args.arm]
-    for _, overrides in arms:  # fail on a bad arm before anything trains
-        arm_config(raw, dict(overrides))
+    _check(args)  # fail on a bad variant, approach, seed, --jobs, --out or arm before anything trains
+    arms = check_arms(raw, args.arm)
+    for text, (_, overrides) in zip(args.arm, arms):
+        arm, _ = arm_config(raw, dict(overrides))
+        for variant in args.variant:  # each variant has its weights under this arm's params
+            try:
+                arm.for_stage(args.target_velocity).reward_params(variant, args.target_velocity)
+            except StudyError as error:
+                raise type(error)(f"--arm {text!r}, --variant {variant}: {error}") from None
     jobs = [(name, raw, overrides, variant, approach, args.target_velocity, seed) for name, overrides in arms
             for variant in args.variant for approach in args.approach for seed in args.seeds]
     rows = []
