@@ -47,7 +47,8 @@ import numpy as np
 import yaml
 
 from study import atomic
-from study.errors import MissingInputError, StudyError
+from study.errors import DamagedInputError, MissingInputError, StudyError
+from study.tools import inputs
 
 SELECTION_SEED_OFFSET = 700_000
 """The selection set's seeds: apart from Table 4's (offset 0) and the probe's held-out runs (500,000)."""
@@ -63,7 +64,10 @@ def models(run_dir: Path) -> list[Path]:
     kept = run_dir / "model.zip"
     if not kept.is_file():
         raise MissingInputError(f"{kept} not found; train the stage first (dvc repro -s train_moving@<stage>)")
-    return sorted(run_dir.glob("checkpoints/model_*_steps.zip"), key=_steps) + [kept]
+    found = sorted(run_dir.glob("checkpoints/model_*_steps.zip"), key=_steps) + [kept]
+    for path in found:
+        inputs.model_zip("model", path, "retrain the stage (dvc repro -s train_moving@<stage>) or remove the damaged file")
+    return found
 
 
 def stage_of(run_dir: Path):
@@ -73,7 +77,13 @@ def stage_of(run_dir: Path):
     path = run_dir / "config.yaml"
     if not path.is_file():
         raise MissingInputError(f"{path} not found; {run_dir} is not a trained stage's directory")
-    stage = yaml.safe_load(path.read_text())["stage"]
+    fix = f"retrain the stage (dvc repro -s train_moving@<stage>) or pass another run directory"
+    try:
+        stage = yaml.safe_load(path.read_text())["stage"]
+        keys = {key: stage[key] for key in ("variant", "approach", "target_velocity", "seed")}
+        int(keys["seed"])
+    except (yaml.YAMLError, OSError, UnicodeDecodeError, KeyError, TypeError, ValueError) as error:
+        raise DamagedInputError(f"{path} has no readable stage ({type(error).__name__}: {error}); {fix}") from None
     if stage["target_velocity"] != "random":
         raise StudyError(f"{run_dir} trained with target velocity {stage['target_velocity']!r}; pass-like runs "
                          f"score the stages with random target velocities (results/runs/*-random-*)")
@@ -196,8 +206,9 @@ def main(argv: list[str] | None = None) -> int:
     from study.config import load
 
     try:
-        if args.runs < 1:
-            raise StudyError(f"--runs must be at least 1, got {args.runs}")
+        inputs.integer("--runs", args.runs, 1)
+        if args.out is not None:
+            inputs.output_file("--out", args.out, ".json")
         if any(k < 1 for k in args.average):
             raise StudyError(f"--average takes checkpoint counts of at least 1, got {args.average}")
         config = load(args.params, args.profile).for_stage("random")

@@ -103,9 +103,9 @@ def params(path: Path, profile: str | None = None):
         raise ConfigError(f"--params {path}: {error}") from None
 
 
-def model_zip(flag: str, path: Path) -> Path:
+def model_zip(flag: str, path: Path,
+              fix: str = "pass a trained stage's model.zip, e.g. results/runs/final-direct-zero-0/model.zip") -> Path:
     """A saved SB3 model: an existing zip file (SB3 itself would add ``.zip`` to a missing name)."""
-    fix = "pass a trained stage's model.zip, e.g. results/runs/final-direct-zero-0/model.zip"
     input_file(flag, path, fix)
     if not zipfile.is_zipfile(path):
         raise DamagedInputError(f"{flag} {path} is not a zip file (a damaged or foreign file); {fix}")

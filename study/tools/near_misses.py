@@ -149,6 +149,11 @@ def main(argv: list[str] | None = None) -> int:
     from study.config import load
 
     try:
+        if not (args.within > 0.0 and math.isfinite(args.within)):  # before the log is read
+            raise StudyError(f"--within must be a positive distance in metres, got {args.within!r}; "
+                             f"pass e.g. --within {DEFAULT_WITHIN_M}")
+        if args.file.is_dir():
+            raise StudyError(f"{args.file} is a directory; name a trajectory log in it, e.g. {args.file / 'runs.mcap'}")
         tolerances = load(args.params, args.profile).evaluation_tolerances()
         log = logs.read_log(args.file, args.run)
         lines = report_lines(log, tolerances, args.within)
