@@ -64,9 +64,13 @@ from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 
 from study import atomic
 from study.config import StudyConfig, load
+from study.errors import StudyError
 from study.learn.solve import PeriodicEvaluation
 from study.learn.train import build_model, seed_everything
 from study.stage import Stage, make_env
+from study.tools import inputs
+
+PROG = "python -m study.tools.bench"
 
 TASKS = {
     "initial-control": Stage("initial", "control", "zero", 0),
@@ -294,8 +298,8 @@ def relabel_main(args: argparse.Namespace) -> int:
     config = load(args.params, None).for_stage("random")
     env = make_env(config, stage)
     if env.plan_observation is None or config.moving.hindsight_goals == 0:
-        print("study bench relabel: the params' moving stages neither observe the plan nor relabel", file=sys.stderr)
-        return 2
+        raise StudyError(f"--params {args.params}: the moving stages neither observe the plan nor relabel; set "
+                         f"moving.plan_observation and moving.hindsight_goals, or pass the study's params.yaml")
     model = load_model(args.model) if args.model is not None else build_model(config, env, 0)
     noise = np.random.default_rng(0)
     episodes = []
@@ -332,7 +336,7 @@ def relabel_main(args: argparse.Namespace) -> int:
     for mine, theirs in zip(stored[True], stored[False], strict=True):
         for row, other in zip(mine, theirs, strict=True):
             if any(np.asarray(a).tobytes() != np.asarray(b).tobytes() for a, b in zip(row, other, strict=True)):
-                raise SystemExit("study bench relabel: retarget_many stored other bytes than retarget row by row")
+                raise SystemExit(f"{PROG} relabel: retarget_many stored other bytes than retarget row by row")
     lengths = [len(steps) for steps in episodes]
     transitions = sum(len(rows) for rows in stored[True])
     batched_ms = statistics.median(timings[True]) / len(episodes) * 1e3
@@ -356,7 +360,7 @@ class _RowByRow:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m study.tools.bench", description=__doc__.split("\n\n")[0])
+    parser = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n\n")[0])
     commands = parser.add_subparsers(dest="command", required=True)
     train = commands.add_parser("train", help="throughput and time to solve, SB3 defaults vs the default config")
     train.add_argument("--params", type=Path, default=Path("params.yaml"))
@@ -386,7 +390,23 @@ def main(argv: list[str] | None = None) -> int:
     relabel.add_argument("--repeats", type=int, default=3)
     relabel.set_defaults(handler=relabel_main)
     args = parser.parse_args(argv)
-    return args.handler(args)
+    return inputs.run(PROG, lambda: _checked(args).handler(args))
+
+
+def _checked(args: argparse.Namespace) -> argparse.Namespace:
+    """Every argument of the subcommand, before anything trains or is timed."""
+    inputs.params(args.params)
+    for flag in ("steps", "repeats", "calls", "episodes"):
+        if hasattr(args, flag):
+            inputs.integer(f"--{flag}", getattr(args, flag), 1)
+    if hasattr(args, "budget_s"):
+        inputs.positive("--budget-s", args.budget_s)
+        inputs.positive("--solve-at", args.solve_at, 1.0)
+    if getattr(args, "model", None) is not None:
+        inputs.model_zip("--model", args.model)
+    if getattr(args, "out", None) is not None:
+        inputs.output_file("--out", args.out, ".json")
+    return args
 
 
 if __name__ == "__main__":

@@ -31,6 +31,9 @@ import numpy as np
 import sim
 from sim.bangbang import ALPHA_SEARCH_STEPS, SYNC_TOLERANCE_S, BangBangLimits, Profile1D, Trajectory2D, plan
 from sim.entities import Ball, Command, Frame, Robot
+from study.tools import inputs
+
+PROG = "python -m study.tools.sim_bench"
 
 TARGET_STEPS_PER_S = 15_000  # issue 2: rSoccer's one-robot environment does about 4,300 here
 PLANS_PER_REPEAT = 1_000  # enough plans that the timer's resolution does not show in a per-plan figure
@@ -229,11 +232,18 @@ def dynamics_report() -> list[str]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m study.tools.sim_bench", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=30_000, help="steps per repeat (default 30000)")
     parser.add_argument("--repeats", type=int, default=5, help="repeats; the median is reported (default 5)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the random actions")
     args = parser.parse_args(argv)
+    return inputs.run(PROG, lambda: _main(args))
+
+
+def _main(args: argparse.Namespace) -> int:
+    inputs.integer("--steps", args.steps, 1)
+    inputs.integer("--repeats", args.repeats, 1)
+    inputs.integer("--seed", args.seed, 0)
     if hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})  # one core, as the target says
     for line in dynamics_report():
