@@ -73,6 +73,7 @@ SETTINGS: list[tuple[str, dict[str, str], bool]] = [
     ("pinned/outer avx2-host", {"ATEN_CPU_CAPABILITY": "avx2", "MKL_ENABLE_INSTRUCTIONS": "AVX2"}, True),
 ]
 
+PROG = "python -m study.tools.dispatch_bench"
 BENCH_TRAIN = {  # over profiles.smoke: the default study's network and batch, 187 gradient steps
     "total_timesteps": 1000,
     "learning_starts": 250,
@@ -104,17 +105,27 @@ def md5_file(path: Path) -> str:
     return hashlib.md5(path.read_bytes()).hexdigest()
 
 
+def bench_config(params: Path, train_overrides: dict):
+    """profiles.smoke of ``params`` with ``train_overrides``: what each worker trains, checked in the parent first."""
+    from study.config import ConfigError, resolve
+    from study.tools import inputs
+
+    raw, _ = inputs.params(params)
+    smoke = (raw.get("profiles") or {}).get("smoke")
+    if not isinstance(smoke, dict):
+        raise ConfigError(f"--params {params} has no profiles.smoke mapping; pass the study's params.yaml")
+    profile = copy.deepcopy(smoke)
+    profile["train"] = {**(profile.get("train") or {}), **train_overrides}
+    raw = {**raw, "profiles": {**raw["profiles"], "dispatch_bench": profile}}
+    try:
+        return resolve(raw, "dispatch_bench")
+    except ConfigError as error:
+        raise ConfigError(f"--params {params} with --steps: {error}") from None
+
+
 def worker(params: Path, train_overrides: dict, out: Path) -> dict:
     """One short stage in this (fresh) process; its environment was set before anything imported torch."""
-    import yaml
-
-    from study.config import resolve
-
-    raw = yaml.safe_load(params.read_text())
-    profile = copy.deepcopy(raw["profiles"]["smoke"])
-    profile["train"] = {**profile.get("train", {}), **train_overrides}
-    raw["profiles"]["dispatch_bench"] = profile
-    config = resolve(raw, "dispatch_bench")
+    config = bench_config(params, train_overrides)
 
     import torch
     from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
@@ -203,7 +214,7 @@ def summarise(runs: dict[str, list[dict]], default: str) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n\n")[0])
     parser.add_argument("--worker", help=argparse.SUPPRESS)
     parser.add_argument("--params", type=Path, default=ROOT / "params.yaml")
     parser.add_argument("--repeats", type=int, default=3, help="runs of each --speed setting")
@@ -222,14 +233,34 @@ def main(argv: list[str] | None = None) -> int:
         print(json.dumps(worker(Path(spec["params"]), spec["train"], Path(spec["out"]))))
         return 0
 
+    from study.tools import inputs
+
+    return inputs.run(PROG, lambda: _main(args, argv))
+
+
+def _main(args: argparse.Namespace, argv: list[str] | None) -> int:
+    from study import atomic
+    from study.errors import StudyError
+    from study.tools import inputs
+
+    inputs.integer("--repeats", args.repeats, 1)
+    inputs.integer("--steps", args.steps, BENCH_TRAIN["batch_size"])  # the replay buffer holds them all
+    inputs.positive("--timeout", args.timeout)
+    known = [name for name, _, _ in SETTINGS]
+    for flag, value in (("--only", args.only), ("--speed", None if args.speed == "all" else args.speed)):
+        if value is not None:
+            inputs.choices(flag, value.split(","), known)
+    log = args.log or args.out.with_suffix(".log")
+    inputs.output_file("--out", args.out, ".json")
+    inputs.output_file("--log", log, ".log")
+    if log.resolve() == args.out.resolve():
+        raise StudyError(f"--log {log} is --out; name another file for the log")
     overrides = dict(BENCH_TRAIN, total_timesteps=args.steps, learning_starts=args.steps // 4,
                      buffer_size=args.steps, checkpoint_every=args.steps, eval_every=max(1, args.steps // 2))
+    bench_config(args.params, overrides)  # what every worker trains: a bad params file fails here, not in them
     settings = SETTINGS
     if args.only:
         wanted = {"host-default", *args.only.split(",")}
-        unknown = wanted - {name for name, _, _ in SETTINGS}
-        if unknown:
-            parser.error(f"unknown settings {sorted(unknown)}; known: {[name for name, _, _ in SETTINGS]}")
         settings = [s for s in SETTINGS if s[0] in wanted]
     log_lines: list[str] = []
 
@@ -277,14 +308,8 @@ def main(argv: list[str] | None = None) -> int:
         "host_cpu": _cpu_model(),
         "runs": runs,
     })
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    temporary = args.out.with_name(f".{args.out.name}.tmp")
-    temporary.write_text(json.dumps(report, indent=2) + "\n")
-    os.replace(temporary, args.out)
-    log = args.log or args.out.with_suffix(".log")
-    temporary = log.with_name(f".{log.name}.tmp")
-    temporary.write_text("\n".join(log_lines) + "\n")
-    os.replace(temporary, log)
+    atomic.write_text(args.out, json.dumps(report, indent=2) + "\n")
+    atomic.write_text(log, "\n".join(log_lines) + "\n")
     print(f"wrote {args.out} and {log}")
     return 0
 
