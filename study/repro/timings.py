@@ -21,6 +21,8 @@ from pathlib import Path
 
 import yaml
 
+from study.errors import DamagedInputError, StudyError
+
 
 def summary_lines(summary: dict) -> list[str]:
     timings = summary["timings"]
@@ -68,38 +70,68 @@ def projection_lines(summary: dict, jobs: list[int]) -> list[str]:
 
 
 def compare_locks(first: Path, second: Path) -> list[str]:
-    a = yaml.safe_load(first.read_text())["stages"]
-    b = yaml.safe_load(second.read_text())["stages"]
+    return compare_stages(yaml.safe_load(first.read_text())["stages"], yaml.safe_load(second.read_text())["stages"])
+
+
+def compare_stages(a: dict, b: dict) -> list[str]:
+    """Two dvc.lock files' ``stages``: how many stages record the same outputs."""
     differ = sorted(name for name in set(a) | set(b) if a.get(name, {}).get("outs") != b.get(name, {}).get("outs"))
     return [f"{len(set(a) | set(b))} stages, outputs identical in {len(set(a) | set(b)) - len(differ)}"
             + (f"; differ: {', '.join(differ)}" if differ else "")]
 
 
+PROG = "python -m study.repro.timings"
+SUMMARY_FIX = "name a study repro summary, e.g. results/logs/repro-local.json or repro-ray.json (run study repro first)"
+LOCK_FIX = "name two dvc.lock files"
+
+
+def _lock_stages(path: Path) -> dict:
+    from study.tools import inputs
+
+    stages = inputs.yaml_mapping("--locks", path, LOCK_FIX).get("stages")
+    if not isinstance(stages, dict):
+        raise DamagedInputError(f"--locks {path} has no 'stages' mapping; {LOCK_FIX}")
+    return stages
+
+
+def _lines(args: argparse.Namespace) -> list[str]:
+    """Every line to print, every input read and checked before the first is printed."""
+    from study.tools import inputs
+
+    summary = inputs.json_mapping("summary", args.summary, SUMMARY_FIX, keys=("wall_s", "timings"))
+    for count in args.jobs or []:
+        if count < 1:
+            raise StudyError(f"--jobs must be at least 1, got {count}; pass a core count of 1 or more")
+    locks = [_lock_stages(path) for path in args.locks or []]
+    try:
+        lines = summary_lines(summary)
+    except (KeyError, TypeError, ValueError, AttributeError, statistics.StatisticsError) as error:
+        raise DamagedInputError(f"summary {args.summary} is damaged ({type(error).__name__}: {error}); "
+                                f"{SUMMARY_FIX}") from None
+    if args.jobs:
+        try:
+            lines += projection_lines(summary, args.jobs)
+        except ValueError as error:
+            raise DamagedInputError(f"summary {args.summary}: {error}") from None
+    if locks:
+        lines += compare_stages(*locks)
+    return lines
+
+
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m study.repro.timings", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
     parser.add_argument("summary", nargs="?", type=Path, default=Path("results/logs/repro-local.json"),
                         help="a run's summary (default results/logs/repro-local.json; Ray's: repro-ray.json)")
     parser.add_argument("--jobs", nargs="+", type=int, metavar="N",
                         help="project a local run's wall time on N cores (each N at least 1)")
     parser.add_argument("--locks", nargs=2, type=Path, metavar=("A", "B"), help="two dvc.lock files to compare")
     args = parser.parse_args(argv)
-    if not args.summary.exists():
-        parser.error(f"{args.summary} not found: run study repro first, or name the file")
-    if args.jobs and min(args.jobs) < 1:
-        parser.error(f"--jobs must be at least 1, got {min(args.jobs)}")
-    summary = json.loads(args.summary.read_text())
-    for line in summary_lines(summary):
+    try:
+        lines = _lines(args)
+    except StudyError as error:  # exits 2 as argparse's errors do
+        parser.exit(2, f"{PROG}: {error}\n")
+    for line in lines:
         print(line)
-    if args.jobs:
-        try:
-            lines = projection_lines(summary, args.jobs)
-        except ValueError as error:
-            parser.error(str(error))
-        for line in lines:
-            print(line)
-    if args.locks:
-        for line in compare_locks(*args.locks):
-            print(line)
     return 0
 
 
