@@ -41,6 +41,11 @@ def _status_s(stage: str) -> float:
     return time.perf_counter() - began
 
 
+def _bad(message: str) -> int:
+    print(f"{PROG}: {message}", file=sys.stderr)
+    return 2
+
+
 def has_c_loader() -> bool:
     """Whether ruamel.yaml's C extension is importable here."""
     try:
@@ -50,15 +55,30 @@ def has_c_loader() -> bool:
     return True
 
 
+PROG = "python -m study.repro.overhead"
+
+
+def lock_stages(text: str) -> list[str]:
+    """The stage names a dvc.lock records (its ``stages`` keys, two spaces in), without parsing the whole file."""
+    return [line[2:-1] for line in text.splitlines() if line.startswith("  ") and not line.startswith("   ")
+            and line.endswith(":")]
+
+
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m study.repro.overhead", description=__doc__.splitlines()[0])
-    parser.add_argument("--stage", default="train@final-control-zero-0", help="the stage `dvc status` is asked about")
+    parser = argparse.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
+    parser.add_argument("--stage", default="train@final-control-0", help="the stage `dvc status` is asked about")
     parser.add_argument("--repeats", type=int, default=5)
     args = parser.parse_args(argv)
     lock = Path("dvc.lock")
     if not lock.is_file():
-        raise SystemExit("dvc.lock not found: run this from the repository root")
+        return _bad("dvc.lock not found (or not a file); run this from the repository root")
+    if args.repeats < 1:
+        return _bad(f"--repeats must be an integer >= 1, got {args.repeats}; pass --repeats 1 or more")
     text = lock.read_text()
+    stages = lock_stages(text)
+    if args.stage not in stages:  # dvc status would fail at once and time nothing
+        return _bad(f"--stage {args.stage!r} is not a stage dvc.lock records; name one, e.g. "
+                    f"{', '.join(stages[:3])}")
     c_loader = has_c_loader()
     pure, fast, status = [], [], []
     for _ in range(args.repeats):
