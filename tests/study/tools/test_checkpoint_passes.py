@@ -109,7 +109,7 @@ def test_bad_inputs_are_named_and_nothing_is_written(trained, tmp_path, capsys):
     assert checkpoint_passes.main([str(moving), str(tmp_path / "nowhere"), *params]) == 2
     assert "nowhere/config.yaml not found" in capsys.readouterr().err
     assert checkpoint_passes.main([str(moving), "--runs", "0", *params]) == 2
-    assert "--runs must be at least 1" in capsys.readouterr().err
+    assert "--runs must be an integer >= 1" in capsys.readouterr().err
     assert checkpoint_passes.main([str(moving), "--average", "0", *params]) == 2
     assert "--average takes checkpoint counts of at least 1" in capsys.readouterr().err
     assert not (tmp_path / "x.json").exists()

@@ -5,7 +5,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from study.config import ConfigError
+from study.errors import StudyError
 from study.tools.probe import arm_config, parse_arm
 
 ROOT = Path(__file__).resolve().parents[3]
@@ -22,7 +22,7 @@ def test_an_arm_overrides_dotted_keys_and_names_its_algorithm():
 
 @pytest.mark.parametrize("arm", ["x:train.gama=0.9", "x:algorithm=ppo", "x:gamma=0.9"])
 def test_a_bad_arm_is_refused_before_anything_trains(arm):
-    with pytest.raises((SystemExit, ConfigError)):
+    with pytest.raises(StudyError):
         arm_config(RAW, parse_arm(arm)[1])
 
 
@@ -89,5 +89,5 @@ def test_a_deeper_key_replaces_one_value_inside_a_mapping():
     for arm, message in (("x:reward.weigths.final.k_velocity=1", "reward.weigths is not in params.yaml"),
                          ("x:train.gamma.value=1", "train.gamma holds a value, not keys"),
                          ("x:train..gamma=1", "use section.key")):
-        with pytest.raises(SystemExit, match=message):
+        with pytest.raises(StudyError, match=message):
             arm_config(RAW, parse_arm(arm)[1])
