@@ -56,6 +56,7 @@ stages:
       --seed ${item.seed} --run-dir results/runs/${item.variant}-${item.approach}-zero-${item.seed}
     deps: [                    # the model, then what `study evaluate` imports
       "results/runs/${item.variant}-${item.approach}-zero-${item.seed}/model.zip",
+      "results/runs/${item.variant}-${item.approach}-zero-${item.seed}/train.complete.json",
       rewards,
       sim,
       study/__init__.py, study/atomic.py, study/cli.py, study/config.py, study/errors.py, study/paths.py,
@@ -80,6 +81,7 @@ stages:
         --seed ${item.seed} --run-dir results/runs/${item.variant}-${item.approach}-random-${item.seed}
       deps: [
         "results/runs/${item.variant}-${item.approach}-random-${item.seed}/model.zip",
+        "results/runs/${item.variant}-${item.approach}-random-${item.seed}/train.complete.json",
         rewards,
         sim,
         study/__init__.py, study/atomic.py, study/cli.py, study/config.py, study/errors.py, study/paths.py,

@@ -91,8 +91,9 @@ def evaluate_stage(config: StudyConfig, stage: Stage, run_dir: Path) -> dict[str
     flags = f"--approach {stage.approach} --target-velocity {stage.target_velocity}"
     if not (run_dir / "model.zip").is_file():
         raise MissingInputError(f"{run_dir / 'model.zip'} not found; run `study train` for this stage first")
+    # the model must be the one its set recorded (dvc.yaml hands a Ray worker the model and the record alone)
     atomic.verify(run_dir, TRAIN_OUTPUTS, f"`study train --variant {stage.variant} {flags} --seed {stage.seed} "
-                  f"--out {run_dir}`")
+                  f"--out {run_dir}`", only=["model.zip"])
     env = evaluation_env(config, stage, stage.variant, stage.target_velocity, None)
     policy, algorithm = model_policy(run_dir / "model.zip", fits=env, flags=flags)
     label = {**vars(stage), "name": stage.name, "policy": "learned", "algorithm": algorithm}

@@ -277,3 +277,14 @@ def test_tables_refuse_an_evaluation_whose_log_is_from_another_run(workdir, tmp_
     assert main(argv) == 2
     assert "final-control-zero-0: runs.mcap is not the set evaluate.complete.json records" in capsys.readouterr().err
     assert not (tmp_path / "tables").exists()
+
+
+def test_evaluate_refuses_a_model_that_is_not_its_sets(workdir, tmp_path, capsys):
+    copy = tmp_path / "final-direct-zero-0"
+    shutil.copytree(workdir / "runs" / "final-direct-zero-0", copy)
+    # what a kill between two of training's moves leaves: another run's model beside this record
+    shutil.copy(workdir / "runs" / "final-control-zero-0" / "model.zip", copy / "model.zip")
+    argv = ["evaluate", "--variant", "final", "--approach", "direct", "--seed", "0", "--profile", "smoke",
+            "--params", str(workdir / "params.yaml"), "--run-dir", str(copy)]
+    assert main(argv) == 2
+    assert "model.zip is not the set train.complete.json records" in capsys.readouterr().err
