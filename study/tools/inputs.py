@@ -18,9 +18,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from study.cli import EXIT_BAD_INPUT  # the study verbs' exit code for bad input, one home
 from study.errors import DamagedInputError, MissingInputError, StudyError
-
-EXIT_BAD_INPUT = 2
 
 
 def run(prog: str, body: Callable[[], int]) -> int:
