@@ -17,7 +17,7 @@ stages:
       sim/__init__.py, sim/action.py, sim/arrival.py, sim/bangbang.py, sim/control.py, sim/entities.py,
       sim/env.py, sim/field.py, sim/follow.py, sim/geometry.py, sim/limits.py, sim/observation.py,
       sim/options.py, sim/reachable.py, sim/render.py, sim/reward.py, sim/robot.py, sim/world.py,
-      study/__init__.py, study/atomic.py, study/cli.py, study/config.py, study/errors.py, study/paths.py,
+      study/__init__.py, study/atomic.py, study/cli.py, study/config.py, study/dispatch.py, study/errors.py, study/paths.py,
       study/stage.py, study/learn, study/policy]
     params: [profile, profiles, env, control, reward.distance_tolerance_m, reward.angle_tolerance_rad,
              reward.velocity_tolerance_m_s, reward.success_bonus, "reward.weights.${item.variant}", train]
@@ -59,7 +59,7 @@ stages:
       "results/runs/${item.variant}-${item.approach}-zero-${item.seed}/train.complete.json",
       rewards,
       sim,
-      study/__init__.py, study/atomic.py, study/cli.py, study/config.py, study/errors.py, study/paths.py,
+      study/__init__.py, study/atomic.py, study/cli.py, study/config.py, study/dispatch.py, study/errors.py, study/paths.py,
       study/stage.py,
       study/policy,
       study/scoring/__init__.py, study/scoring/bound.py, study/scoring/evaluate.py, study/scoring/learned.py,
@@ -84,7 +84,7 @@ stages:
         "results/runs/${item.variant}-${item.approach}-random-${item.seed}/train.complete.json",
         rewards,
         sim,
-        study/__init__.py, study/atomic.py, study/cli.py, study/config.py, study/errors.py, study/paths.py,
+        study/__init__.py, study/atomic.py, study/cli.py, study/config.py, study/dispatch.py, study/errors.py, study/paths.py,
         study/stage.py,
         study/policy,
         study/scoring/__init__.py, study/scoring/bound.py, study/scoring/evaluate.py, study/scoring/learned.py,
@@ -104,7 +104,7 @@ stages:
     deps: &baseline_deps [     # what `study baseline` and `study bangbang` import: no learning code, no torch
       rewards,
       sim,
-      study/__init__.py, study/atomic.py, study/cli.py, study/config.py, study/errors.py, study/paths.py,
+      study/__init__.py, study/atomic.py, study/cli.py, study/config.py, study/dispatch.py, study/errors.py, study/paths.py,
       study/stage.py,
       study/scoring/__init__.py, study/scoring/bound.py, study/scoring/evaluate.py, study/scoring/logs.py,
       study/scoring/passes.py]
@@ -132,7 +132,7 @@ stages:
     deps: [
       rewards,
       sim,
-      study/__init__.py, study/atomic.py, study/cli.py, study/config.py, study/errors.py, study/paths.py,
+      study/__init__.py, study/atomic.py, study/cli.py, study/config.py, study/dispatch.py, study/errors.py, study/paths.py,
       study/stage.py,
       study/scoring/__init__.py, study/scoring/bestknown.py, study/scoring/bound.py, study/scoring/evaluate.py,
       study/scoring/logs.py, study/scoring/passes.py]
@@ -147,7 +147,7 @@ stages:
     deps: [
       results/runs,
       results/bench/train.json,
-      study/__init__.py, study/atomic.py, study/cli.py, study/errors.py, study/paths.py,
+      study/__init__.py, study/atomic.py, study/cli.py, study/dispatch.py, study/errors.py, study/paths.py,
       study/report/__init__.py, study/report/findings.py, study/report/stats.py, study/report/tables.py,
       study/report/thesis.py]
     outs:
@@ -163,7 +163,7 @@ stages:
       results/runs,
       sim/__init__.py, sim/control.py, sim/entities.py, sim/field.py, sim/geometry.py, sim/reward.py,
       sim/robot.py, sim/world.py,
-      study/__init__.py, study/atomic.py, study/cli.py, study/errors.py, study/paths.py,
+      study/__init__.py, study/atomic.py, study/cli.py, study/dispatch.py, study/errors.py, study/paths.py,
       study/report,
       study/scoring/__init__.py, study/scoring/logs.py]
     outs:

@@ -7,9 +7,11 @@ damaged file: a ``study.errors.StudyError``) prints ``study <command>:
 <message>`` and exits with 2; any other exception is a bug and propagates with
 its traceback.
 
-Only ``study.errors`` and ``study.paths`` are imported here; each handler
-imports what it needs, so ``study tables`` loads neither the simulator nor
-torch.
+Only ``study.errors``, ``study.paths`` and ``study.dispatch`` are imported here;
+each handler imports what it needs, so ``study tables`` loads neither the
+simulator nor torch. Before any handler runs, ``study.dispatch.impose()`` pins
+torch's, MKL's and OpenBLAS's CPU code path in this process and in every stage
+it starts, so a stage trains and scores the same bytes on any AVX2 host.
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from study import paths
+from study import dispatch, paths
 from study.errors import StudyError
 
 EXIT_BAD_INPUT = 2
@@ -48,6 +50,9 @@ def _train(args: argparse.Namespace) -> int:
 
     stage = _stage(args)
     out = args.out if args.out is not None else paths.RUNS / stage.name
+    blocking = next((path for path in (out, *out.parents) if path.exists()), None)
+    if blocking is not None and not blocking.is_dir():  # found now, not at the first checkpoint minutes in
+        raise StudyError(f"--out {out}: {blocking} is a file, not a directory; pass a run directory")
     summary = train(config, stage, out, progress_bar=not args.no_progress)
     mean = summary["best_mean_time_ms"]
     print(
@@ -247,6 +252,7 @@ def main(argv: list[str] | None = None) -> int:
     elif rest:
         parser.error(f"unrecognized arguments: {' '.join(rest)}")
     try:
+        dispatch.impose()  # before a handler imports torch or numpy: they read the pin once, at load
         return args.handler(args)
     except StudyError as error:  # bad input: a params key, a missing or damaged file; the message says the fix
         print(f"study {args.command}: {error}", file=sys.stderr)

@@ -24,6 +24,7 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import math
+import re
 import types
 import typing
 from collections.abc import Callable, Mapping, Sequence
@@ -655,17 +656,55 @@ def resolve(raw: Mapping[str, Any], profile: str | None = None) -> StudyConfig:
     return configs[chosen]
 
 
+class _ParamsLoader(yaml.SafeLoader):
+    """PyYAML's safe loader, strict where it is silent: a key written twice in one mapping is refused (PyYAML keeps
+    the last), and ``1e-3`` is the number it means (YAML 1.1, which PyYAML follows, reads a float without a dot as
+    a string; YAML 1.2 and DVC's own params reader read it as the number)."""
+
+    def construct_mapping(self, node, deep=False):
+        if isinstance(node, yaml.MappingNode):
+            seen: dict[Any, int] = {}
+            for key_node, _ in node.value:
+                key = self.construct_object(key_node, deep=True)
+                line = key_node.start_mark.line + 1
+                if key in seen:
+                    raise ConfigError(f"key {key!r} is written twice in one mapping (lines {seen[key]} and {line}); "
+                                      f"keep one of them")
+                seen[key] = line
+        return super().construct_mapping(node, deep=deep)
+
+
+_ParamsLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"),
+    list("-+0123456789"),
+)
+
+
+def parse_yaml(text: str) -> Any:
+    """A params file's text as Python values, read by :class:`_ParamsLoader`'s rules (duplicate keys refused with
+    their lines, ``1e-3`` a number). Raises ConfigError or yaml.YAMLError."""
+    return yaml.load(text, Loader=_ParamsLoader)  # noqa: S506 - a SafeLoader subclass
+
+
 def load(path: Path | str = "params.yaml", profile: str | None = None) -> StudyConfig:
-    """Read, validate and resolve a params file."""
+    """Read, validate and resolve a params file; an error names the file."""
     path = Path(path)
+    if path.is_dir():
+        raise ConfigError(f"{path} is a directory; pass the params file itself, e.g. --params {path / 'params.yaml'}")
     if not path.is_file():
         raise ConfigError(f"{path} not found; run from the repository root or pass --params PATH")
     try:
-        raw = yaml.safe_load(path.read_text())
+        raw = parse_yaml(path.read_text())
     except yaml.YAMLError as error:
         raise ConfigError(f"{path} is not valid YAML: {error}") from None
     except (OSError, UnicodeDecodeError) as error:
         raise ConfigError(f"{path} cannot be read ({error}); pass a readable params file with --params") from None
+    except ConfigError as error:
+        raise ConfigError(f"{path}: {error}") from None
+    if raw is not None and not isinstance(raw, Mapping):
+        raise ConfigError(f"{path} must be a mapping of sections (train:, evaluate:, ...), "
+                          f"got a YAML {type(raw).__name__}")
     return resolve(raw or {}, profile)
 
 

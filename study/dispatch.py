@@ -17,18 +17,24 @@ results/bench/dispatch.json):
   ``MKL_ENABLE_INSTRUCTIONS=SSE4_2`` and ``MKL_CBWR=COMPATIBLE`` each trained
   other bytes than the AVX-512 default (``MKL_CBWR=AUTO``: the default's);
 * ``DNNL_MAX_CPU_ISA`` does not: no oneDNN primitive runs for these MLPs
-  (``nn.Linear`` is MKL's SGEMM on this build), so it is not pinned.
+  (``nn.Linear`` is MKL's SGEMM on this build), so it is not pinned;
+* numpy's OpenBLAS (the evaluation's numpy actor, ``study.policy.actor``) picks
+  its kernels by processor too: ``OPENBLAS_CORETYPE`` Haswell, SkylakeX and Zen
+  (which OpenBLAS maps to Haswell's kernels) gave one set of actions, the pre-AVX2
+  cores (Sandybridge, Nehalem, Prescott) three others
+  (``python -m study.tools.blas_check``; results/bench/openblas_coretype.txt).
+  Pinned to Haswell, the AVX2 kernels every host of the project has.
 
-The variables are read once, when torch (ATen) and MKL initialise, so they must
-be in the environment before ``import torch``: :func:`environ` builds a
+The variables are read once, when torch (ATen), MKL and OpenBLAS initialise, so
+they must be in the environment before ``import torch`` (and ``import numpy``): :func:`environ` builds a
 subprocess's environment (the local backend, a Ray worker), :func:`impose` sets
 them in this process and refuses when torch is already loaded without them.
 
 This module imports nothing heavy: importing it must not load torch.
 
-Not yet imposed by ``study train``, the local backend or the Ray worker: pinning
-trains other bytes than the committed study's (``MKL_CBWR=COMPATIBLE`` above), so
-it is wired in together with the next fresh-clone study (docs/reproducibility.md).
+Imposed by every ``study`` verb (``study.cli.main``), passed to each stage by the
+local backend (``study.repro.local.stage_env``) and the Ray worker, and checked
+by ``study.learn.train.train`` before it trains.
 """
 
 from __future__ import annotations
@@ -52,6 +58,9 @@ PINNED: dict[str, str] = {
     # COMPATIBLE overrides MKL_ENABLE_INSTRUCTIONS: outer values of that variable trained the
     # pinned bytes (so it is not pinned).
     "MKL_CBWR": "COMPATIBLE",
+    # numpy's OpenBLAS kernels: Haswell's (AVX2), which SkylakeX and Zen hosts computed the same actions with;
+    # pre-AVX2 kernels computed others (results/bench/openblas_coretype.txt). Read when numpy loads.
+    "OPENBLAS_CORETYPE": "Haswell",
 }
 """The environment that fixes the CPU code path; only variables measured to change the bytes."""
 
@@ -91,26 +100,31 @@ def check_torch() -> None:
         )
 
 
-def impose() -> None:
-    """Set the pinned values in ``os.environ`` of this process, before torch loads.
+READ_BY: dict[str, str] = {"ATEN_CPU_CAPABILITY": "torch", "MKL_CBWR": "torch", "OPENBLAS_CORETYPE": "numpy"}
+"""The module whose loading reads each pinned variable: once it is imported, setting the variable changes nothing."""
 
-    Raises :class:`DispatchError` when torch is already imported and either a
-    pinned variable was not already in force (torch and MKL read them once, at
-    load) or torch runs another capability than the pinned one.
+
+def impose() -> None:
+    """Set the pinned values in ``os.environ`` of this process, before torch and numpy load.
+
+    Raises :class:`DispatchError` when a pinned variable was not already in force
+    and the library that reads it is already imported (torch and MKL, OpenBLAS
+    read them once, at load), or when torch runs another capability than the
+    pinned one.
     """
-    if "torch" in sys.modules:
-        stale = {name: os.environ.get(name) for name, value in PINNED.items() if os.environ.get(name) != value}
-        if stale:
-            found = ", ".join(f"{name}={value!r}" for name, value in stale.items())
-            raise DispatchError(
-                f"torch was imported before the CPU code path was pinned ({found}; pinned: "
-                + ", ".join(f"{name}={value}" for name, value in PINNED.items())
-                + "): call study.dispatch.impose() before anything imports torch, or start the process "
-                  "with study.dispatch.environ()"
-            )
-        check_torch()
-        return
+    stale = {name: os.environ.get(name) for name, value in PINNED.items()
+             if os.environ.get(name) != value and READ_BY[name] in sys.modules}
+    if stale:
+        found = ", ".join(f"{name}={value!r}" for name, value in stale.items())
+        loaded = sorted({READ_BY[name] for name in stale})
+        raise DispatchError(
+            f"{' and '.join(loaded)} was imported before the CPU code path was pinned ({found}; pinned: "
+            + ", ".join(f"{name}={value}" for name, value in PINNED.items())
+            + "): call study.dispatch.impose() before anything imports torch or numpy, or start the process "
+              "with study.dispatch.environ()"
+        )
     os.environ.update(PINNED)
+    check_torch()
 
 
 def _version(distribution: str) -> str | None:

@@ -1,9 +1,11 @@
 """Model files with stable bytes, and the resume checkpoint of a training stage.
 
-SB3's ``model.save`` stamps the zip with wall-clock dates and stores
+SB3's ``model.save`` stamps the zip with wall-clock dates, stores
 ``start_time``, the episode-info buffer (wall-clock seconds) and reprs with
-memory addresses; ``model_bytes`` leaves those out, so the same params and
-seed give the same model.zip byte for byte.
+memory addresses, and writes the host's kernel build and GPU flag into
+``system_info.txt``; ``model_bytes`` leaves those out (``system_info.txt``
+keeps its package versions, which ``config.yaml`` records too), so the same
+params and seed give the same model.zip byte for byte on any host.
 
 A training stage killed at any point (SIGKILL included) resumes from its last
 checkpoint in ``<run dir>/resume/``: the model with its optimiser states, the
@@ -40,6 +42,8 @@ from study.errors import DamagedInputError
 
 VOLATILE_MODEL_FIELDS = ["start_time", "ep_info_buffer", "ep_success_buffer"]
 FIXED_ZIP_DATE = (1980, 1, 1, 0, 0, 0)
+HOST_INFO_LINES = (b"- OS:", b"- GPU Enabled:")
+"""The lines of SB3's ``system_info.txt`` that describe the host (kernel build, a GPU), not the versions."""
 RESUME_DIR = "resume"
 CHECKPOINTS_DIR = "checkpoints"
 """The run's model every ``train.checkpoint_every`` steps: an output of the stage (dvc.yaml), unlike resume/."""
@@ -57,6 +61,8 @@ def _normalised_zip(raw: bytes) -> bytes:
             data = source.read(entry.filename)
             if entry.filename == "data":  # reprs such as "<function f at 0x7f...>" carry addresses
                 data = re.sub(rb" at 0x[0-9a-f]+", b"", data)
+            elif entry.filename == "system_info.txt":
+                data = b"".join(line for line in data.splitlines(keepends=True) if not line.startswith(HOST_INFO_LINES))
             info = zipfile.ZipInfo(entry.filename, date_time=FIXED_ZIP_DATE)
             info.compress_type = zipfile.ZIP_DEFLATED
             info.external_attr = 0o644 << 16

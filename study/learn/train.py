@@ -4,7 +4,9 @@ A stage is (reward variant, approach, target-velocity mode, seed). It writes,
 each file atomically, into its run directory:
 
 * ``model.zip``: the trained model (SB3's format; study/policy/algorithms.py);
-* ``config.yaml``: the resolved config and the stage's identity;
+* ``config.yaml``: the resolved config, the stage's identity and the versions
+  that shaped its bytes (python, the packages, the pinned CPU code path:
+  ``study.dispatch.versions``);
 * ``curve.csv``: one row per finished episode: timestep, steps, total reward, success;
 * ``evals.csv``: the periodic evaluations on fixed random targets (study/learn/solve.py):
   timestep, success rate, mean completion time;
@@ -34,11 +36,12 @@ import torch
 import yaml
 from stable_baselines3 import SAC
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
+from stable_baselines3.common.logger import Logger
 from stable_baselines3.common.noise import NormalActionNoise
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 
 from sim.env import SSLPathPlanningEnv
-from study import atomic
+from study import atomic, dispatch
 from study.learn import checkpoint
 from study.policy.algorithms import ALGORITHMS
 from study.config import StudyConfig
@@ -103,7 +106,7 @@ def build_model(config: StudyConfig, env: gym.Env, seed: int,
     extra = {}
     if not issubclass(cls, SAC):
         extra["action_noise"] = NormalActionNoise(np.zeros(size), np.full(size, train.action_noise_sigma))
-    return cls(
+    model = cls(
         "MlpPolicy",
         env,
         learning_rate=train.learning_rate,
@@ -121,6 +124,14 @@ def build_model(config: StudyConfig, env: gym.Env, seed: int,
         verbose=0,
         **extra,
     )
+    model.set_logger(quiet_logger())
+    return model
+
+
+def quiet_logger() -> Logger:
+    """SB3's logger with no output: left to SB3, every ``learn`` call creates an empty ``SB3-<date>`` folder in the
+    system's temporary directory (its default logger's folder), outside the run directory."""
+    return Logger(folder=None, output_formats=[])
 
 
 class Checkpoints(BaseCallback):
@@ -209,6 +220,7 @@ def train(config: StudyConfig, stage: Stage, out_dir: Path, progress_bar: bool =
     resolved = {"stage": vars(stage) | {"name": stage.name}, "config": config.stage_params(kind, stage.variant)}
     config = config.for_stage(stage.target_velocity)  # moving.train's overrides, for random target velocities
     digest = checkpoint.config_digest(resolved)
+    dispatch.check_torch()  # another CPU code path trains other bytes: refused before any step
     seed_everything(stage.seed, config.train.torch_threads)
     env = make_env(config, stage)
     curve = LearningCurve()
@@ -224,6 +236,8 @@ def train(config: StudyConfig, stage: Stage, out_dir: Path, progress_bar: bool =
     resumed = model is not None
     if model is None:
         model = build_model(config, env, stage.seed)
+    else:
+        model.set_logger(quiet_logger())  # a loaded model has SB3's default logger again
     remaining = config.train.total_timesteps - model.num_timesteps
     solved = resumed and evaluations.should_stop()
     if remaining > 0 and not solved:
@@ -243,7 +257,8 @@ def train(config: StudyConfig, stage: Stage, out_dir: Path, progress_bar: bool =
     # that study.scoring and study.report refuse (study.atomic.verify), never a new model beside an old curve.
     with atomic.output_set(out_dir, OUTPUT_KIND, also=[checkpoint.CHECKPOINTS_DIR]) as outputs:
         checkpoint.save_model(model, outputs.path("model.zip"))
-        atomic.write_text(outputs.path("config.yaml"), yaml.safe_dump(resolved, sort_keys=False))
+        atomic.write_text(outputs.path("config.yaml"),
+                          yaml.safe_dump(resolved | {"versions": dispatch.versions()}, sort_keys=False))
         atomic.write_text(outputs.path("curve.csv"), curve.csv_text())
         atomic.write_text(outputs.path("evals.csv"), evaluations.csv_text())
     checkpoint.remove_checkpoints(out_dir)

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import sys
 import time
 from collections.abc import Iterable, Iterator
@@ -31,7 +32,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from study import atomic
+from study import atomic, dispatch
 from study.repro.plan import StagePlan
 from study.repro.processes import StageProcesses, StopSignals, stoppable_dvc_command
 
@@ -97,10 +98,21 @@ def run_chain(chain: list[str], env: dict[str, str], seconds: dict[str, float] |
 
 
 def stage_env() -> dict[str, str]:
-    """The environment of a stage's ``dvc`` call: no analytics, and ``study`` found beside this interpreter
-    even in a virtual environment that is not activated."""
+    """The environment of a stage's ``dvc`` call: the pinned CPU code path (``study.dispatch``), no analytics,
+    ``study`` found beside this interpreter even in a virtual environment that is not activated, and bash as the
+    shell DVC runs the command with (``SHELL``, when bash is installed).
+
+    DVC runs a stage's command as ``$SHELL -c cmd``, ``/bin/sh`` when ``SHELL`` is unset (as under CI and
+    schedulers). bash runs a one-command ``-c`` by exec'ing it; Debian's ``/bin/sh`` (dash) forks it and waits,
+    so a stop signal to the stage's group (``study.repro.processes``) killed the shell even when the command
+    itself finished on it, and DVC then failed a stage whose outputs were whole."""
     scripts = str(Path(sys.executable).parent)
-    return {**os.environ, "DVC_NO_ANALYTICS": "1", "PATH": scripts + os.pathsep + os.environ.get("PATH", "")}
+    env = dispatch.environ({**os.environ, "DVC_NO_ANALYTICS": "1",
+                            "PATH": scripts + os.pathsep + os.environ.get("PATH", "")})
+    bash = shutil.which("bash", path=env["PATH"])
+    if bash is not None:
+        env["SHELL"] = bash
+    return env
 
 
 def write_summary(path: Path, *, jobs: int, work: list[list[str]], seconds: dict[str, float],

@@ -9,6 +9,10 @@ The copy lives at ``$STUDY_RAY_WORKDIR/<node id>/<stage>-<input digest>`` (defau
 ``<tmp>/study-ray``). A task that Ray retries on the same node after its worker died finds
 the copy again, and a training stage resumes from the checkpoint it left there; on another
 node it starts clean. Either way it ends with the same steps and the same bytes.
+
+The CPU code path a stage's bytes depend on (``study.dispatch``) is pinned by the stage's own
+``study`` command (``study.cli.main`` imposes it before torch or numpy loads), so this module,
+sent without the study's packages, need not know it.
 """
 
 from __future__ import annotations

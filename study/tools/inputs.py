@@ -75,9 +75,13 @@ def yaml_mapping(flag: str, path: Path, fix: str) -> dict[str, Any]:
     """The YAML mapping in ``path`` (an empty file is an empty mapping)."""
     import yaml
 
+    from study.config import ConfigError, parse_yaml
+
     text = read_text(flag, path, fix)
     try:
-        data = yaml.safe_load(text)
+        data = parse_yaml(text)
+    except ConfigError as error:
+        raise ConfigError(f"{flag} {path}: {error}") from None
     except yaml.YAMLError as error:
         first = str(error).splitlines()[0] if str(error) else type(error).__name__
         raise DamagedInputError(f"{flag} {path} is not valid YAML ({first}); {fix}") from None

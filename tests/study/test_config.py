@@ -10,6 +10,8 @@ import yaml
 from study.config import SECTIONS, ConfigError, StudyConfig, load, resolve
 from study.errors import StudyError
 
+ROOT = Path(__file__).resolve().parents[2]
+
 PARAMS = Path(__file__).resolve().parents[2] / "params.yaml"
 RAW = yaml.safe_load(PARAMS.read_text())
 
@@ -287,3 +289,38 @@ def test_plan_observation_is_observed_by_the_moving_stages_and_their_evaluations
     assert evaluation_env(config, moving, None, "random", 1).observation_space.shape[0] == width  # a baseline's
     assert config.stage_params("evaluate_moving", "final")["moving"] == {"plan_observation": True}
     assert "moving" not in config.stage_params("evaluate", "final")
+
+
+def _write(tmp_path, text):
+    path = tmp_path / "params.yaml"
+    path.write_text(text)
+    return path
+
+
+def test_a_key_written_twice_is_refused_with_both_lines(tmp_path):
+    import re
+    text = re.sub(r"(?m)^(train:.*)$", r"\1\n  gamma: 0.5", (ROOT / "params.yaml").read_text(), count=1)
+    line = text.splitlines().index("  gamma: 0.5") + 1
+    second = next(n for n, row in enumerate(text.splitlines(), 1) if n > line and row.startswith("  gamma:"))
+    with pytest.raises(ConfigError, match=rf"params.yaml: key 'gamma' is written twice in one mapping "
+                                          rf"\(lines {line} and {second}\); keep one of them"):
+        load(_write(tmp_path, text))
+
+
+def test_a_number_in_exponent_form_without_a_dot_is_the_number_it_means(tmp_path):
+    text = (ROOT / "params.yaml").read_text()
+    raw = yaml.safe_load(text)
+    rate = raw["train"]["learning_rate"]
+    spelled = f"{rate:.0e}".replace("e-0", "e-")  # 1e-3, which PyYAML alone reads as a string
+    assert float(spelled) == rate and "." not in spelled
+    import re
+    changed = re.sub(r"(?m)^(  learning_rate: ).*$", rf"\g<1>{spelled}", text, count=1)
+    assert changed != text
+    assert load(_write(tmp_path, changed)).train.learning_rate == rate
+
+
+def test_a_params_path_that_is_a_directory_or_a_list_is_named(tmp_path):
+    with pytest.raises(ConfigError, match="is a directory; pass the params file itself"):
+        load(tmp_path)
+    with pytest.raises(ConfigError, match=r"params.yaml must be a mapping of sections .*got a YAML list"):
+        load(_write(tmp_path, "- train\n- evaluate\n"))

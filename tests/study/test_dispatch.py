@@ -17,7 +17,8 @@ OUTER = {
     # unpinned, these pick other kernels than the host would (ATen without vector kernels, MKL's SSE4.2
     # branch), and each trained other bytes than the host default (results/bench/dispatch.json)
     "host": {},
-    "narrow": {"ATEN_CPU_CAPABILITY": "default", "MKL_ENABLE_INSTRUCTIONS": "SSE4_2", "MKL_CBWR": "AUTO"},
+    "narrow": {"ATEN_CPU_CAPABILITY": "default", "MKL_ENABLE_INSTRUCTIONS": "SSE4_2", "MKL_CBWR": "AUTO",
+               "OPENBLAS_CORETYPE": "Prescott"},
 }
 
 # A short DDPG on the study's environment (the smoke profile's): 100 gradient steps of a 64-64 network.
@@ -48,7 +49,8 @@ print(json.dumps({"md5": digest.hexdigest(), "capability": torch.backends.cpu.ge
 
 def _clean(env):
     return {name: value for name, value in env.items()
-            if name not in ("ATEN_CPU_CAPABILITY", "MKL_CBWR", "MKL_ENABLE_INSTRUCTIONS", "DNNL_MAX_CPU_ISA")}
+            if name not in ("ATEN_CPU_CAPABILITY", "MKL_CBWR", "MKL_ENABLE_INSTRUCTIONS", "DNNL_MAX_CPU_ISA",
+                            "OPENBLAS_CORETYPE")}
 
 
 def _train(outer, pinned):
@@ -62,11 +64,13 @@ def _train(outer, pinned):
 
 
 def test_the_environment_helper_imposes_the_pinned_values_over_conflicting_outer_ones():
-    outer = {"ATEN_CPU_CAPABILITY": "avx512", "MKL_CBWR": "AVX2", "MKL_ENABLE_INSTRUCTIONS": "SSE4_2", "HOME": "/x"}
+    outer = {"ATEN_CPU_CAPABILITY": "avx512", "MKL_CBWR": "AVX2", "MKL_ENABLE_INSTRUCTIONS": "SSE4_2",
+             "OPENBLAS_CORETYPE": "SkylakeX", "HOME": "/x"}
     env = dispatch.environ(outer)
     assert env == outer | dispatch.PINNED
     assert outer["ATEN_CPU_CAPABILITY"] == "avx512"  # a copy: the outer mapping is left alone
-    assert dispatch.PINNED == {"ATEN_CPU_CAPABILITY": "avx2", "MKL_CBWR": "COMPATIBLE"}
+    assert dispatch.PINNED == {"ATEN_CPU_CAPABILITY": "avx2", "MKL_CBWR": "COMPATIBLE", "OPENBLAS_CORETYPE": "Haswell"}
+    assert set(dispatch.READ_BY) == set(dispatch.PINNED)
     assert dispatch.environ()["MKL_CBWR"] == "COMPATIBLE"
 
 
@@ -75,19 +79,28 @@ def _fake_torch(capability):
         get_cpu_capability=lambda: capability)))
 
 
-def test_impose_sets_the_environment_before_torch_loads(monkeypatch):
+def test_impose_sets_the_environment_before_torch_and_numpy_load(monkeypatch):
     monkeypatch.delitem(sys.modules, "torch", raising=False)
+    monkeypatch.delitem(sys.modules, "numpy")  # this process has it; restored after the test
     for name in dispatch.PINNED:
         monkeypatch.setenv(name, "default")
     dispatch.impose()
     assert {name: os.environ[name] for name in dispatch.PINNED} == dispatch.PINNED
 
 
+def test_impose_refuses_once_numpy_has_loaded_without_the_openblas_pin(monkeypatch):
+    monkeypatch.delitem(sys.modules, "torch", raising=False)
+    monkeypatch.setenv("OPENBLAS_CORETYPE", "SkylakeX")
+    with pytest.raises(dispatch.DispatchError, match="numpy was imported before.*OPENBLAS_CORETYPE='SkylakeX'"):
+        dispatch.impose()
+    assert os.environ["OPENBLAS_CORETYPE"] == "SkylakeX"  # nothing half-imposed
+
+
 def test_impose_refuses_once_torch_has_loaded_without_the_pin(monkeypatch):
     monkeypatch.setitem(sys.modules, "torch", _fake_torch("AVX512"))
     monkeypatch.delenv("ATEN_CPU_CAPABILITY", raising=False)
     monkeypatch.setenv("MKL_CBWR", "COMPATIBLE")
-    with pytest.raises(dispatch.DispatchError, match="imported before the CPU code path was pinned.*ATEN_CPU"):
+    with pytest.raises(dispatch.DispatchError, match="torch was imported before the CPU code path was pinned.*ATEN_CPU"):
         dispatch.impose()
     assert "ATEN_CPU_CAPABILITY" not in os.environ  # nothing half-imposed
 

@@ -288,3 +288,42 @@ def test_evaluate_refuses_a_model_that_is_not_its_sets(workdir, tmp_path, capsys
             "--params", str(workdir / "params.yaml"), "--run-dir", str(copy)]
     assert main(argv) == 2
     assert "model.zip is not the set train.complete.json records" in capsys.readouterr().err
+
+
+def test_config_yaml_records_the_versions_and_the_pin_and_model_zip_no_host_details(workdir):
+    import platform
+    import zipfile
+    from importlib import metadata
+
+    from study import dispatch
+
+    run = workdir / "runs" / "final-direct-zero-0"
+    versions = yaml.safe_load((run / "config.yaml").read_text())["versions"]
+    assert versions == {"python": platform.python_version(), "torch": metadata.version("torch"),
+                        "numpy": metadata.version("numpy"), "stable-baselines3": metadata.version("stable-baselines3"),
+                        "gymnasium": metadata.version("gymnasium"), "pymunk": metadata.version("pymunk"),
+                        "dispatch": dispatch.PINNED, "cpu_capability": dispatch.CAPABILITY}
+    for model in (run / "model.zip", run / "checkpoints" / "model_200_steps.zip"):
+        info = zipfile.ZipFile(model).read("system_info.txt").decode()
+        assert "- PyTorch: " in info and "- Stable-Baselines3: " in info  # the versions stay
+        assert "OS:" not in info and "GPU" not in info and platform.release() not in info, info
+
+
+def test_training_leaves_no_folder_in_the_temporary_directory(workdir, tmp_path):
+    import tempfile
+
+    before = set(Path(tempfile.gettempdir()).glob("SB3-*"))
+    params = ["--params", str(workdir / "params.yaml"), "--profile", "smoke"]
+    stage = ["--variant", "final", "--approach", "control", "--seed", "3"]
+    assert main(["train", *stage, *params, "--out", str(tmp_path / "run"), "--no-progress"]) == 0
+    assert set(Path(tempfile.gettempdir()).glob("SB3-*")) == before  # SB3's default logger would add one per learn
+
+
+def test_train_refuses_an_out_path_under_a_file_before_any_step(workdir, tmp_path, capsys):
+    (tmp_path / "taken").write_text("a file")
+    params = ["--params", str(workdir / "params.yaml"), "--profile", "smoke"]
+    stage = ["--variant", "final", "--approach", "control", "--seed", "0"]
+    for out in (tmp_path / "taken", tmp_path / "taken" / "run"):
+        assert main(["train", *stage, *params, "--out", str(out), "--no-progress"]) == 2
+        assert f"{tmp_path / 'taken'} is a file, not a directory" in capsys.readouterr().err
+    assert (tmp_path / "taken").read_text() == "a file"

@@ -63,8 +63,12 @@ def interrupt_project(path: Path, evaluate_modes: dict[str, str]) -> Path:
 
 
 def _env() -> dict[str, str]:
-    return {**os.environ, "DVC_NO_ANALYTICS": "1",
-            "PATH": str(Path(sys.executable).parent) + os.pathsep + os.environ.get("PATH", "")}
+    """No ``SHELL``, as under CI and schedulers: DVC would run the commands with /bin/sh but for the driver's
+    ``stage_env`` (dash's forked command ended as the stop came, dash died of it, and DVC failed the stage)."""
+    env = {**os.environ, "DVC_NO_ANALYTICS": "1",
+           "PATH": str(Path(sys.executable).parent) + os.pathsep + os.environ.get("PATH", "")}
+    env.pop("SHELL", None)
+    return env
 
 
 def wait_for(condition, timeout_s: float, what: str) -> None:
@@ -167,3 +171,15 @@ def test_the_interruption_line_names_what_stopped_and_counts_the_chains_not_star
                                                     "train_moving@y; 12 queued chains not started")
     assert local.interruption_line({"signal": "SIGINT", "stopped": [], "not_started": []}) == (
         "study repro: interrupted (SIGINT): no stage was running; 0 queued chains not started")
+
+
+def test_a_stage_runs_on_the_pinned_cpu_path_with_bash_as_dvcs_shell(monkeypatch):
+    import shutil
+
+    from study import dispatch
+
+    monkeypatch.delenv("SHELL", raising=False)
+    monkeypatch.setenv("MKL_CBWR", "AUTO")  # an outer setting the pin overrides
+    env = local.stage_env()
+    assert {name: env[name] for name in dispatch.PINNED} == dispatch.PINNED
+    assert env["SHELL"] == shutil.which("bash") and env["DVC_NO_ANALYTICS"] == "1"
