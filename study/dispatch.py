@@ -19,10 +19,10 @@ results/bench/dispatch.json):
 * ``DNNL_MAX_CPU_ISA`` does not: no oneDNN primitive runs for these MLPs
   (``nn.Linear`` is MKL's SGEMM on this build), so it is not pinned;
 * numpy's OpenBLAS (the evaluation's numpy actor, ``study.policy.actor``) picks
-  its kernels by processor too: ``OPENBLAS_CORETYPE`` Haswell, SkylakeX and Zen
-  (which OpenBLAS maps to Haswell's kernels) gave one set of actions, the pre-AVX2
-  cores (Sandybridge, Nehalem, Prescott) three others
-  (``python -m study.tools.blas_check``; results/bench/openblas_coretype.txt).
+  its kernels by processor too: under ``OPENBLAS_CORETYPE`` SkylakeX (this AVX-512
+  host's own choice) and Haswell (an AVX2 host's; Zen runs Haswell's kernels)
+  the actor's actions had other bytes, and each pre-AVX2 core others again
+  (``python -m study.tools.blas_check``; results/bench/openblas_coretype.md).
   Pinned to Haswell, the AVX2 kernels every host of the project has.
 
 The variables are read once, when torch (ATen), MKL and OpenBLAS initialise, so
@@ -58,8 +58,8 @@ PINNED: dict[str, str] = {
     # COMPATIBLE overrides MKL_ENABLE_INSTRUCTIONS: outer values of that variable trained the
     # pinned bytes (so it is not pinned).
     "MKL_CBWR": "COMPATIBLE",
-    # numpy's OpenBLAS kernels: Haswell's (AVX2), which SkylakeX and Zen hosts computed the same actions with;
-    # pre-AVX2 kernels computed others (results/bench/openblas_coretype.txt). Read when numpy loads.
+    # numpy's OpenBLAS kernels (the evaluation's actor): Haswell's (AVX2), which Zen hosts run too; AVX-512 hosts
+    # pick SkylakeX's, whose actions had other bytes (results/bench/openblas_coretype.md). Read when numpy loads.
     "OPENBLAS_CORETYPE": "Haswell",
 }
 """The environment that fixes the CPU code path; only variables measured to change the bytes."""
