@@ -21,6 +21,7 @@ The routes and headings are read from each run directory's ``runs.mcap``
 from __future__ import annotations
 
 import math
+import textwrap
 import warnings
 from pathlib import Path
 from typing import Any
@@ -37,7 +38,7 @@ from sim.field import Field, get_field
 from study import atomic
 from study.scoring import logs
 from sim.entities import Target
-from study.report.tables import TABLES, column_runs, learned_runs, load_runs
+from study.report.tables import TABLES, absent_note, column_runs, evaluated_runs, learned_runs
 
 COLORS = {"no_rl": "red", "control": "magenta", "direct": "gold", "bestknown": "deepskyblue", "bangbang": "white"}
 LABELS = {"no_rl": "direct control (no RL)", "control": "path planning for a given control", "direct": "single component",
@@ -118,6 +119,8 @@ def route_figures(runs: list[dict[str, Any]], out_dir: Path) -> list[Path]:
     field = FIELD
     written = []
     for name, (title, variant, situation, columns, _, _) in TABLES.items():
+        if not any(column_runs(runs, variant, column) for column in columns):
+            continue  # no route to draw: an older figure of this name is left as it was
         figure, axis = plt.subplots(figsize=(8, 5.6))
         draw_field(axis, field)
         for column in columns:
@@ -128,6 +131,9 @@ def route_figures(runs: list[dict[str, Any]], out_dir: Path) -> list[Path]:
             dashed = column in ("bestknown", "bangbang")  # the planners without learning, drawn thin
             axis.plot(route.x, route.y, "--" if dashed else "-", color=COLORS[column], lw=1.2 if dashed else 2,
                       label=LABELS[column])
+        absent = absent_note(runs, variant, columns)
+        if absent is not None:  # a reduced matrix: the figure says which routes it lacks
+            figure.text(0.01, 0.005, textwrap.fill(absent, 120), fontsize=7, va="bottom")
         axis.plot(DIAGONAL_TARGET.x, DIAGONAL_TARGET.y, "o", color="orange", ms=10)
         axis.arrow(DIAGONAL_TARGET.x, DIAGONAL_TARGET.y, 0.25 * math.cos(DIAGONAL_TARGET.theta),
                    0.25 * math.sin(DIAGONAL_TARGET.theta), color="red", width=0.02)
@@ -139,18 +145,22 @@ def route_figures(runs: list[dict[str, Any]], out_dir: Path) -> list[Path]:
     return written
 
 
-def heading_figure(runs: list[dict[str, Any]], out_dir: Path) -> Path:
+HEADING_VARIANTS = (("angle_adjust_radius", ":"), ("angle_none", "--"), ("angle_full_path", "-"), ("final", "-."))
+
+
+def heading_figure(runs: list[dict[str, Any]], out_dir: Path) -> Path | None:
+    """Figure 17 for every angle design that has runs; None (nothing written) when none has."""
+    drawn = [(variant, approach, style, chosen[0]) for variant, style in HEADING_VARIANTS
+             for approach in ("control", "direct") if (chosen := learned_runs(runs, variant, approach))]
+    if not drawn:
+        return None
     figure, axis = plt.subplots(figsize=(7, 4.5))
-    for variant, style in (("angle_adjust_radius", ":"), ("angle_none", "--"), ("angle_full_path", "-"), ("final", "-.")):
-        for approach in ("control", "direct"):
-            chosen = learned_runs(runs, variant, approach)
-            if not chosen:
-                continue
-            route = _first_run(chosen[0], "right_angle")
-            distance = np.hypot(DIAGONAL_TARGET.x - route.x, DIAGONAL_TARGET.y - route.y)
-            error = np.degrees(np.abs(np.angle(np.exp(1j * (route.theta - DIAGONAL_TARGET.theta)))))
-            near = distance <= 1.0
-            axis.plot(distance[near], error[near], style, color=COLORS[approach], label=f"{variant}, {approach}")
+    for variant, approach, style, run in drawn:
+        route = _first_run(run, "right_angle")
+        distance = np.hypot(DIAGONAL_TARGET.x - route.x, DIAGONAL_TARGET.y - route.y)
+        error = np.degrees(np.abs(np.angle(np.exp(1j * (route.theta - DIAGONAL_TARGET.theta)))))
+        near = distance <= 1.0
+        axis.plot(distance[near], error[near], style, color=COLORS[approach], label=f"{variant}, {approach}")
     axis.invert_xaxis()
     axis.set_xlabel("distance to target (m)")
     axis.set_ylabel("heading error (degrees)")
@@ -214,7 +224,12 @@ def pass_figure(runs: list[dict[str, Any]], out_dir: Path) -> Path | None:
 
 
 def write_plots(runs_dir: Path, out_dir: Path) -> list[Path]:
-    runs = load_runs(runs_dir)
+    """Every figure the evaluated runs allow (refused when there is none: no empty figure replaces a committed one).
+
+    On a reduced matrix a figure with some runs is drawn with what is absent written under it; one with none
+    (a table's routes, the headings, the pass run) is not written, and an older file of that name stays."""
+    runs = evaluated_runs(runs_dir)
     passes = pass_figure(runs, out_dir)
-    return [*learning_curves(runs, out_dir), *route_figures(runs, out_dir), heading_figure(runs, out_dir),
-            *([passes] if passes is not None else [])]
+    heading = heading_figure(runs, out_dir)
+    return [*learning_curves(runs, out_dir), *route_figures(runs, out_dir),
+            *([heading] if heading is not None else []), *([passes] if passes is not None else [])]

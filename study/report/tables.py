@@ -20,6 +20,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import sys
 from collections import defaultdict
 from pathlib import Path
 from typing import Any
@@ -217,20 +218,12 @@ def comparison_table(
     the ``bound (ms)`` column is the runs' bound (the same start and target for
     every policy, so it is read from the first column whose runs carry it).
     """
-    per_column: dict[str, list[dict]] = {}
-    for column in columns:
-        per_column[column] = column_runs(runs, variant, column)
-        if not per_column[column]:
-            missing = {"no_rl": "no baseline run; run `study baseline`",
-                       "bestknown": "no best-known-planner run; run `study bestknown`",
-                       "bangbang": "no bang-bang run; run `study bangbang`"}
-            raise MissingResultsError(
-                missing.get(column, f"no evaluated run for {variant}/{column}; run its train and evaluate stages")
-            )
-    first = {c: _times(per_column[c][0], situation) for c in columns}
-    ratios = {c: _ratios(per_column[c][0], situation) for c in columns}
-    bounds = _first_bounds([per_column[c][0] for c in columns], situation)
-    n_runs = len(next(iter(first.values())))
+    per_column = {column: column_runs(runs, variant, column) for column in columns}
+    present = [c for c in columns if per_column[c]]
+    first = {c: _times(per_column[c][0], situation) for c in present}
+    ratios = {c: _ratios(per_column[c][0], situation) for c in present}
+    bounds = _first_bounds([per_column[c][0] for c in present], situation) if present else []
+    n_runs = len(next(iter(first.values()))) if present else len(next(iter(thesis_runs.values()), []))
     header = ["run", BOUND_TITLE]
     for column in columns:
         header.append(_column_title(column, per_column[column]))
@@ -238,9 +231,9 @@ def comparison_table(
             header.append(f"thesis {COLUMN_TITLES[column]}")
     rows = []
     for i in range(n_runs):
-        row = [str(i + 1), "" if bounds[i] is None else f"{bounds[i]:.0f}"]
+        row = [str(i + 1), "" if i >= len(bounds) or bounds[i] is None else f"{bounds[i]:.0f}"]
         for column in columns:
-            row.append(_fmt(first[column][i], ratios[column][i]))
+            row.append(_fmt(first[column][i], ratios[column][i]) if column in first else ABSENT)
             if column in thesis_runs:
                 thesis_value = thesis_runs[column][i] if i < len(thesis_runs[column]) else None
                 row.append("" if thesis_value is None else str(thesis_value))
@@ -248,7 +241,7 @@ def comparison_table(
     known_bounds = [b for b in bounds if b is not None]
     mean_row = ["mean", f"{sum(known_bounds) / len(known_bounds):.1f}" if known_bounds else ""]
     for column in columns:
-        mean_row.append(_mean_text(first[column], ratios[column]))
+        mean_row.append(_mean_text(first[column], ratios[column]) if column in first else ABSENT)
         if column in thesis_runs:
             mean_row.append(f"{thesis_means[column]:.1f}")
     rows.append(mean_row)
@@ -258,11 +251,34 @@ def comparison_table(
         all_ratios = [r for run in per_column[column] for r in _ratios(run, situation)]
         seeds = len(per_column[column])
         count = "no training" if column in PLANNERS else f"{seeds} seed{'s' if seeds != 1 else ''}"
-        all_seeds.append(f"{_mean_text(values, all_ratios)} [{count}]")
+        all_seeds.append(f"{_mean_text(values, all_ratios)} [{count}]" if seeds else ABSENT)
         if column in thesis_runs:
             all_seeds.append("")
     rows.append(all_seeds)
     return header, rows
+
+
+ABSENT = "absent"
+"""A column's cells when no evaluated run fills it (a reduced matrix); the table's note names the stages."""
+PLANNER_STAGES = {"no_rl": "baseline", "bestknown": "bestknown", "bangbang": "bangbang@zero"}
+"""The DVC stage that fills each planner column of Tables 1-3."""
+
+
+def filling_stages(variant: str, column: str, target_velocity: str = "zero") -> str:
+    """The DVC stages (as ``study repro`` takes them) that would fill a column: one per seed for a learned one."""
+    if column in PLANNER_STAGES:
+        return PLANNER_STAGES[column]
+    verb = "evaluate" if target_velocity == "zero" else "evaluate_moving"
+    return f"{verb}@{variant}-{column}-<seed>"
+
+
+def absent_note(runs: list[dict[str, Any]], variant: str, columns: list[str]) -> str | None:
+    """"Absent: ..." naming each column no run fills and the stages that would, or None when every column has runs."""
+    absent = [c for c in columns if not column_runs(runs, variant, c)]
+    if not absent:
+        return None
+    return "Absent (no evaluated run): " + "; ".join(
+        f"{COLUMN_TITLES[c].removesuffix(' (ms)')}: run `study repro {filling_stages(variant, c)}`" for c in absent) + "."
 
 
 def _steps_to_converge(run: dict[str, Any]) -> int | None:
@@ -517,12 +533,16 @@ def bench_metrics(bench_path: Path | None) -> dict[str, Any]:
 
 def write_tables(runs_dir: Path, out_dir: Path, metrics_path: Path, bench_path: Path | None = None) -> dict[str, Any]:
     """Build every table from the evaluated runs; write them and metrics.json (with the bench's figures if given)."""
-    runs = load_runs(runs_dir)
+    runs = evaluated_runs(runs_dir)
     outputs: dict[str, str] = {}
+    absences: list[str] = []
     metrics: dict[str, Any] = bench_metrics(bench_path)
     for name, (title, variant, situation, columns, thesis_runs, thesis_means) in TABLES.items():
         header, rows = comparison_table(runs, variant, situation, columns, thesis_runs, thesis_means)
-        outputs[f"{name}.md"] = markdown(title, header, rows, RATIO_NOTE)
+        absent = absent_note(runs, variant, columns)
+        if absent is not None:
+            absences.append(f"{name}: {absent}")
+        outputs[f"{name}.md"] = markdown(title, header, rows, RATIO_NOTE if absent is None else f"{absent} {RATIO_NOTE}")
         outputs[f"{name}.csv"] = csv_text(header, rows)
         for column in columns:
             chosen = column_runs(runs, variant, column)
@@ -530,8 +550,8 @@ def write_tables(runs_dir: Path, out_dir: Path, metrics_path: Path, bench_path: 
             metrics[f"{name}_{column}_mean_ms"] = round(sum(values) / len(values), 1) if values else None
             ratios = [r for run in chosen for r in _ratios(run, situation)]
             metrics[f"{name}_{column}_mean_ratio_to_bound"] = _mean_ratio(ratios)
-        firsts = [column_runs(runs, variant, column)[0] for column in columns]
-        bounds = [b for b in _first_bounds(firsts, situation) if b is not None]
+        firsts = [chosen[0] for column in columns if (chosen := column_runs(runs, variant, column))]
+        bounds = [b for b in _first_bounds(firsts, situation) if b is not None] if firsts else []
         metrics[f"{name}_bound_mean_ms"] = round(sum(bounds) / len(bounds), 1) if bounds else None
     passes = pass_table(runs)
     if passes is not None:
@@ -539,6 +559,12 @@ def write_tables(runs_dir: Path, out_dir: Path, metrics_path: Path, bench_path: 
         outputs["table4.md"] = markdown("Table 4: moving targets like receiving a pass", header, rows, PASS_NOTE)
         outputs["table4.csv"] = csv_text(header, rows)
         metrics.update(pass_metrics)
+    else:  # written anyway, so an old Table 4 never stands beside new tables
+        absent = (f"Absent (no evaluated run with pass-like runs): run `study repro bangbang@random "
+                  f"{filling_stages('final', 'control', 'random')} {filling_stages('final', 'direct', 'random')}`.")
+        absences.append(f"table4: {absent}")
+        outputs["table4.md"] = f"# Table 4: moving targets like receiving a pass\n\n{absent}\n"
+        outputs["table4.csv"] = csv_text(["run"], [])
     header, rows, records = ablation_table(runs)
     outputs["ablation.md"] = markdown("Ablation: every stage over its seeds", header, rows, ABLATION_NOTE)
     outputs["ablation.csv"] = csv_text(header, rows)
@@ -557,4 +583,16 @@ def write_tables(runs_dir: Path, out_dir: Path, metrics_path: Path, bench_path: 
     for filename, text in outputs.items():
         write_text(out_dir / filename, text)
     write_text(metrics_path, json.dumps(metrics, indent=1, sort_keys=True) + "\n")
+    for line in absences:  # a reduced matrix: every table is written, these columns marked absent
+        print(line, file=sys.stderr)
     return metrics
+
+
+def evaluated_runs(runs_dir: Path) -> list[dict[str, Any]]:
+    """``load_runs``, refusing a directory with no evaluated run: tables and figures of nothing would overwrite the
+    committed ones with empty ones."""
+    runs = load_runs(runs_dir)
+    if not runs:
+        raise MissingResultsError(f"{runs_dir} holds no evaluated run (no */eval.json); run the study first "
+                                  f"(study repro), or pass the runs directory with --runs")
+    return runs

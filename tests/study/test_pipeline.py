@@ -327,3 +327,62 @@ def test_train_refuses_an_out_path_under_a_file_before_any_step(workdir, tmp_pat
         assert main(["train", *stage, *params, "--out", str(out), "--no-progress"]) == 2
         assert f"{tmp_path / 'taken'} is a file, not a directory" in capsys.readouterr().err
     assert (tmp_path / "taken").read_text() == "a file"
+
+
+def _copy_runs(workdir, into: Path, keep) -> Path:
+    for run_dir in (workdir / "runs").iterdir():
+        if keep(run_dir.name):
+            shutil.copytree(run_dir, into / run_dir.name)
+    return into
+
+
+def test_a_reduced_matrix_writes_every_table_and_figure_it_allows_marking_what_is_absent(workdir, tmp_path, capsys):
+    # only final, control: no angle_full_path design, no direct approach, no best known planner, no moving stage
+    runs = _copy_runs(workdir, tmp_path / "runs", lambda name: name in ("final-control-zero-0", "baseline",
+                                                                        "bangbang-zero"))
+    out = tmp_path / "tables"
+    assert main(["tables", "--runs", str(runs), "--out", str(out), "--metrics", str(tmp_path / "metrics.json")]) == 0
+    err = capsys.readouterr().err
+    table1 = (out / "table1.md").read_text()
+    body = [line.split(" | ") for line in table1.splitlines() if line.startswith("| ")]
+    header = body[0]
+    for row in body[2:]:  # no angle_full_path run: its learned columns are absent in every row, the planners are not
+        assert row[header.index("With aid of control (ms)")] == "absent"
+        assert row[header.index("Without aid of control (ms)")] == "absent"
+        assert row[header.index("Best known planner (ms)")] == "absent"
+        assert "absent" not in row[header.index("Without RL (ms)")]
+    assert ("Absent (no evaluated run): With aid of control: run `study repro evaluate@angle_full_path-control-<seed>`; "
+            "Without aid of control: run `study repro evaluate@angle_full_path-direct-<seed>`; Best known planner: "
+            "run `study repro bestknown`.") in table1
+    table2 = (out / "table2.md").read_text()
+    assert "study repro evaluate@final-direct-<seed>" in table2 and "evaluate@final-control" not in table2
+    assert "absent" not in [line for line in table2.splitlines() if line.startswith("| 1 ")][0].split(" | ")[3]
+    assert "run `study repro bangbang@random evaluate_moving@final-control-<seed>" in (out / "table4.md").read_text()
+    assert "table1: Absent" in err and "table4: Absent" in err
+    for name in ("table3", "ablation", "findings"):
+        assert (out / f"{name}.md").is_file() and (out / f"{name}.csv").is_file()
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    assert metrics["table2_direct_mean_ms"] is None and metrics["table2_no_rl_mean_ms"] is not None
+    plots = tmp_path / "plots"
+    assert main(["plots", "--runs", str(runs), "--out", str(plots)]) == 0
+    assert sorted(p.name for p in plots.iterdir()) == ["heading_near_target.png", "learning_final.png",
+                                                      "routes_table1.png", "routes_table2.png", "routes_table3.png"]
+    # the figure of a reduced matrix is another figure than the full one's (fewer routes, the note under it)
+    assert (plots / "routes_table2.png").read_bytes() != (workdir / "plots" / "routes_table2.png").read_bytes()
+
+
+@pytest.mark.parametrize("verb", ["tables", "plots"])
+def test_no_evaluated_run_is_refused_and_overwrites_nothing(workdir, tmp_path, capsys, verb):
+    runs = _copy_runs(workdir, tmp_path / "runs", lambda name: False)
+    (runs / "final-direct-zero-0").mkdir(parents=True)  # a trained but unevaluated stage has no eval.json
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "routes_table2.png").write_bytes(b"the committed figure")
+    argv = [verb, "--runs", str(runs), "--out", str(out)]
+    if verb == "tables":
+        argv += ["--metrics", str(tmp_path / "metrics.json")]
+    assert main(argv) == 2
+    assert f"{runs} holds no evaluated run (no */eval.json); run the study first" in capsys.readouterr().err
+    assert sorted(p.name for p in out.iterdir()) == ["routes_table2.png"]
+    assert (out / "routes_table2.png").read_bytes() == b"the committed figure"
+    assert not (tmp_path / "metrics.json").exists()
