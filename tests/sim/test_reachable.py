@@ -33,7 +33,11 @@ def test_a_target_that_needs_a_run_up_beyond_the_field_line_is_rejected():
 def test_a_target_at_rest_inside_the_field_is_reachable_in_the_plans_time():
     start, target = at_rest(-2.9, -1.9), Target(2.9, 1.9, 0.0)
     arrival = REACHABLE.arrival_s(start, target)
-    assert arrival is not None and 3.0 < arrival < 4.0
+    # the straight line's bang-bang time at 2.35 m/s^2 and 2.5 m/s: up to speed, cruise, brake to rest
+    distance_m, ramp_s = math.hypot(5.8, 3.8), 2.5 / 2.35
+    closed_form_s = 2 * ramp_s + (distance_m - 2.35 * ramp_s**2) / 2.5  # 3.837 s
+    # the plan synchronises its two axes (study's bang-bang): under a millisecond slower than the straight line
+    assert arrival == pytest.approx(closed_form_s, abs=1e-3) and arrival >= closed_form_s
 
 
 def test_the_time_limit_and_the_speed_limit_reject():

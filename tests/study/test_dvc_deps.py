@@ -295,7 +295,8 @@ STAGES = {name: stage for name, stage in _stages().items() if _study_verb(stage.
 
 
 def test_dvc_yaml_has_study_stages():
-    assert STAGES, "no stage of dvc.yaml runs `study <verb>`"
+    verbs = {_study_verb(stage["cmd"]) for stage in STAGES.values()}
+    assert verbs == {"train", "evaluate", "baseline", "bangbang", "bestknown", "tables", "plots"}, verbs
 
 
 @pytest.mark.parametrize("stage_name", sorted(STAGES))

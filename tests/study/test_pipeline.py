@@ -42,8 +42,15 @@ def workdir(tmp_path_factory):
 
 def test_train_writes_model_resolved_config_curve_and_checkpoints(workdir):
     run = workdir / "runs" / "final-direct-zero-0"
-    assert (run / "model.zip").stat().st_size > 0
-    assert list((run / "checkpoints").glob("model_*_steps.zip"))
+    from study.policy.algorithms import load_model
+    model = load_model(run / "model.zip")
+    from stable_baselines3 import DDPG
+    assert isinstance(model, DDPG) and model.observation_space.shape == (24,) and model.action_space.shape == (3,)
+    smoke = yaml.safe_load((workdir / "params.yaml").read_text())["profiles"]["smoke"]["train"]
+    assert [m.out_features for m in model.policy.actor.mu if hasattr(m, "out_features")] == [*smoke["net_arch"], 3]
+    every = smoke["checkpoint_every"]
+    assert sorted(p.name for p in (run / "checkpoints").glob("model_*_steps.zip")) == [
+        f"model_{step}_steps.zip" for step in range(every, smoke["total_timesteps"] + 1, every)]
     saved = yaml.safe_load((run / "config.yaml").read_text())
     assert saved["stage"] == {"variant": "final", "approach": "direct", "target_velocity": "zero", "seed": 0,
                               "name": "final-direct-zero-0"}
@@ -56,7 +63,9 @@ def test_train_writes_model_resolved_config_curve_and_checkpoints(workdir):
     with (run / "evals.csv").open() as handle:
         evals = list(csv.DictReader(handle))
     assert [int(r["timestep"]) for r in evals] == [100, 200, 300]
-    assert all(0.0 <= float(r["success_rate"]) <= 1.0 for r in evals)
+    eval_targets = yaml.safe_load((workdir / "params.yaml").read_text())["profiles"]["smoke"]["train"]["eval_targets"]
+    for row in evals:  # a fraction of the fixed evaluation targets
+        assert float(row["success_rate"]) * eval_targets in range(eval_targets + 1)
 
 
 def test_same_seed_trains_the_same_bytes_and_another_seed_does_not(workdir, tmp_path):
@@ -71,14 +80,15 @@ def test_same_seed_trains_the_same_bytes_and_another_seed_does_not(workdir, tmp_
     assert (tmp_path / "other" / "curve.csv").read_bytes() != (original / "curve.csv").read_bytes()
 
 
-def test_baseline_reproduces_the_thesis_no_rl_times_within_5_percent(workdir):
+def test_baseline_reproduces_the_thesis_no_rl_times(workdir):
+    """The no-RL control is deterministic on the diagonal: each run ends on the same 50 ms decision, within 1.1 % and
+    2.1 % of the thesis's means."""
     summary = json.loads((workdir / "runs" / "baseline" / "eval.json").read_text())
-    for situation, thesis_ms in (("right_angle", 4454.6), ("opposite_angle", 4553.7)):
+    for situation, ours_ms, thesis_ms in (("right_angle", 4500.0, 4454.6), ("opposite_angle", 4650.0, 4553.7)):
         runs = summary["diagonal"][situation]
-        assert all(r["completed"] for r in runs)
-        mean = sum(r["time_ms"] for r in runs) / len(runs)
-        assert mean == pytest.approx(thesis_ms, rel=0.05)
-        assert all(r["path_length_m"] > 6.5 for r in runs)  # the diagonal is 6.93 m
+        assert [r["time_ms"] for r in runs] == [ours_ms, ours_ms] and all(r["completed"] for r in runs)
+        assert abs(ours_ms - thesis_ms) / thesis_ms < 0.022
+        assert all(6.93 < r["path_length_m"] < 7.9 for r in runs)  # the diagonal is 6.93 m; the control curves
 
 
 def test_evaluation_reports_timeouts_instead_of_dropping_runs(workdir):
@@ -118,7 +128,11 @@ def test_tables_have_the_thesis_layout(workdir):
 def test_every_run_carries_its_bound_and_the_tables_show_ratios_to_it(workdir):
     summary = json.loads((workdir / "runs" / "baseline" / "eval.json").read_text())
     for run in [*summary["diagonal"]["right_angle"], *summary["random_targets"]["runs"]]:
-        assert 1000.0 < run["bound_ms"] < 6000.0
+        assert 0.0 < run["bound_ms"] < run["time_ms"]  # a lower bound: below the no-RL control's every time
+    follower = json.loads((workdir / "runs" / "bangbang-zero" / "eval.json").read_text())
+    for situation, runs in summary["diagonal"].items():  # the same starts and targets for every planner: one bound
+        assert [r["bound_ms"] for r in follower["diagonal"][situation]] == [r["bound_ms"] for r in runs]
+        assert all(f["bound_ms"] < f["time_ms"] for f in follower["diagonal"][situation])
     table2 = (workdir / "tables" / "table2.md").read_text().splitlines()
     header = next(line for line in table2 if line.startswith("| run"))
     assert "| lower bound (ms) |" in header and header.rstrip().endswith("| Best known planner (ms) | Bang-bang (ms) |")
@@ -151,9 +165,35 @@ def test_bangbang_reaches_non_zero_target_velocities(workdir):
 
 def test_plots_are_png_files(workdir):
     names = sorted(p.name for p in (workdir / "plots").glob("*.png"))
-    assert "routes_table2.png" in names and "learning_final.png" in names and "heading_near_target.png" in names
+    assert names == ["heading_near_target.png", "learning_angle_full_path.png", "learning_final.png", "pass_run.png",
+                     "routes_table1.png", "routes_table2.png", "routes_table3.png"]
     for name in names:
         assert (workdir / "plots" / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_each_figure_draws_the_runs_it_was_given(workdir, tmp_path, monkeypatch):
+    """The figures' content, read off the matplotlib figures before they are saved: one line per planner with runs."""
+    from study.report import plots
+
+    drawn = {}
+
+    def keep(figure, path):
+        drawn[path.name] = [[line.get_label() for line in axis.get_lines() if not line.get_label().startswith("_")]
+                            for axis in figure.axes]
+        plots.plt.close(figure)
+
+    monkeypatch.setattr(plots, "_save", keep)
+    plots.write_plots(workdir / "runs", tmp_path)
+    planners = [plots.LABELS[c] for c in ("no_rl", "control", "direct", "bestknown", "bangbang")]
+    for name in ("routes_table1.png", "routes_table2.png", "routes_table3.png"):
+        assert drawn[name] == [planners]
+    assert drawn["learning_final.png"] == [["control (1 seeds)", "direct (1 seeds)"], ["control (1 seeds)", "direct (1 seeds)"]]
+    assert drawn["heading_near_target.png"] == [["angle_full_path, control", "angle_full_path, direct", "final, control",
+                                                 "final, direct"]]
+    pass_labels = drawn["pass_run.png"][0]
+    assert pass_labels[0] == "the target's line of motion" and len(pass_labels) == 4  # line, follower, learned, start
+    assert pass_labels[1].startswith("bang-bang follower (") and pass_labels[2].startswith(
+        "single component, final (")
 
 
 def test_evaluation_writes_a_trajectory_log_per_stage(workdir):
@@ -243,7 +283,7 @@ def test_moving_stages_get_table4s_pass_runs_with_their_bounds_and_the_figure(wo
     assert [r[0] for r in rows[1:3]] == ["1", "2"] and rows[3][0] == "complete"
     metrics = json.loads((workdir / "metrics.json").read_text())
     assert metrics["table4_bangbang_complete"] == 1.0 and "table4_final_direct_complete" in metrics
-    assert (workdir / "plots" / "pass_run.png").stat().st_size > 10_000
+    assert (workdir / "plots" / "pass_run.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 @pytest.mark.parametrize(

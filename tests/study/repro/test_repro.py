@@ -100,7 +100,9 @@ def test_a_local_run_records_every_stage_s_seconds_and_the_chains_in_queue_order
     assert set(summary["timings"]) == {"train_moving@b-direct-0", "evaluate_moving@b-direct-0", "train@a-control-0",
                                        "evaluate@a-control-0", "baseline", local.FINAL_REPRO}
     assert all(t["command_s"] == 5.0 for t in summary["timings"].values())  # one tick of the fake clock each
-    assert summary["wall_s"] > 0
+    # one job: the stages ran one after another, so the run's wall time covers every stage's (the final repro aside)
+    assert summary["wall_s"] >= sum(t["command_s"] for s, t in summary["timings"].items() if s != local.FINAL_REPRO)
+    assert summary["wall_s"] % 5.0 == 0.0
     assert [p.name for p in (tmp_path / local.LOGS).iterdir() if p.name.startswith(".")] == []  # no temporary left
 
 

@@ -178,8 +178,9 @@ def test_ctrl_c_cancels_running_stages_leaves_no_process_and_records_only_finish
     workdir = tmp_path / "work"
     driver = study_repro(repo, "--backend", "ray", "--jobs", "2", *TARGETS, env=_env(STUDY_RAY_WORKDIR=str(workdir)),
                          stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    wait_for(lambda: len(copies(workdir)) >= 2, 120, "two stages running")
-    time.sleep(3)
+    wait_for(lambda: len(copies(workdir)) >= 2, 120, "two stages' copies")
+    # both stages' commands started (a process at work in each copy): the signal lands mid-training
+    wait_for(lambda: sum(1 for copy in copies(workdir) if stage_processes(copy)) >= 2, 120, "two stages running")
     driver.send_signal(signal.SIGINT)
     output, _ = driver.communicate(timeout=120)
     assert driver.returncode == 130, output

@@ -3,6 +3,8 @@
 import json
 from pathlib import Path
 
+import pytest
+
 from study.tools.bench import main
 
 ROOT = Path(__file__).resolve().parents[3]
@@ -15,8 +17,11 @@ def test_the_algorithms_benchmark_reports_every_algorithm_against_ddpg(tmp_path,
     report = json.loads(out.read_text())
     assert set(report["algorithms"]) == {"ddpg", "td3", "sac"}
     assert report["algorithms"]["ddpg"]["ratio_to_ddpg"] == 1.0
-    for figures in report["algorithms"].values():
-        assert figures["agent_steps_per_s"] > 0
+    assert report["steps"] == 40 and report["repeats"] == 1
+    for name, figures in report["algorithms"].items():
+        # the ratio is the algorithm's steps per second over DDPG's, both as reported
+        assert figures["ratio_to_ddpg"] == pytest.approx(
+            figures["agent_steps_per_s"] / report["algorithms"]["ddpg"]["agent_steps_per_s"], abs=0.006), name
         shares = [v for k, v in figures.items() if k.endswith("_share")]
         assert len(shares) == 4 and all(-0.01 <= v <= 1.01 for v in shares)
         assert abs(sum(shares) - 1.0) < 0.01
