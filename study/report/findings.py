@@ -1,22 +1,45 @@
-"""The thesis's qualitative findings, each checked against this study's runs: ``findings.md``.
+"""The thesis's qualitative findings, each checked against this study's runs by an interval: ``findings.md``.
 
-The thesis states six findings in words (reference section 1). Each one here
-gets our figures, read from the ablation records and the table means that
-``study.report.tables`` computes, and a verdict: reproduced, not reproduced, or not
-measured (a stage the finding needs is not in the runs). Nothing is typed in
-by hand, so a rerun with other params rewrites the verdicts.
+The thesis states six findings in words (reference section 1). Each one here gets our figures, read from
+the ablation records and the runs' diagonal times, and a verdict decided by an interval, never by a point
+estimate (Agarwal et al. 2021; ``study.report.stats``):
+
+* a claim that A is faster than B rests on the probability of improvement P(A faster than B) over the
+  diagonal runs (each run a stratum, its seeds the samples) and its 95 % stratified bootstrap interval:
+  *reproduced* when the whole interval lies above 0.5, *not reproduced* when it lies below 0.5, and
+  **inconclusive** when it straddles 0.5;
+* a claim about a margin (within 1.5 % of no RL) rests on the interval of the mean-time ratio: reproduced
+  when its upper end is within the margin, not reproduced when its lower end is beyond it, else inconclusive;
+* a claim about convergence (90 % at a periodic evaluation) is decided per seed: reproduced or not when
+  every seed agrees, inconclusive when the seeds disagree.
+
+A finding whose stages are not in the runs is *not measured*. Nothing is typed in by hand, so a rerun
+with other params or more seeds rewrites the verdicts.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 
+import numpy as np
+
+from study.report.stats import INTERVAL_LEVEL, STRATIFIED_RESAMPLES, probability_of_improvement
+
 Record = dict[str, Any]
+DiagonalTimes = Callable[[str, str, str], list[list[float | None]] | None]
+"""``(variant, column, situation)`` -> one list per diagonal run (a stratum) of its time in ms on each seed
+(None for a timeout); None when no stage of that column is in the runs. ``column`` is an approach or a
+planner (``no_rl``)."""
+
 CONVERGE_BUDGET_STEPS = 200_000  # the thesis: "the initial reward converges in under 200k steps"
+CONVERGED_SUCCESS = 0.9
 ANGLE_DESIGNS = ("angle_adjust_radius", "angle_none", "angle_full_path")
 NO_RL_MARGIN = 0.015  # the thesis's control approach was within 1.5 % of no RL
+TABLE_SITUATIONS = {1: ("angle_full_path", "right_angle"), 2: ("final", "right_angle"), 3: ("final", "opposite_angle")}
+"""The design and diagonal situation of each of Tables 1-3."""
 HEADER = ["thesis finding", "ours", "verdict"]
+REPRODUCED, NOT_REPRODUCED, INCONCLUSIVE = "reproduced", "not reproduced", "inconclusive"
 
 
 def _record(records: list[Record], variant: str, approach: str, mode: str = "zero") -> Record | None:
@@ -28,44 +51,75 @@ def _steps(record: Record) -> str:
     return ", ".join("not reached" if s is None else f"{s}" for s in record["steps_to_converge"])
 
 
-def _verdict(holds: bool) -> str:
-    return "reproduced" if holds else "not reproduced"
+def _by_seeds(flags: Sequence[bool]) -> str:
+    """Reproduced when every seed shows the claim, not reproduced when none does, inconclusive when they disagree."""
+    if all(flags):
+        return REPRODUCED
+    if not any(flags):
+        return NOT_REPRODUCED
+    return f"{INCONCLUSIVE} (seeds disagree)"
 
 
-def _initial(records: list[Record], metrics: dict[str, Any]) -> tuple[str, str] | None:
+def _scores(times: list[list[float | None]]) -> list[list[float]]:
+    """Diagonal times as scores where higher is better: the negated time, a timeout below every time."""
+    return [[-np.inf if t is None else -t for t in stratum] for stratum in times]
+
+
+def faster(a: list[list[float | None]], b: list[list[float | None]], seed: int = 0) -> tuple[float, float, float]:
+    """P(a run of A is faster than B's) over the strata, with its 95 % stratified bootstrap interval."""
+    return probability_of_improvement(_scores(a), _scores(b), seed=seed)
+
+
+def interval_verdict(low: float, high: float, threshold: float = 0.5) -> str:
+    """Above ``threshold`` with the whole interval: reproduced; below it: not reproduced; straddling: inconclusive."""
+    if low > threshold:
+        return REPRODUCED
+    if high < threshold:
+        return NOT_REPRODUCED
+    return INCONCLUSIVE
+
+
+def _poi_text(point: float, low: float, high: float) -> str:
+    return f"{point:.2f} ({low:.2f} to {high:.2f})"
+
+
+def _initial(records: list[Record], diagonal: DiagonalTimes) -> tuple[str, str] | None:
     chosen = {a: _record(records, "initial", a) for a in ("control", "direct")}
     if None in chosen.values():
         return None
     ours = "; ".join(f"{a}: 90 % at {_steps(r)} steps" for a, r in chosen.items())
-    holds = all(s is not None and s < CONVERGE_BUDGET_STEPS for r in chosen.values() for s in r["steps_to_converge"])
-    return ours, _verdict(holds)
+    return ours, _by_seeds([s is not None and s < CONVERGE_BUDGET_STEPS
+                            for r in chosen.values() for s in r["steps_to_converge"]])
 
 
-def _angle_none_control(records: list[Record], metrics: dict[str, Any]) -> tuple[str, str] | None:
+def _angle_none_control(records: list[Record], diagonal: DiagonalTimes) -> tuple[str, str] | None:
     record = _record(records, "angle_none", "control")
     if record is None:
         return None
     ours = (f"90 % at {_steps(record)} steps; best evaluation {record['best_evaluation_success']:.2f}, "
             f"common success {record['success_rate']:.2f}")
-    return ours, _verdict(all(s is None for s in record["steps_to_converge"]))
+    return ours, _by_seeds([s is None for s in record["steps_to_converge"]])
 
 
-def _full_path_best(records: list[Record], metrics: dict[str, Any]) -> tuple[str, str] | None:
-    parts, holds = [], True
+def _full_path_best(records: list[Record], diagonal: DiagonalTimes) -> tuple[str, str] | None:
+    parts, verdicts = [], []
     for approach in ("control", "direct"):
-        chosen = {v: _record(records, v, approach) for v in ANGLE_DESIGNS}
-        if None in chosen.values():
+        times = {v: diagonal(v, approach, "right_angle") for v in ANGLE_DESIGNS}
+        if any(t is None for t in times.values()):
             return None
-        times = {v: r["diagonal_mean_ms"] for v, r in chosen.items()}
-        known = {v: t for v, t in times.items() if t is not None}
-        holds = holds and bool(known) and min(known, key=known.get) == "angle_full_path"
-        parts.append(f"{approach}: " + ", ".join(f"{v} {'-' if t is None else f'{t:.0f}'}" for v, t in times.items()))
-    return "diagonal ms, " + "; ".join(parts), _verdict(holds)
+        for other in ANGLE_DESIGNS[:2]:
+            point, low, high = faster(times["angle_full_path"], times[other])
+            verdicts.append(interval_verdict(low, high))
+            parts.append(f"{approach}, over {other}: {_poi_text(point, low, high)}")
+    ours = "P(angle_full_path faster on the diagonal), 95 % interval: " + "; ".join(parts)
+    if NOT_REPRODUCED in verdicts:
+        return ours, NOT_REPRODUCED
+    return ours, REPRODUCED if set(verdicts) == {REPRODUCED} else INCONCLUSIVE
 
 
-def _zero_not_moving(records: list[Record], metrics: dict[str, Any]) -> tuple[str, str] | None:
+def _zero_not_moving(records: list[Record], diagonal: DiagonalTimes) -> tuple[str, str] | None:
     """Thesis 5.3, on its position-angle-velocity reward (``final``), whose termination needs the velocity."""
-    parts, zero_ok, moving_ok = [], [], []
+    parts, zero_ok, moving_ok = [], [], {}
     for approach in ("control", "direct"):
         zero, moving = _record(records, "final", approach), _record(records, "final", approach, "random")
         if zero is None or moving is None:
@@ -73,46 +127,82 @@ def _zero_not_moving(records: list[Record], metrics: dict[str, Any]) -> tuple[st
         parts.append(f"{approach}: zero {zero['best_evaluation_success']:.2f}, random "
                      f"{moving['best_evaluation_success']:.2f} (common success on the noisy targets "
                      f"{moving['success_rate']:.2f})")
-        zero_ok.append(zero["best_evaluation_success"] >= 0.9)
-        moving_ok.append(moving["best_evaluation_success"] >= 0.9)
+        zero_ok += [best >= CONVERGED_SUCCESS for best in zero["best_evaluation_per_seed"]]
+        moving_ok[approach] = [best >= CONVERGED_SUCCESS for best in moving["best_evaluation_per_seed"]]
     ours = "final, best evaluation (seed means): " + "; ".join(parts)
-    if not all(zero_ok):
-        return ours, "not reproduced (target velocity zero does not converge)"
-    if any(moving_ok):
-        return ours, "not reproduced" if all(moving_ok) else "partly reproduced"
-    return ours, "reproduced"
+    zero_verdict = _by_seeds(zero_ok)
+    if zero_verdict == NOT_REPRODUCED:
+        return ours, f"{NOT_REPRODUCED} (target velocity zero does not converge)"
+    if zero_verdict != REPRODUCED:
+        return ours, f"{INCONCLUSIVE} (target velocity zero converges on some seeds only)"
+    per_approach = {a: _by_seeds([not ok for ok in flags]) for a, flags in moving_ok.items()}
+    if len(set(per_approach.values())) == 1:
+        return ours, next(iter(per_approach.values()))
+    if any(v.startswith(INCONCLUSIVE) for v in per_approach.values()):
+        return ours, f"{INCONCLUSIVE} (seeds disagree)"
+    return ours, "partly reproduced (" + ", ".join(a for a, v in per_approach.items() if v == REPRODUCED) + ")"
 
 
-def _table_means(metrics: dict[str, Any], column: str) -> list[float | None]:
-    return [metrics.get(f"table{n}_{column}_mean_ms") for n in (1, 2, 3)]
+def _direct_beats_control(records: list[Record], diagonal: DiagonalTimes) -> tuple[str, str] | None:
+    parts, verdicts = [], {}
+    for n, (variant, situation) in TABLE_SITUATIONS.items():
+        direct, control = diagonal(variant, "direct", situation), diagonal(variant, "control", situation)
+        if direct is None or control is None:
+            return None
+        point, low, high = faster(direct, control)
+        verdicts[n] = interval_verdict(low, high)
+        parts.append(f"Table {n}: {_poi_text(point, low, high)}")
+    ours = "P(single component faster than with control), 95 % interval: " + "; ".join(parts)
+    values = set(verdicts.values())
+    if len(values) == 1:
+        return ours, values.pop()
+    if INCONCLUSIVE in values:
+        return ours, f"{INCONCLUSIVE} (Table " + ", ".join(str(n) for n, v in verdicts.items() if v == INCONCLUSIVE) + ")"
+    return ours, "partly reproduced (Table " + ", ".join(str(n) for n, v in verdicts.items() if v == REPRODUCED) + ")"
 
 
-def _direct_beats_control(records: list[Record], metrics: dict[str, Any]) -> tuple[str, str] | None:
-    direct, control = _table_means(metrics, "direct"), _table_means(metrics, "control")
-    if None in direct or None in control:
-        return None
-    ours = "; ".join(f"Table {n}: single component {d:.1f}, with control {c:.1f} ms"
-                     for n, d, c in zip((1, 2, 3), direct, control, strict=True))
-    holds = [n for n, d, c in zip((1, 2, 3), direct, control, strict=True) if d < c]
-    if 0 < len(holds) < 3:
-        return ours, "partly reproduced (Table " + ", ".join(map(str, holds)) + ")"
-    return ours, _verdict(len(holds) == 3)
+def mean_ratio_interval(a: list[list[float | None]], b: list[list[float | None]], seed: int = 0,
+                        resamples: int = STRATIFIED_RESAMPLES) -> tuple[float, float, float]:
+    """mean(A's times) / mean(B's times) - 1 over every run, and its stratified bootstrap interval (each
+    stratum's seeds resampled within it, A's and B's independently); a timeout makes a mean infinite."""
+    strata_a = [np.asarray([np.inf if t is None else t for t in s], dtype=float) for s in a]
+    strata_b = [np.asarray([np.inf if t is None else t for t in s], dtype=float) for s in b]
+    point = float(np.concatenate(strata_a).mean() / np.concatenate(strata_b).mean() - 1.0)
+    rng = np.random.default_rng(seed)
+
+    def resampled(strata: list[np.ndarray]) -> np.ndarray:
+        return np.concatenate([s[rng.integers(0, s.size, size=(resamples, s.size))] for s in strata], axis=1).mean(axis=1)
+
+    tail = (1.0 - INTERVAL_LEVEL) / 2 * 100
+    with np.errstate(invalid="ignore"):  # inf / inf and inf - inf where timeouts make both ends infinite
+        ratios = resampled(strata_a) / resampled(strata_b) - 1.0
+        low, high = np.nan_to_num(np.percentile(ratios, [tail, 100 - tail]), nan=np.inf)
+    return point, float(low), float(high)
 
 
-def _against_no_rl(records: list[Record], metrics: dict[str, Any]) -> tuple[str, str] | None:
-    parts, direct_faster, control_within = [], True, True
+def _against_no_rl(records: list[Record], diagonal: DiagonalTimes) -> tuple[str, str] | None:
+    parts, direct_verdicts, control_verdicts = [], [], []
     for n in (2, 3):
-        no_rl, direct, control = (metrics.get(f"table{n}_{c}_mean_ms") for c in ("no_rl", "direct", "control"))
+        variant, situation = TABLE_SITUATIONS[n]
+        no_rl, direct, control = (diagonal(variant, c, situation) for c in ("no_rl", "direct", "control"))
         if None in (no_rl, direct, control):
             return None
-        parts.append(f"Table {n}: no RL {no_rl:.1f}, single component {direct:.1f} ({direct / no_rl - 1:+.1%}), "
-                     f"with control {control:.1f} ({control / no_rl - 1:+.1%})")
-        direct_faster = direct_faster and direct < no_rl
-        control_within = control_within and control <= no_rl * (1 + NO_RL_MARGIN)
-    return "; ".join(parts), _verdict(direct_faster and control_within)
+        point, low, high = faster(direct, no_rl)
+        direct_verdicts.append(interval_verdict(low, high))
+        ratio, r_low, r_high = mean_ratio_interval(control, no_rl)
+        control_verdicts.append(REPRODUCED if r_high <= NO_RL_MARGIN else
+                                NOT_REPRODUCED if r_low > NO_RL_MARGIN else INCONCLUSIVE)
+        parts.append(f"Table {n}: P(single component faster than no RL) {_poi_text(point, low, high)}, with control "
+                     f"{ratio:+.1%} ({r_low:+.1%} to {r_high:+.1%}) of no RL's mean")
+    verdicts = set(direct_verdicts + control_verdicts)
+    if NOT_REPRODUCED in verdicts:
+        verdict = NOT_REPRODUCED
+    else:
+        verdict = REPRODUCED if verdicts == {REPRODUCED} else INCONCLUSIVE
+    return "; ".join(parts), verdict
 
 
-FINDINGS: list[tuple[str, Callable[[list[Record], dict[str, Any]], tuple[str, str] | None]]] = [
+FINDINGS: list[tuple[str, Callable[[list[Record], DiagonalTimes], tuple[str, str] | None]]] = [
     ("the initial reward converges in under 200k steps", _initial),
     ("with no angle reward the control approach fails to converge", _angle_none_control),
     ("angle correction over the whole path is the best angle design (fastest on the diagonal)", _full_path_best),
@@ -121,15 +211,20 @@ FINDINGS: list[tuple[str, Callable[[list[Record], dict[str, Any]], tuple[str, st
     ("single component beats the control approach on time (Tables 1-3)", _direct_beats_control),
     ("single component is faster than no RL, with control within 1.5 % of it (Tables 2-3)", _against_no_rl),
 ]
-NOTE = ("Each verdict is computed from this study's runs (study/report/findings.py): converged means a periodic evaluation "
-        "at 90 % or more; times are the all-seed means of Tables 1-3 and the ablation table's diagonal means "
-        "(angle right from the start), under the common criterion.")
+NOTE = ("Each verdict is computed from this study's runs (study/report/findings.py) and decided by an interval, never "
+        "by a point estimate. A claim that A is faster than B: the probability of improvement P(A faster than B) over "
+        "the diagonal runs (each run a stratum, its seeds the samples; a timeout slower than any time) with its 95 % "
+        "stratified bootstrap interval (10,000 resamples; Agarwal et al. 2021): reproduced when the interval lies "
+        "above 0.5, not reproduced when below, inconclusive when it straddles 0.5. Within 1.5 % of no RL: the "
+        "interval of the mean-time ratio, reproduced when its upper end is within 1.5 %, not reproduced when its "
+        "lower end is beyond. Converged (a periodic evaluation at 90 % or more): decided per seed, inconclusive "
+        "when the seeds disagree. Diagonal times under the common criterion.")
 
 
-def findings_rows(records: list[Record], metrics: dict[str, Any]) -> list[list[str]]:
+def findings_rows(records: list[Record], diagonal: DiagonalTimes) -> list[list[str]]:
     """One row per thesis finding: the finding, our figures, the verdict ("not measured" without the stages)."""
     rows = []
     for finding, check in FINDINGS:
-        result = check(records, metrics)
+        result = check(records, diagonal)
         rows.append([finding, *(result if result is not None else ("stages not in the runs", "not measured"))])
     return rows

@@ -1,14 +1,18 @@
 """``study plots``: the thesis's figures as PNG files, headless (matplotlib's Agg).
 
-* ``learning_<variant>.png``: mean line and standard-deviation shade over seeds
-  of episode steps and total reward against timesteps, one line per approach
-  (thesis figures 16 and 18);
+* ``learning_<variant>.png``: the IQM over seeds of episode steps and total
+  reward against timesteps, with its 95 % bootstrap band, one line per
+  approach (thesis figures 16 and 18);
 * ``routes_table1.png`` to ``routes_table3.png``: the first diagonal run of each
   column over a drawing of the field, in the thesis's colours: direct control
   (no RL) red, the control approach magenta, single component yellow
   (figures 15, 20, 21);
 * ``heading_near_target.png``: heading error against distance to the target on
   the last metre of the diagonal, for the angle variants (figure 17);
+* ``profile_table1.png`` to ``profile_table3.png`` and ``profile_ablation.png``:
+  performance profiles (Agarwal et al. 2021), the fraction of runs whose time
+  over the bound is at most tau, for every planner of a table on its diagonal
+  runs and for every design and planner on the random targets;
 * ``pass_run.png`` (with Table 4's runs): pass-like run 1 of the bang-bang
   follower and of each approach's ``final`` planner trained with random target
   velocities: the routes with the target's position, heading and motion, and
@@ -22,7 +26,6 @@ from __future__ import annotations
 
 import math
 import textwrap
-import warnings
 from pathlib import Path
 from typing import Any
 
@@ -38,7 +41,8 @@ from sim.field import Field, get_field
 from study import atomic
 from study.scoring import logs
 from sim.entities import Target
-from study.report.tables import TABLES, absent_note, column_runs, evaluated_runs, learned_runs
+from study.report.stats import performance_profile, stratified_interval
+from study.report.tables import TABLES, absent_note, column_runs, evaluated_runs, learned_runs, run_ratios
 
 COLORS = {"no_rl": "red", "control": "magenta", "direct": "gold", "bestknown": "deepskyblue", "bangbang": "white"}
 LABELS = {"no_rl": "direct control (no RL)", "control": "path planning for a given control", "direct": "single component",
@@ -65,6 +69,91 @@ def _binned(curve: dict[str, list], key: str, grid: np.ndarray) -> np.ndarray:
         return np.where(counts > 0, sums / np.maximum(counts, 1), np.nan)
 
 
+BAND_RESAMPLES = 2000
+"""Bootstrap resamples per bin of a learning curve's band (60 bins a curve: the figure's whole cost stays seconds)."""
+
+
+def iqm_band(stacked: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per column of ``stacked`` (seeds x bins, NaN where a seed has no episode in the bin): the IQM over the seeds
+    and its 95 % bootstrap interval (the seeds resampled); NaN where no seed has the bin."""
+    middle, low, high = (np.full(stacked.shape[1], np.nan) for _ in range(3))
+    for column in range(stacked.shape[1]):
+        values = stacked[:, column][~np.isnan(stacked[:, column])]
+        if values.size:
+            middle[column], low[column], high[column] = stratified_interval(
+                [values], resamples=BAND_RESAMPLES, seed=column)
+    return middle, low, high
+
+
+PROFILE_TAUS = np.linspace(1.0, 3.0, 201)
+"""Time over the bound from 1 (the bound itself) to 3: where every planner's profile rises."""
+
+
+def _profile(axis: plt.Axes, ratios: list[float | None], label: str, color, dashed: bool = False) -> None:
+    axis.step(PROFILE_TAUS, performance_profile(ratios, PROFILE_TAUS), where="post", color=color,
+              ls="--" if dashed else "-", lw=1.2 if dashed else 1.8, label=f"{label} ({len(ratios)} runs)")
+
+
+def _profile_axis(axis: plt.Axes, title: str) -> None:
+    axis.set_xlabel("tau: time / lower bound")
+    axis.set_ylabel("fraction of runs at most tau")
+    axis.set_ylim(-0.02, 1.02)
+    axis.set_title(title)
+    axis.legend(fontsize=7, loc="lower right")
+
+
+def profile_figures(runs: list[dict[str, Any]], out_dir: Path) -> list[Path]:
+    """Performance profiles (Agarwal et al. 2021): the fraction of runs whose time over the bound is at most tau
+    (a timeout never is), every planner of each table on its diagonal runs (all seeds), and every design and
+    planner on the ablation's random targets at rest; a profile higher and further left is the better planner."""
+    written = []
+    for name, (title, variant, situation, columns, _, _) in TABLES.items():
+        present = [(column, chosen) for column in columns if (chosen := column_runs(runs, variant, column))]
+        if not present:
+            continue
+        figure, axis = plt.subplots(figsize=(7, 4.5))
+        for column, chosen in present:
+            ratios = [ratio for run in chosen for ratio in run_ratios(run, situation)]
+            _profile(axis, ratios, LABELS[column], COLORS[column] if column != "bangbang" else "black",
+                     dashed=column in ("bestknown", "bangbang"))
+        _profile_axis(axis, f"Performance profiles, {title.split(': ', 1)[1]}")
+        absent = absent_note(runs, variant, columns)
+        if absent is not None:
+            figure.text(0.01, 0.005, textwrap.fill(absent, 110), fontsize=7, va="bottom")
+        path = out_dir / f"profile_{name}.png"
+        _save(figure, path)
+        written.append(path)
+    learned = sorted({r["stage"]["variant"] for r in runs if r["stage"]["policy"] == "learned"
+                      and r["stage"]["target_velocity"] == "zero"})
+    planners = [(LABELS[key], members, color) for key, members, color in (
+        ("no_rl", [r for r in runs if r["stage"]["policy"] == "no_rl"], "red"),
+        ("bestknown", [r for r in runs if r["stage"]["policy"] == "bestknown"], "deepskyblue"),
+        ("bangbang", [r for r in runs if r["stage"]["policy"] == "bangbang" and r["stage"]["target_velocity"] == "zero"],
+         "black")) if members]
+    if learned or planners:
+        figure, axes = plt.subplots(1, 2, figsize=(13, 4.8), sharey=True)
+        palette = plt.get_cmap("tab10")
+        for axis, approach in zip(axes, ("control", "direct"), strict=True):
+            for index, variant in enumerate(learned):
+                members = learned_runs(runs, variant, approach)
+                if members:
+                    _profile(axis, [_random_ratio(r) for m in members for r in m["random_targets"]["runs"]],
+                             variant, palette(index % 10))
+            for label, members, color in planners:
+                _profile(axis, [_random_ratio(r) for m in members for r in m["random_targets"]["runs"]], label, color,
+                         dashed=True)
+            _profile_axis(axis, f"{approach}: random targets at rest (every seed)")
+        figure.suptitle("Performance profiles of the ablation: time / lower bound on the evaluate stages' random targets")
+        path = out_dir / "profile_ablation.png"
+        _save(figure, path)
+        written.append(path)
+    return written
+
+
+def _random_ratio(run: dict[str, Any]) -> float | None:
+    return run["time_ms"] / run["bound_ms"] if run["completed"] and run.get("bound_ms") else None
+
+
 def learning_curves(runs: list[dict[str, Any]], out_dir: Path) -> list[Path]:
     written = []
     variants = sorted({r["stage"]["variant"] for r in runs if r["stage"]["policy"] == "learned" and "curve" in r})
@@ -78,16 +167,14 @@ def learning_curves(runs: list[dict[str, Any]], out_dir: Path) -> list[Path]:
             grid = np.linspace(last / GRID_POINTS, last, GRID_POINTS)
             for axis, key, title in ((axes[0], "steps", "episode steps"), (axes[1], "total_reward", "total reward")):
                 stacked = np.vstack([_binned(m["curve"], key, grid) for m in members])
-                with warnings.catch_warnings():  # a bin no seed reached is NaN, not an error
-                    warnings.simplefilter("ignore", RuntimeWarning)
-                    mean, std = np.nanmean(stacked, axis=0), np.nanstd(stacked, axis=0)
-                axis.plot(grid, mean, color=COLORS[approach], label=f"{approach} ({len(members)} seeds)")
-                axis.fill_between(grid, mean - std, mean + std, color=COLORS[approach], alpha=0.25)
+                middle, low, high = iqm_band(stacked)
+                axis.plot(grid, middle, color=COLORS[approach], label=f"{approach} ({len(members)} seeds)")
+                axis.fill_between(grid, low, high, color=COLORS[approach], alpha=0.25)
                 axis.set_title(title)
                 axis.set_xlabel("timesteps")
                 axis.xaxis.set_major_formatter(FuncFormatter(lambda x, _: f"{x / 1000:g}k"))
         axes[0].legend()
-        figure.suptitle(f"Learning curves: {variant}, target velocity zero (mean and std over seeds)")
+        figure.suptitle(f"Learning curves: {variant}, target velocity zero (IQM over seeds, 95 % bootstrap band)")
         path = out_dir / f"learning_{variant}.png"
         _save(figure, path)
         written.append(path)
@@ -231,5 +318,5 @@ def write_plots(runs_dir: Path, out_dir: Path) -> list[Path]:
     runs = evaluated_runs(runs_dir)
     passes = pass_figure(runs, out_dir)
     heading = heading_figure(runs, out_dir)
-    return [*learning_curves(runs, out_dir), *route_figures(runs, out_dir),
+    return [*learning_curves(runs, out_dir), *route_figures(runs, out_dir), *profile_figures(runs, out_dir),
             *([heading] if heading is not None else []), *([passes] if passes is not None else [])]

@@ -94,9 +94,14 @@ def _resample(rng: np.random.Generator, strata: list[np.ndarray], resamples: int
 
 
 def _percentiles(values: np.ndarray, level: float) -> tuple[float, float]:
+    """The interval's ends; where both neighbours of an end are infinite (a statistic that is infinite on many
+    resamples, as an IQM of times with many timeouts), the nearest resample's value instead of inf - inf."""
     tail = (1.0 - level) / 2 * 100
-    low, high = np.percentile(values, [tail, 100 - tail])
-    return float(low), float(high)
+    with np.errstate(invalid="ignore"):
+        ends = np.percentile(values, [tail, 100 - tail])
+    if np.isnan(ends).any():
+        ends = np.where(np.isnan(ends), np.percentile(values, [tail, 100 - tail], method="nearest"), ends)
+    return float(ends[0]), float(ends[1])
 
 
 def stratified_interval(

@@ -20,16 +20,19 @@ from __future__ import annotations
 import csv
 import io
 import json
+import math
 import sys
 from collections import defaultdict
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from study.report import findings, thesis
 from study import atomic
 from study.atomic import write_text
 from study.errors import DamagedInputError, MissingInputError
-from study.report.stats import mean_and_interval, steps_to_converge
+from study.report.stats import mean_and_interval, steps_to_converge, stratified_interval
 
 COLUMN_TITLES = {"no_rl": "Without RL (ms)", "control": "With aid of control (ms)", "direct": "Without aid of control (ms)",
                  "bestknown": "Best known planner (ms)", "bangbang": "Bang-bang (ms)"}
@@ -53,13 +56,19 @@ class MissingResultsError(MissingInputError):
 
 
 CONVERGED_SUCCESS = 0.9  # issue 4: success reaches 90 %
+BOOTSTRAP_SEED = 0
+"""The seed of every stratified bootstrap interval in the tables: the same runs, the same intervals."""
 ABLATION_NOTE = (
     "Success, common criterion: the evaluate stage's random targets (the evaluation's perception noise), "
     "complete when distance, heading and speed all lie within the evaluation's tolerances (0.10 m, "
     "7.5 degrees, 0.20 m/s) within the time limit: the one measure every design and planner is scored by, "
     "as on the diagonal. Its time: the mean over completed runs, and its ratio to each run's lower bound. "
     "Success, own criterion: the same runs scored by the design's own termination (for initial: the distance "
-    "alone) under the same tolerances. Both are means over seeds with a 95 % bootstrap interval. Algorithm: "
+    "alone) under the same tolerances. Both are means over every run (each seed on the same targets) with a "
+    "95 % stratified bootstrap interval (each target a stratum, its seeds resampled within it, 10,000 resamples; "
+    "Agarwal et al. 2021; none for a planner without training, which has one run per target). IQM: the "
+    "interquartile mean over the same runs with the same interval, of success and of time over the bound "
+    "(a timeout infinitely slow: the IQM is inf when over a quarter of the runs time out). Algorithm: "
     "train.algorithm of the stage's model. Best evaluation during training: the highest success of the "
     "periodic evaluations on the fixed noise-free targets under the design's own training termination "
     "(evals.csv), mean over seeds; model.zip keeps that evaluation's policy (the soonest on those targets "
@@ -152,7 +161,19 @@ def column_runs(runs: list[dict[str, Any]], variant: str, column: str) -> list[d
     return learned_runs(runs, variant, column)
 
 
-def _ratios(run: dict[str, Any], situation: str) -> list[float | None]:
+def diagonal_times(runs: list[dict[str, Any]], variant: str, column: str, situation: str
+                   ) -> list[list[float | None]] | None:
+    """Per diagonal run (a stratum: the same start and target for every planner), each seed's time in ms (None for a
+    timeout), for one column of Tables 1-3; None when no run fills the column."""
+    members = column_runs(runs, variant, column)
+    if not members:
+        return None
+    per_member = [_times(m, situation) for m in members]
+    count = min(len(times) for times in per_member)
+    return [[times[k] for times in per_member] for k in range(count)]
+
+
+def run_ratios(run: dict[str, Any], situation: str) -> list[float | None]:
     """Each run's time over its bound; None for a timeout or an eval.json from before the bound."""
     return [r["time_ms"] / r["bound_ms"] if r["time_ms"] is not None and r.get("bound_ms") else None
             for r in run["diagonal"][situation]]
@@ -221,7 +242,7 @@ def comparison_table(
     per_column = {column: column_runs(runs, variant, column) for column in columns}
     present = [c for c in columns if per_column[c]]
     first = {c: _times(per_column[c][0], situation) for c in present}
-    ratios = {c: _ratios(per_column[c][0], situation) for c in present}
+    ratios = {c: run_ratios(per_column[c][0], situation) for c in present}
     bounds = _first_bounds([per_column[c][0] for c in present], situation) if present else []
     n_runs = len(next(iter(first.values()))) if present else len(next(iter(thesis_runs.values()), []))
     header = ["run", BOUND_TITLE]
@@ -248,7 +269,7 @@ def comparison_table(
     all_seeds = ["mean, all seeds", ""]
     for column in columns:
         values = [t for run in per_column[column] for t in _times(run, situation)]
-        all_ratios = [r for run in per_column[column] for r in _ratios(run, situation)]
+        all_ratios = [r for run in per_column[column] for r in run_ratios(run, situation)]
         seeds = len(per_column[column])
         count = "no training" if column in PLANNERS else f"{seeds} seed{'s' if seeds != 1 else ''}"
         all_seeds.append(f"{_mean_text(values, all_ratios)} [{count}]" if seeds else ABSENT)
@@ -297,6 +318,39 @@ def _success(member: dict[str, Any], key: str) -> float | None:
     return random.get(key) if random["n"] else None
 
 
+def _random_strata(members: list[dict[str, Any]], score: str) -> list[list[float]] | None:
+    """Per random target (a stratum: the same start and target for every stage, study.scoring.evaluate), each
+    member's (seed's) score: 1.0 or 0.0 for ``completed`` / ``own_completed``, time over the bound for ``ratio``
+    (a timeout infinitely slow). None when the members have no random targets."""
+    per_member = [m["random_targets"]["runs"] for m in members if m["random_targets"]["n"]]
+    if not per_member:
+        return None
+    count = min(len(runs) for runs in per_member)
+
+    def value(run: dict[str, Any]) -> float:
+        if score == "ratio":
+            return run["time_ms"] / run["bound_ms"] if run["completed"] and run.get("bound_ms") else math.inf
+        return 1.0 if run[score] else 0.0
+
+    return [[value(runs[k]) for runs in per_member] for k in range(count)]
+
+
+def _row_means(rows: np.ndarray) -> np.ndarray:
+    return rows.mean(axis=1)
+
+
+def _stratified(strata: list[list[float]] | None, statistic=None) -> tuple[float | None, float | None, float | None]:
+    """The statistic (default the IQM) of the strata's scores and its 95 % stratified bootstrap interval; None
+    without scores. An interval of one run per stratum (a planner without training, or one seed) is the point."""
+    if strata is None:
+        return None, None, None
+    with np.errstate(invalid="ignore"):
+        point, low, high = stratified_interval(strata, statistic, seed=BOOTSTRAP_SEED)
+    if all(len(stratum) == 1 for stratum in strata):
+        return point, None, None
+    return point, low, high
+
+
 def _ablation_row(label: tuple[str, str, str, str], members: list[dict[str, Any]], trained: bool) -> tuple[list[str], dict]:
     algorithm, variant, approach, mode = label
     common = [_success(m, "success_rate") for m in members]
@@ -315,9 +369,11 @@ def _ablation_row(label: tuple[str, str, str, str], members: list[dict[str, Any]
         complete += len(done)
         total += len(times)
         mean_times.append(sum(done) / len(done) if done else None)
-        mean_ratios.append(_mean_ratio(_ratios(m, "right_angle")))
-    c_mean, c_low, c_high = mean_and_interval(common)
-    o_mean, o_low, o_high = mean_and_interval(own)
+        mean_ratios.append(_mean_ratio(run_ratios(m, "right_angle")))
+    c_mean, c_low, c_high = _stratified(_random_strata(members, "completed"), _row_means)
+    o_mean, o_low, o_high = _stratified(_random_strata(members, "own_completed"), _row_means)
+    s_iqm = _stratified(_random_strata(members, "completed"))
+    r_iqm = _stratified(_random_strata(members, "ratio"))
     rt_mean, _, _ = mean_and_interval(random_times)
     rr_mean, _, _ = mean_and_interval(random_ratios)
     t_mean, t_low, t_high = mean_and_interval(mean_times)
@@ -332,7 +388,9 @@ def _ablation_row(label: tuple[str, str, str, str], members: list[dict[str, Any]
         variant, approach, mode, DISPLAY_NAMES.get(algorithm, algorithm) if trained else "none",
         str(len(members)) if trained else "no training",
         _interval(c_mean, c_low, c_high, "{:.2f}"),
+        _interval(*s_iqm, "{:.2f}"),
         "n/a" if rt_mean is None else f"{rt_mean:.0f}" + ("" if rr_mean is None else f" ({rr_mean:.2f}x)"),
+        _interval(*r_iqm, "{:.2f}x"),
         _interval(o_mean, o_low, o_high, "{:.2f}"),
         (f"{sum(best) / len(best):.2f}" if best else ("no training" if not trained else "n/a")),
         (f"{sum(last3) / len(last3):.2f}" if last3 else ("no training" if not trained else "n/a")),
@@ -344,7 +402,9 @@ def _ablation_row(label: tuple[str, str, str, str], members: list[dict[str, Any]
     record = {"variant": variant, "approach": approach, "target_velocity": mode, "algorithm": algorithm,
               "seeds": len(members), "success_rate": c_mean, "own_success_rate": o_mean,
               "random_mean_ms": rt_mean, "random_mean_ratio_to_bound": rr_mean,
+              "success_iqm": s_iqm[0], "random_ratio_iqm": r_iqm[0],
               "best_evaluation_success": (sum(best) / len(best)) if best else None,
+              "best_evaluation_per_seed": best,
               "last3_evaluation_success": (sum(last3) / len(last3)) if last3 else None,
               "steps_to_converge": converge, "diagonal_mean_ms": t_mean, "diagonal_mean_ratio_to_bound": r_mean}
     return row, record
@@ -358,7 +418,8 @@ def ablation_table(runs: list[dict[str, Any]]) -> tuple[list[str], list[list[str
         if stage["policy"] == "learned":
             groups[(_algorithm(run), stage["variant"], stage["approach"], stage["target_velocity"])].append(run)
     header = ["variant", "approach", "target velocity", "algorithm", "seeds", "success, common criterion (95% CI)",
-              "random-target time ms (x bound)", "success, own criterion (95% CI)",
+              "success IQM (95% CI)", "random-target time ms (x bound)", "random-target time / bound IQM (95% CI)",
+              "success, own criterion (95% CI)",
               "best evaluation during training", "last 3 evaluations", "steps to converge", "diagonal time ms (95% CI)",
               "diagonal time / bound (95% CI)", "diagonal complete"]
     rows, records = [], []
@@ -378,11 +439,19 @@ def ablation_table(runs: list[dict[str, Any]]) -> tuple[list[str], list[list[str
 
 
 def _interval(mean: float | None, low: float | None, high: float | None, fmt: str) -> str:
+    def text(value: float) -> str:  # an IQM of times is infinite when over a quarter of the runs time out
+        return "inf" if math.isinf(value) else fmt.format(value)
+
     if mean is None:
         return "n/a"
     if low is None:
-        return fmt.format(mean)
-    return f"{fmt.format(mean)} ({fmt.format(low)} to {fmt.format(high)})"
+        return text(mean)
+    return f"{text(mean)} ({text(low)} to {text(high)})"
+
+
+def _finite(value: float | None) -> float | None:
+    """metrics.json holds no infinity (JSON has none): an infinite IQM is written as null."""
+    return None if value is None or math.isinf(value) else round(value, 4)
 
 
 def markdown(title: str, header: list[str], rows: list[list[str]], note: str | None = None) -> str:
@@ -548,7 +617,7 @@ def write_tables(runs_dir: Path, out_dir: Path, metrics_path: Path, bench_path: 
             chosen = column_runs(runs, variant, column)
             values = [t for run in chosen for t in _times(run, situation) if t is not None]
             metrics[f"{name}_{column}_mean_ms"] = round(sum(values) / len(values), 1) if values else None
-            ratios = [r for run in chosen for r in _ratios(run, situation)]
+            ratios = [r for run in chosen for r in run_ratios(run, situation)]
             metrics[f"{name}_{column}_mean_ratio_to_bound"] = _mean_ratio(ratios)
         firsts = [chosen[0] for column in columns if (chosen := column_runs(runs, variant, column))]
         bounds = [b for b in _first_bounds(firsts, situation) if b is not None] if firsts else []
@@ -573,11 +642,14 @@ def write_tables(runs_dir: Path, out_dir: Path, metrics_path: Path, bench_path: 
         metrics[f"success_rate_{key}"] = record["success_rate"]
         metrics[f"own_success_rate_{key}"] = record["own_success_rate"]
         metrics[f"random_ratio_to_bound_{key}"] = record["random_mean_ratio_to_bound"]
+        metrics[f"success_iqm_{key}"] = _finite(record["success_iqm"])
+        metrics[f"random_ratio_iqm_{key}"] = _finite(record["random_ratio_iqm"])
         if record.get("best_evaluation_success") is not None:
             metrics[f"best_evaluation_success_{key}"] = record["best_evaluation_success"]
             metrics[f"last3_evaluation_success_{key}"] = record["last3_evaluation_success"]
         metrics[f"diagonal_ratio_to_bound_{key}"] = record["diagonal_mean_ratio_to_bound"]
-    finding_rows = findings.findings_rows(records, metrics)
+    finding_rows = findings.findings_rows(records, lambda variant, column, situation: diagonal_times(
+        runs, variant, column, situation))
     outputs["findings.md"] = markdown("The thesis's findings, checked", findings.HEADER, finding_rows, findings.NOTE)
     outputs["findings.csv"] = csv_text(findings.HEADER, finding_rows)
     for filename, text in outputs.items():

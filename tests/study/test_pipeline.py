@@ -166,6 +166,7 @@ def test_bangbang_reaches_non_zero_target_velocities(workdir):
 def test_plots_are_png_files(workdir):
     names = sorted(p.name for p in (workdir / "plots").glob("*.png"))
     assert names == ["heading_near_target.png", "learning_angle_full_path.png", "learning_final.png", "pass_run.png",
+                     "profile_ablation.png", "profile_table1.png", "profile_table2.png", "profile_table3.png",
                      "routes_table1.png", "routes_table2.png", "routes_table3.png"]
     for name in names:
         assert (workdir / "plots" / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
@@ -190,6 +191,11 @@ def test_each_figure_draws_the_runs_it_was_given(workdir, tmp_path, monkeypatch)
     assert drawn["learning_final.png"] == [["control (1 seeds)", "direct (1 seeds)"], ["control (1 seeds)", "direct (1 seeds)"]]
     assert drawn["heading_near_target.png"] == [["angle_full_path, control", "angle_full_path, direct", "final, control",
                                                  "final, direct"]]
+    for name in ("profile_table1.png", "profile_table2.png", "profile_table3.png"):  # every run of every planner
+        assert drawn[name] == [[f"{label} (2 runs)" for label in planners]]  # the smoke profile's 2 diagonal runs
+    assert drawn["profile_ablation.png"] == [
+        ["angle_full_path (3 runs)", "final (3 runs)", f"{plots.LABELS['no_rl']} (3 runs)",
+         f"{plots.LABELS['bestknown']} (3 runs)", f"{plots.LABELS['bangbang']} (3 runs)"]] * 2
     pass_labels = drawn["pass_run.png"][0]
     assert pass_labels[0] == "the target's line of motion" and len(pass_labels) == 4  # line, follower, learned, start
     assert pass_labels[1].startswith("bang-bang follower (") and pass_labels[2].startswith(
@@ -405,8 +411,9 @@ def test_a_reduced_matrix_writes_every_table_and_figure_it_allows_marking_what_i
     assert metrics["table2_direct_mean_ms"] is None and metrics["table2_no_rl_mean_ms"] is not None
     plots = tmp_path / "plots"
     assert main(["plots", "--runs", str(runs), "--out", str(plots)]) == 0
-    assert sorted(p.name for p in plots.iterdir()) == ["heading_near_target.png", "learning_final.png",
-                                                      "routes_table1.png", "routes_table2.png", "routes_table3.png"]
+    assert sorted(p.name for p in plots.iterdir()) == [
+        "heading_near_target.png", "learning_final.png", "profile_ablation.png", "profile_table1.png",
+        "profile_table2.png", "profile_table3.png", "routes_table1.png", "routes_table2.png", "routes_table3.png"]
     # the figure of a reduced matrix is another figure than the full one's (fewer routes, the note under it)
     assert (plots / "routes_table2.png").read_bytes() != (workdir / "plots" / "routes_table2.png").read_bytes()
 

@@ -1,57 +1,100 @@
-"""Each thesis finding's verdict follows the figures: reproduced, not reproduced, partly, or not measured."""
+"""Each thesis finding's verdict follows its interval: reproduced, not reproduced, inconclusive, or not measured."""
 
-from study.report.findings import FINDINGS, findings_rows
+import pytest
 
-
-def record(variant, approach, mode="zero", best=1.0, steps=(20000, 30000), diagonal=4500.0, success=1.0):
-    return {"variant": variant, "approach": approach, "target_velocity": mode, "best_evaluation_success": best,
-            "steps_to_converge": list(steps), "diagonal_mean_ms": diagonal, "success_rate": success}
+from study.report.findings import (FINDINGS, INCONCLUSIVE, NOT_REPRODUCED, REPRODUCED, faster, findings_rows,
+                                   interval_verdict, mean_ratio_interval)
 
 
-def study(angle_none_steps=(None, None), full_path_ms=4000.0, moving_best=0.5):
+def record(variant, approach, mode="zero", best=(1.0, 1.0), steps=(20000, 30000), success=1.0):
+    return {"variant": variant, "approach": approach, "target_velocity": mode, "best_evaluation_success": sum(best) / 2,
+            "best_evaluation_per_seed": list(best), "steps_to_converge": list(steps), "success_rate": success}
+
+
+def spread(mean_ms, runs=10, seeds=2, step=10.0):
+    """Ten diagonal runs of two seeds around ``mean_ms`` (a small, seed-dependent spread)."""
+    return [[mean_ms + step * ((k + s) % 3 - 1) for s in range(seeds)] for k in range(runs)]
+
+
+def study(angle_none_steps=(None, None), full_path_ms=4000.0, moving_best=(0.5, 0.5)):
     records = [record("initial", a) for a in ("control", "direct")]
-    records += [record("angle_none", "control", steps=angle_none_steps, best=0.6 if None in angle_none_steps else 1.0),
-                record("angle_none", "direct")]
-    records += [record("angle_adjust_radius", a, diagonal=4400.0) for a in ("control", "direct")]
-    records += [record("angle_full_path", a, diagonal=full_path_ms) for a in ("control", "direct")]
-    records += [record("final", a) for a in ("control", "direct")]
-    records += [record("final", a, mode="random", best=moving_best, steps=(None,)) for a in ("control", "direct")]
-    metrics = {"table1_direct_mean_ms": 3900.0, "table1_control_mean_ms": 4200.0,
-               "table2_direct_mean_ms": 4100.0, "table2_control_mean_ms": 4500.0, "table2_no_rl_mean_ms": 4450.0,
-               "table3_direct_mean_ms": 4400.0, "table3_control_mean_ms": 4600.0, "table3_no_rl_mean_ms": 4550.0}
-    return records, metrics
+    records += [record("angle_none", "control", steps=angle_none_steps), record("angle_none", "direct")]
+    records += [record(v, a) for v in ("angle_adjust_radius", "angle_full_path", "final") for a in ("control", "direct")]
+    records += [record("final", a, mode="random", best=moving_best, steps=(None, None)) for a in ("control", "direct")]
+    times = {("angle_adjust_radius", "right_angle"): 4400.0, ("angle_none", "right_angle"): 4500.0,
+             ("angle_full_path", "right_angle"): full_path_ms}
+    by_column = {("angle_full_path", "direct", "right_angle"): 3900.0, ("angle_full_path", "control", "right_angle"): 4200.0,
+                 ("final", "direct", "right_angle"): 4100.0, ("final", "control", "right_angle"): 4500.0,
+                 ("final", "direct", "opposite_angle"): 4400.0, ("final", "control", "opposite_angle"): 4600.0,
+                 ("final", "no_rl", "right_angle"): 4450.0, ("final", "no_rl", "opposite_angle"): 4550.0}
+
+    def diagonal(variant, column, situation):
+        if (variant, column, situation) in by_column and not (variant == "angle_full_path" and full_path_ms != 4000.0):
+            mean = by_column[(variant, column, situation)]
+        elif (variant, situation) in times:
+            mean = times[(variant, situation)]
+        else:
+            return None
+        return spread(mean, seeds=1 if column == "no_rl" else 2)
+
+    return records, diagonal
 
 
-def verdicts(records, metrics):
-    return [row[2] for row in findings_rows(records, metrics)]
+def verdicts(records, diagonal):
+    return [row[2] for row in findings_rows(records, diagonal)]
 
 
 def test_the_thesis_as_it_reported_is_reproduced():
-    records, metrics = study()
-    result = verdicts(records, metrics)
-    assert result[0] == "reproduced" and result[1] == "reproduced" and result[2] == "reproduced"
-    assert result[3] == "reproduced"  # final converges at zero velocity, not with random velocities
-    assert result[4] == "reproduced" and result[5] == "reproduced"
+    result = verdicts(*study())
+    assert result == [REPRODUCED] * 6
 
 
 def test_each_finding_can_be_refuted():
-    records, metrics = study(angle_none_steps=(50000, 45000), full_path_ms=6000.0, moving_best=0.95)
-    metrics |= {"table2_direct_mean_ms": 4600.0, "table3_direct_mean_ms": 4700.0}
-    result = verdicts(records, metrics)
-    assert result[1] == "not reproduced"  # angle_none with control converged
-    assert result[2] == "not reproduced"  # angle_full_path is not the fastest angle design
-    assert result[3] == "not reproduced"  # a moving stage converged
-    assert result[4] == "partly reproduced (Table 1)"
-    assert result[5] == "not reproduced"  # single component slower than no RL
-    records, metrics = study(angle_none_steps=(50000, 45000), moving_best=0.5)
-    assert verdicts(records, metrics)[3] == "reproduced"
-    records[-1]["best_evaluation_success"] = 0.95  # one approach converges with random velocities
-    assert verdicts(records, metrics)[3] == "partly reproduced"
-    records[-3]["best_evaluation_success"] = 0.5  # final with zero velocity no longer converges
-    assert verdicts(records, metrics)[3].startswith("not reproduced (target velocity zero")
+    records, diagonal = study(angle_none_steps=(50000, 45000), full_path_ms=6000.0, moving_best=(0.95, 0.95))
+
+    def slower_direct(variant, column, situation):
+        if variant == "final" and column == "direct":
+            return spread(4700.0)
+        return diagonal(variant, column, situation)
+
+    result = verdicts(records, slower_direct)
+    assert result[1] == NOT_REPRODUCED  # angle_none with control converged on both seeds
+    assert result[2] == NOT_REPRODUCED  # angle_full_path is slower than the other angle designs
+    assert result[3] == NOT_REPRODUCED  # every moving seed converged
+    assert result[5] == NOT_REPRODUCED  # single component slower than no RL
+
+
+def test_seeds_that_disagree_and_intervals_that_straddle_are_inconclusive():
+    records, diagonal = study(angle_none_steps=(50000, None), moving_best=(0.95, 0.5))
+    result = verdicts(records, diagonal)
+    assert result[1] == f"{INCONCLUSIVE} (seeds disagree)"  # one seed of angle_none control converged
+    assert result[3] == f"{INCONCLUSIVE} (seeds disagree)"
+
+    def tied(variant, column, situation):  # direct and control interleaved on Table 2: no side wins
+        if variant == "final" and situation == "right_angle" and column in ("direct", "control"):
+            return [[4300.0, 4500.0] if column == "direct" else [4400.0, 4400.0] for _ in range(10)]
+        return diagonal(variant, column, situation)
+
+    assert verdicts(records, tied)[4] == f"{INCONCLUSIVE} (Table 2)"
+    records, diagonal = study(moving_best=(0.5, 0.5))
+    records[-1]["best_evaluation_per_seed"] = [0.95, 0.95]  # direct converges with random velocities, control not
+    assert verdicts(records, diagonal)[3] == "partly reproduced (control)"
+    records[-3]["best_evaluation_per_seed"] = [0.5, 0.5]  # final direct with zero velocity no longer converges
+    assert verdicts(records, diagonal)[3] == f"{INCONCLUSIVE} (target velocity zero converges on some seeds only)"
 
 
 def test_a_finding_without_its_stages_is_not_measured():
-    rows = findings_rows([], {})
+    rows = findings_rows([], lambda *_: None)
     assert len(rows) == len(FINDINGS)
     assert {row[2] for row in rows} == {"not measured"}
+
+
+def test_the_interval_rule_and_its_estimators():
+    assert interval_verdict(0.6, 0.9) == REPRODUCED and interval_verdict(0.1, 0.4) == NOT_REPRODUCED
+    assert interval_verdict(0.4, 0.6) == INCONCLUSIVE
+    assert faster([[1.0, 2.0]], [[3.0, 4.0]]) == (1.0, 1.0, 1.0)  # times: A's every run beats B's
+    assert faster([[None, None]], [[9000.0, 9000.0]]) == (0.0, 0.0, 0.0)  # a timeout loses to any time
+    assert faster([[5.0, 5.0]], [[5.0, 5.0]])[0] == 0.5
+    ratio, low, high = mean_ratio_interval([[101.0, 101.0]] * 3, [[100.0]] * 3)
+    assert ratio == pytest.approx(0.01) and low == pytest.approx(0.01) and high == pytest.approx(0.01)
+    assert mean_ratio_interval([[None, 100.0]], [[100.0]])[2] == float("inf")
