@@ -60,6 +60,9 @@ SETTINGS: list[tuple[str, dict[str, str], bool]] = [
     ("dnnl=AVX2", {"DNNL_MAX_CPU_ISA": "AVX2"}, False),
     # an AVX2-only Intel host, as far as the variables can make one
     ("avx2-host", {"ATEN_CPU_CAPABILITY": "avx2", "MKL_ENABLE_INSTRUCTIONS": "AVX2"}, False),
+    # the Intel-only reproducible MKL path (MKL documents CNR branches other than AUTO and COMPATIBLE for Intel
+    # processors only): cheaper than COMPATIBLE, but another vendor's processor falls back to AUTO
+    ("aten=avx2+cbwr=AVX2", {"ATEN_CPU_CAPABILITY": "avx2", "MKL_CBWR": "AVX2"}, False),
     # the pinned set by hand with oneDNN capped as well (the pinned set alone is `pinned` below)
     ("aten=avx2+cbwr=COMPATIBLE+dnnl=AVX2",
      {"ATEN_CPU_CAPABILITY": "avx2", "MKL_CBWR": "COMPATIBLE", "DNNL_MAX_CPU_ISA": "AVX2"}, False),
@@ -132,6 +135,9 @@ def worker(params: Path, train_overrides: dict, out: Path) -> dict:
 
     from study.learn.train import train
     from study.stage import Stage
+
+    # study train refuses another code path than the pinned one; measuring the others is this bench's purpose
+    dispatch.check_torch = lambda: None
 
     learn = OffPolicyAlgorithm.learn
     learn_seconds = []
@@ -224,6 +230,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--steps", type=int, default=BENCH_TRAIN["total_timesteps"],
                         help="agent steps per run (learning starts at a quarter of them)")
     parser.add_argument("--only", help="comma-separated setting names (host-default is always run)")
+    parser.add_argument("--batch", type=int, default=BENCH_TRAIN["batch_size"],
+                        help="gradient batch (the moving stages train with 512)")
+    parser.add_argument("--net", default=",".join(map(str, BENCH_TRAIN["net_arch"])),
+                        help="hidden sizes, comma-separated (the moving stages' are 128,128)")
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "bench" / "dispatch.json")
     parser.add_argument("--log", type=Path, default=None, help="default: --out with .log")
     parser.add_argument("--timeout", type=float, default=600)
@@ -244,7 +254,14 @@ def _main(args: argparse.Namespace, argv: list[str] | None) -> int:
     from study.tools import inputs
 
     inputs.integer("--repeats", args.repeats, 1)
-    inputs.integer("--steps", args.steps, BENCH_TRAIN["batch_size"])  # the replay buffer holds them all
+    inputs.integer("--batch", args.batch, 1)
+    inputs.integer("--steps", args.steps, args.batch)  # the replay buffer holds them all
+    try:
+        net_arch = [int(size) for size in args.net.split(",")]
+    except ValueError:
+        raise StudyError(f"--net {args.net!r} is not a comma-separated list of sizes; pass e.g. --net 128,128") from None
+    for size in net_arch:
+        inputs.integer("--net", size, 1)
     inputs.positive("--timeout", args.timeout)
     known = [name for name, _, _ in SETTINGS]
     for flag, value in (("--only", args.only), ("--speed", None if args.speed == "all" else args.speed)):
@@ -255,7 +272,8 @@ def _main(args: argparse.Namespace, argv: list[str] | None) -> int:
     inputs.output_file("--log", log, ".log")
     if log.resolve() == args.out.resolve():
         raise StudyError(f"--log {log} is --out; name another file for the log")
-    overrides = dict(BENCH_TRAIN, total_timesteps=args.steps, learning_starts=args.steps // 4,
+    overrides = dict(BENCH_TRAIN, batch_size=args.batch, net_arch=net_arch, total_timesteps=args.steps,
+                     learning_starts=max(args.steps // 4, args.batch),
                      buffer_size=args.steps, checkpoint_every=args.steps, eval_every=max(1, args.steps // 2))
     bench_config(args.params, overrides)  # what every worker trains: a bad params file fails here, not in them
     settings = SETTINGS
@@ -269,7 +287,7 @@ def _main(args: argparse.Namespace, argv: list[str] | None) -> int:
         log_lines.append(line)
 
     say(f"dispatch bench: {len(settings)} settings, the speed ones x {args.repeats} repeats, {args.steps} agent "
-        f"steps each; "
+        f"steps each, batch {args.batch}, net {net_arch}; "
         f"pinned = {dispatch.PINNED}")
     speed = {name for name, _, _ in settings} if args.speed == "all" else {"host-default", *args.speed.split(",")}
     runs: dict[str, list[dict]] = {name: [] for name, _, _ in settings}
