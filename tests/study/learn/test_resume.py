@@ -13,7 +13,6 @@ import shutil
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -46,30 +45,39 @@ def _params(tmp_path: Path, **train) -> Path:
     return path
 
 
-def _train_command(params: Path, out: Path) -> list[str]:
-    return [sys.executable, "-m", "study", "train", *STAGE, "--params", str(params), "--profile", "smoke",
-            "--out", str(out), "--no-progress"]
+KILLED_AFTER_CHECKPOINT = """
+import os, signal, sys
+from study import dispatch
+dispatch.impose()  # before checkpoint imports torch, as study.cli.main would
+from study.learn import checkpoint
+at_least_step = int(sys.argv[1])
+publish = checkpoint.write_checkpoint
+
+def write_then_die(run_dir, model, state):
+    path = publish(run_dir, model, state)
+    if state.timesteps >= at_least_step:  # the checkpoint is published: die as a kill -9 would, mid-training
+        os.kill(os.getpid(), signal.SIGKILL)
+    return path
+
+checkpoint.write_checkpoint = write_then_die
+from study.cli import main
+sys.exit(main(sys.argv[2:]))
+"""
+"""A stage that SIGKILLs itself right after publishing its first checkpoint at or past a step: the kill lands at
+a point the code emits (a published checkpoint), not wherever a polling loop happens to see it."""
 
 
-def _published_step(latest: Path) -> int:
-    """The step of the checkpoint ``resume/latest`` names (0 when none is published yet)."""
-    try:
-        return int(latest.read_text().strip().removeprefix("step-"))
-    except (FileNotFoundError, ValueError):  # not written yet, or read between rename and write
-        return 0
+def _train_argv(params: Path, out: Path) -> list[str]:
+    return ["train", *STAGE, "--params", str(params), "--profile", "smoke", "--out", str(out), "--no-progress"]
 
 
 def _kill_after_checkpoint(params: Path, out: Path, cwd: Path, at_least_step: int = 1) -> None:
-    """SIGKILL the stage once a checkpoint of ``at_least_step`` steps or more is published."""
-    process = subprocess.Popen(_train_command(params, out), cwd=cwd, stdout=subprocess.DEVNULL,
-                               stderr=subprocess.DEVNULL)
-    latest = out / RESUME_DIR / "latest"
-    deadline = time.monotonic() + 120
-    while _published_step(latest) < at_least_step and process.poll() is None and time.monotonic() < deadline:
-        time.sleep(0.02)
-    assert process.poll() is None, "training finished before it could be killed; raise STEPS"
-    os.kill(process.pid, signal.SIGKILL)
-    process.wait()
+    """Run the stage until it has published a checkpoint of ``at_least_step`` steps or more, then SIGKILL it."""
+    completed = subprocess.run([sys.executable, "-c", KILLED_AFTER_CHECKPOINT, str(at_least_step),
+                                *_train_argv(params, out)], cwd=cwd, capture_output=True, text=True, timeout=600)
+    assert completed.returncode == -signal.SIGKILL, (
+        f"the stage was to die of SIGKILL after a checkpoint; exit {completed.returncode}: {completed.stderr[-2000:]}")
+    assert checkpoint.latest_checkpoint(out) is not None
 
 
 def _curve_csv_rows(rows: list) -> list[str]:
