@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from study.report.stats import INTERVAL_LEVEL, STRATIFIED_RESAMPLES, probability_of_improvement
+from study.report.stats import INTERVAL_LEVEL, STRATIFIED_RESAMPLES, probability_of_improvement, resample_strata
 
 Record = dict[str, Any]
 DiagonalTimes = Callable[[str, str, str], list[list[float | None]] | None]
@@ -169,13 +169,10 @@ def mean_ratio_interval(a: list[list[float | None]], b: list[list[float | None]]
     strata_b = [np.asarray([np.inf if t is None else t for t in s], dtype=float) for s in b]
     point = float(np.concatenate(strata_a).mean() / np.concatenate(strata_b).mean() - 1.0)
     rng = np.random.default_rng(seed)
-
-    def resampled(strata: list[np.ndarray]) -> np.ndarray:
-        return np.concatenate([s[rng.integers(0, s.size, size=(resamples, s.size))] for s in strata], axis=1).mean(axis=1)
-
     tail = (1.0 - INTERVAL_LEVEL) / 2 * 100
     with np.errstate(invalid="ignore"):  # inf / inf and inf - inf where timeouts make both ends infinite
-        ratios = resampled(strata_a) / resampled(strata_b) - 1.0
+        ratios = (resample_strata(rng, strata_a, resamples).mean(axis=1)
+                  / resample_strata(rng, strata_b, resamples).mean(axis=1) - 1.0)
         low, high = np.nan_to_num(np.percentile(ratios, [tail, 100 - tail]), nan=np.inf)
     return point, float(low), float(high)
 

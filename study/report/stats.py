@@ -87,7 +87,7 @@ def _strata(strata: Sequence[Sequence[float]]) -> list[np.ndarray]:
     return arrays
 
 
-def _resample(rng: np.random.Generator, strata: list[np.ndarray], resamples: int) -> np.ndarray:
+def resample_strata(rng: np.random.Generator, strata: list[np.ndarray], resamples: int) -> np.ndarray:
     """``resamples`` rows, each the strata's scores drawn with replacement within their stratum, side by side."""
     return np.concatenate([stratum[rng.integers(0, stratum.size, size=(resamples, stratum.size))]
                            for stratum in strata], axis=1)
@@ -121,7 +121,7 @@ def stratified_interval(
             return ordered[:, cut:ordered.shape[1] - cut].mean(axis=1)
     point = float(statistic(np.concatenate(arrays)[None, :])[0])
     rng = np.random.default_rng(seed)
-    low, high = _percentiles(statistic(_resample(rng, arrays, resamples)), level)
+    low, high = _percentiles(statistic(resample_strata(rng, arrays, resamples)), level)
     return point, low, high
 
 

@@ -353,8 +353,6 @@ def _stratified(strata: list[list[float]] | None, statistic=None) -> tuple[float
 
 def _ablation_row(label: tuple[str, str, str, str], members: list[dict[str, Any]], trained: bool) -> tuple[list[str], dict]:
     algorithm, variant, approach, mode = label
-    common = [_success(m, "success_rate") for m in members]
-    own = [_success(m, "own_success_rate") for m in members]
     random_times = [_success(m, "mean_time_ms") for m in members]
     random_ratios = [_mean_ratio([r["time_ms"] / r["bound_ms"] if r["completed"] else None
                                   for r in m["random_targets"]["runs"]]) for m in members]
@@ -370,9 +368,10 @@ def _ablation_row(label: tuple[str, str, str, str], members: list[dict[str, Any]
         total += len(times)
         mean_times.append(sum(done) / len(done) if done else None)
         mean_ratios.append(_mean_ratio(run_ratios(m, "right_angle")))
-    c_mean, c_low, c_high = _stratified(_random_strata(members, "completed"), _row_means)
+    completed = _random_strata(members, "completed")
+    c_mean, c_low, c_high = _stratified(completed, _row_means)
     o_mean, o_low, o_high = _stratified(_random_strata(members, "own_completed"), _row_means)
-    s_iqm = _stratified(_random_strata(members, "completed"))
+    s_iqm = _stratified(completed)
     r_iqm = _stratified(_random_strata(members, "ratio"))
     rt_mean, _, _ = mean_and_interval(random_times)
     rr_mean, _, _ = mean_and_interval(random_ratios)
