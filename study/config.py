@@ -6,13 +6,19 @@ values, and a ``profiles`` mapping whose entries override them (``thesis``,
 ``smoke``). The ``profile`` key picks one; ``dvc exp run -S profile=thesis``
 switches without a code edit.
 
-One home for each value: the dataclasses below have no defaults, so every key
-must be written in params.yaml (``sim.control.ControlParams`` keeps its own
-defaults, being sim's, but params.yaml still lists each of its fields). Each
-field's range sits beside it (``_key``). ``resolve`` checks the default profile
-and every entry of ``profiles``, whichever is selected: an unknown key (with a
-suggestion), a wrong type, an out-of-range value or a missing key is a
-``ConfigError``, which the CLI turns into one message and exit code 2.
+One home for each value: the sections are pydantic dataclasses with no
+defaults, so every key must be written in params.yaml (``sim.control.ControlParams``
+keeps its own defaults, being sim's, but params.yaml still lists each of its
+fields). Each field's type and range sit in its annotation
+(``Annotated[float, UNIT_OPEN_CLOSED]``: pydantic's ``gt``/``ge``/``lt``/``le``
+constraints, worded by :class:`Range`), checked strictly (``"3"`` is no integer,
+``true`` no number, NaN no value, an unknown key an error). ``resolve`` checks
+the default profile and every entry of ``profiles``, whichever is selected: the
+first problem pydantic finds (an unknown key, with a suggestion; a wrong type; an
+out-of-range value; missing keys, named together) becomes a ``ConfigError`` in
+this module's words (:func:`_message`), which the CLI turns into one message and
+exit code 2. Checks that relate keys to each other or to the simulator follow
+(:func:`_check_whole`).
 
 ``STAGE_PARAMS`` names the keys each kind of stage reads; dvc.yaml's
 ``params:`` lists are exactly these (tests/study/test_stage_params.py), and
@@ -28,11 +34,16 @@ import re
 import types
 import typing
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
+import annotated_types
+import pydantic
 import yaml
+from pydantic import AfterValidator, ConfigDict, Field
+from pydantic_core import PydanticCustomError
+from typing_extensions import TypedDict, is_typeddict
 
 import rewards
 from rewards.params import RewardParams, RewardParamsError
@@ -56,167 +67,271 @@ def _number(value: float) -> str:
     return "pi" if value == math.pi else f"{value:g}"
 
 
-@dataclass(frozen=True)
-class Bounds:
-    """The values a number may take: ``low`` and/or ``high``, each included unless ``*_open``."""
+class Range(annotated_types.Interval):
+    """The values a number may take, as pydantic's field constraints (``gt``/``ge``/``lt``/``le``), worded as the
+    error message says them: ``Annotated[float, Range(gt=0, le=1)]`` "must lie in (0, 1]".
 
-    low: float | None = None
-    high: float | None = None
-    low_open: bool = False
-    high_open: bool = False
-
-    def __contains__(self, value: float) -> bool:
-        if self.low is not None and (value <= self.low if self.low_open else value < self.low):
-            return False
-        return not (self.high is not None and (value >= self.high if self.high_open else value > self.high))
+    A field may carry several (``POSITIVE, BELOW_PI``); a value that breaks one is named with that one's words.
+    """
 
     def __str__(self) -> str:
-        if self.low is not None and self.high is not None:
-            return (f"lie in {'(' if self.low_open else '['}{_number(self.low)}, "
-                    f"{_number(self.high)}{')' if self.high_open else ']'}")
-        if self.low is not None:
-            return f"be {'>' if self.low_open else '>='} {_number(self.low)}"
-        return f"be {'<' if self.high_open else '<='} {_number(self.high)}"
+        low, low_open = (self.gt, True) if self.gt is not None else (self.ge, False)
+        high, high_open = (self.lt, True) if self.lt is not None else (self.le, False)
+        if low is not None and high is not None:
+            return (f"lie in {'(' if low_open else '['}{_number(low)}, "
+                    f"{_number(high)}{')' if high_open else ']'}")
+        if low is not None:
+            return f"be {'>' if low_open else '>='} {_number(low)}"
+        return f"be {'<' if high_open else '<='} {_number(high)}"
+
+    def bound(self, constraint: str) -> Any:
+        """The limit this range sets for ``constraint`` (``"gt"``, ``"ge"``, ``"lt"``, ``"le"``), or None."""
+        return getattr(self, constraint, None)
 
 
-POSITIVE = Bounds(0, low_open=True)
-NON_NEGATIVE = Bounds(0)
-AT_LEAST_ONE = Bounds(1)
-BELOW_PI = Bounds(high=math.pi, high_open=True)
-AT_MOST_PI = Bounds(high=math.pi)
-UNIT_OPEN_CLOSED = Bounds(0, 1, low_open=True)
+POSITIVE = Range(gt=0)
+NON_NEGATIVE = Range(ge=0)
+AT_LEAST_ONE = Range(ge=1)
+BELOW_PI = Range(lt=math.pi)
+AT_MOST_PI = Range(le=math.pi)
+UNIT_OPEN_CLOSED = Range(gt=0, le=1)
 """(0, 1]: a discount, a soft-update rate, a success rate."""
+UNIT_OPEN = Range(gt=0, lt=1)
+"""(0, 1): a learning rate."""
+NON_EMPTY = Field(min_length=1)
 
 
-def _key(
-    *bounds: Bounds,
-    choices: Callable[[], Sequence[str]] | None = None,
-    noun: str = "name",
-    non_empty: bool = False,
-    distinct: bool = False,
-    check: Callable[[str, Any], None] | None = None,
-) -> Any:
-    """A required field and what its value may be (checked in order; a list's checks apply to each item)."""
-    return dataclasses.field(metadata={"bounds": bounds, "choices": choices, "noun": noun, "non_empty": non_empty,
-                                       "distinct": distinct, "check": check})
+def _invalid(detail: str) -> PydanticCustomError:
+    """A check's failure; ``{where}`` in ``detail`` becomes the dotted key it failed at."""
+    return PydanticCustomError("study", "{detail}", {"detail": detail})
+
+
+def one_of(noun: str, choices: Callable[[], Sequence[str]]) -> AfterValidator:
+    """A name from a set known at check time (the reward registry, the fields): "unknown field 'moon' ..."."""
+
+    def check(value: str) -> str:
+        valid = list(choices())
+        if value not in valid:
+            raise PydanticCustomError("choice", "unknown {noun}", {"noun": noun, "valid": valid})
+        return value
+
+    return AfterValidator(check)
+
+
+def _distinct(values: list) -> list:
+    if len(set(values)) != len(values):
+        raise PydanticCustomError("distinct", "values repeat")
+    return values
+
+
+DISTINCT = AfterValidator(_distinct)
+
+STRICT = ConfigDict(strict=True, extra="forbid", allow_inf_nan=False)
+"""Every section: no type coercion (``"3"`` is no integer, ``true`` no number), no unknown key, finite numbers."""
+
+
+def section(cls: type) -> type:
+    """A params.yaml section: a frozen dataclass that pydantic validates on construction (and on
+    ``dataclasses.replace``), under :data:`STRICT`."""
+    return pydantic.dataclasses.dataclass(frozen=True, config=STRICT)(cls)
 
 
 # ------------------------------------------------------------------ sections
-@dataclass(frozen=True)
+@section
 class EnvConfig:
     """Environment settings shared by training and evaluation."""
 
-    field: str = _key(choices=lambda: sorted(FIELDS), noun="field")
+    field: Annotated[str, one_of("field", lambda: sorted(FIELDS))]
     """Field name: hardware (6 x 4 m), div_b or div_a."""
-    max_episode_steps: int = _key(POSITIVE)
+    max_episode_steps: Annotated[int, POSITIVE]
     """Truncation limit of a training episode in 25 ms control ticks (1200 = 30 s, the thesis's)."""
-    min_separation_m: float = _key(POSITIVE)
+    min_separation_m: Annotated[float, POSITIVE]
     """Minimum start distance between the robot and a random target (it must fit on the field)."""
-    ball_collides: bool = _key()
+    ball_collides: bool
     """Whether the ball is a physical obstacle; the thesis removed obstacles."""
-    max_velocity_m_s: float = _key(POSITIVE)
+    max_velocity_m_s: Annotated[float, POSITIVE]
     """Action and observation scale for linear velocity."""
-    max_angular_velocity_rad_s: float = _key(POSITIVE)
+    max_angular_velocity_rad_s: Annotated[float, POSITIVE]
     """Action and observation scale for angular velocity."""
-    action_repeat: int = _key(AT_LEAST_ONE)
+    action_repeat: Annotated[int, AT_LEAST_ONE]
     """Control ticks of 25 ms per learned action (1 is the thesis's 40 Hz planner); at most max_episode_steps."""
-    relative_observation: bool = _key()
+    relative_observation: bool
     """Append the target relative to the robot to the thesis's observation (sim.env.relative_features)."""
-    control_action_origin: str = _key(choices=lambda: list(CONTROL_ACTION_ORIGINS), noun="control action origin")
+    control_action_origin: Annotated[str, one_of("control action origin", lambda: list(CONTROL_ACTION_ORIGINS))]
     """Control approach's intermediate target: in field coordinates (the thesis's) or as offsets from the target."""
-    reachable_targets: bool = _key()
+    reachable_targets: bool
     """Draw only random targets whose time-optimal trajectory from the start stays on the field and in time (sim.reachable)."""
 
 
 WEIGHT_NAMES = ("k_distance", "k_angle", "k_velocity", "terminal_velocity_penalty")
 
 
-def _check_weights(where: str, weights: dict[str, dict[str, float]]) -> None:
+def _check_weights(weights: dict[str, dict[str, float]]) -> dict[str, dict[str, float]]:
     names = rewards.names()
     for variant, values in weights.items():
         if variant not in names:
-            raise ConfigError(f"unknown variant {where}.{variant}{_suggest(variant, names)}")
+            raise _invalid(f"unknown variant {{where}}.{variant}{_suggest(variant, names)}")
         for key, value in values.items():
             if key not in WEIGHT_NAMES:
-                raise ConfigError(f"unknown key {where}.{variant}.{key}{_suggest(key, list(WEIGHT_NAMES))}")
+                raise _invalid(f"unknown key {{where}}.{variant}.{key}{_suggest(key, list(WEIGHT_NAMES))}")
             if value < 0:
-                raise ConfigError(f"{where}.{variant}.{key} must be >= 0, got {value!r}")
+                raise _invalid(f"{{where}}.{variant}.{key} must be >= 0, got {value!r}")
+    return weights
 
 
-@dataclass(frozen=True)
+@section
 class RewardConfig:
     """The training reward: tolerances shared by every variant, and each variant's own weights."""
 
-    distance_tolerance_m: float = _key(POSITIVE)
+    distance_tolerance_m: Annotated[float, POSITIVE]
     """DISTANCE_TOLERANCE: the reward's terminal state (training only; evaluate has its own)."""
-    angle_tolerance_rad: float = _key(POSITIVE, BELOW_PI)
+    angle_tolerance_rad: Annotated[float, POSITIVE, BELOW_PI]
     """ANGLE_TOLERANCE."""
-    velocity_tolerance_m_s: float = _key(POSITIVE)
+    velocity_tolerance_m_s: Annotated[float, POSITIVE]
     """VELOCITY_TOLERANCE."""
-    success_bonus: float = _key(NON_NEGATIVE)
+    success_bonus: Annotated[float, NON_NEGATIVE]
     """Added to every variant's reward on the step that reaches its terminal state (0: the thesis's)."""
-    weights: dict[str, dict[str, float]] = _key(check=_check_weights)
+    weights: Annotated[dict[str, dict[str, float]], AfterValidator(_check_weights)]
     """Per variant (every variant of the matrix needs an entry): k_distance, k_angle, k_velocity,
     terminal_velocity_penalty; a weight left out is RewardParams's 1, the thesis's Algorithm 2."""
 
 
-@dataclass(frozen=True)
+@section
 class EvaluateConfig:
     """The diagonal runs and the random-target runs (reference section 6)."""
 
-    max_episode_steps: int = _key(POSITIVE)
+    max_episode_steps: Annotated[int, POSITIVE]
     """Time limit of an evaluation run in 25 ms steps (1200 = 30 s, the thesis's)."""
-    diagonal_runs: int = _key(POSITIVE)
+    diagonal_runs: Annotated[int, POSITIVE]
     """Runs per diagonal situation (angle right from the start; opposite angle)."""
-    random_targets: int = _key(NON_NEGATIVE)
+    random_targets: Annotated[int, NON_NEGATIVE]
     """Random targets for the success rate (0: none)."""
-    pass_runs: int = _key(NON_NEGATIVE)
+    pass_runs: Annotated[int, NON_NEGATIVE]
     """Stages with random target velocities: fixed runs like receiving a pass (study/scoring/passes.py, Table 4; 0: none)."""
-    position_noise_m: float = _key(NON_NEGATIVE)
+    position_noise_m: Annotated[float, NON_NEGATIVE]
     """Standard deviation of the observed positions, SSL-Vision-like (millimetres)."""
-    angle_noise_rad: float = _key(NON_NEGATIVE, BELOW_PI)
+    angle_noise_rad: Annotated[float, NON_NEGATIVE, BELOW_PI]
     """Standard deviation of the observed headings (well under a degree)."""
-    start_jitter_m: float = _key(NON_NEGATIVE)
+    start_jitter_m: Annotated[float, NON_NEGATIVE]
     """Half-width of the uniform jitter of the diagonal start position."""
-    start_jitter_rad: float = _key(NON_NEGATIVE, AT_MOST_PI)
+    start_jitter_rad: Annotated[float, NON_NEGATIVE, AT_MOST_PI]
     """Half-width of the uniform jitter of the diagonal start heading."""
-    seed: int = _key(NON_NEGATIVE)
+    seed: Annotated[int, NON_NEGATIVE]
     """Base seed of the evaluation runs; run i uses seed + i."""
-    distance_tolerance_m: float = _key(POSITIVE)
+    distance_tolerance_m: Annotated[float, POSITIVE]
     """A run is complete within this distance of the target (reference section 6), whatever reward.* says."""
-    angle_tolerance_rad: float = _key(POSITIVE, BELOW_PI)
+    angle_tolerance_rad: Annotated[float, POSITIVE, BELOW_PI]
     """... and this heading error (7.5 degrees)."""
-    velocity_tolerance_m_s: float = _key(POSITIVE)
+    velocity_tolerance_m_s: Annotated[float, POSITIVE]
     """... and this speed error (norm of robot minus target velocity)."""
-    velocity_estimate_window_s: float = _key(POSITIVE)
+    velocity_estimate_window_s: Annotated[float, POSITIVE]
     """Perceived velocity = finite difference of two noisy vision fixes this far apart (sim.perception)."""
 
 
-@dataclass(frozen=True)
+ALGORITHM_NAMES = ("ddpg", "td3", "sac")
+"""``train.algorithm``'s values: the keys of study.policy.algorithms.ALGORITHMS (kept here so reading params
+needs no torch)."""
+
+
+@section
+class TrainConfig:
+    """The learning algorithm and its hyperparameters, named as stable-baselines3 names them; the run's budget."""
+
+    algorithm: Annotated[str, one_of("algorithm", lambda: list(ALGORITHM_NAMES))]
+    """ddpg (the thesis's), td3 or sac: stable-baselines3's classes (study/policy/algorithms.py)."""
+    total_timesteps: Annotated[int, POSITIVE]
+    """Environment steps per training stage."""
+    learning_rate: Annotated[float, UNIT_OPEN]
+    """Adam learning rate of actor and critic."""
+    buffer_size: Annotated[int, POSITIVE]
+    """Replay buffer capacity (at least batch_size)."""
+    learning_starts: Annotated[int, NON_NEGATIVE]
+    """Steps of pure exploration before the first update."""
+    batch_size: Annotated[int, POSITIVE]
+    """Minibatch size."""
+    tau: Annotated[float, UNIT_OPEN_CLOSED]
+    """Soft target-update coefficient."""
+    gamma: Annotated[float, UNIT_OPEN_CLOSED]
+    """Discount factor."""
+    train_freq: Annotated[int, POSITIVE]
+    """Environment steps between update rounds."""
+    gradient_steps: Annotated[int, POSITIVE]
+    """Gradient steps per update round."""
+    n_steps: Annotated[int, POSITIVE]
+    """Steps of return before bootstrapping from the critic (SB3's n-step replay; 1 is plain DDPG's TD target)."""
+    net_arch: Annotated[list[Annotated[int, POSITIVE]], NON_EMPTY]
+    """Hidden layer sizes of actor and critic."""
+    action_noise_sigma: Annotated[float, NON_NEGATIVE]
+    """Standard deviation of the Gaussian exploration noise, in normalised action units (DDPG, TD3; SAC has its own)."""
+    torch_threads: Annotated[int, POSITIVE]
+    """torch intra-op threads per stage (one per core when stages run in parallel)."""
+    checkpoint_every: Annotated[int, POSITIVE]
+    """Steps between checkpoints."""
+    eval_every: Annotated[int, POSITIVE]
+    """Steps between evaluations of the deterministic policy on fixed random targets."""
+    eval_targets: Annotated[int, AT_LEAST_ONE]
+    """Fixed random targets per periodic evaluation (study/learn/solve.py)."""
+    stop_at_success: Annotated[float, UNIT_OPEN_CLOSED] | None
+    """Stop once the kept policy's success reaches this and ``patience`` evaluations did not beat it (null: never)."""
+    patience: Annotated[int, AT_LEAST_ONE]
+    """Evaluations in a row without a better policy (success, then mean time) before a solved stage stops."""
+
+
+TrainOverrides = TypedDict(  # noqa: UP013 - the keys are TrainConfig's, read at import
+    "TrainOverrides", typing.get_type_hints(TrainConfig, include_extras=True), total=False)
+"""Some of ``train``'s keys, each checked as ``train`` checks it (``moving.train``)."""
+TrainOverrides.__pydantic_config__ = ConfigDict(extra="forbid")
+
+
+@section
 class MovingConfig:
     """What only the stages with random target velocities read, on top of ``train``."""
 
-    hindsight_goals: int = _key(NON_NEGATIVE)
+    hindsight_goals: Annotated[int, NON_NEGATIVE]
     """Relabelled copies of each transition, goals the robot reached later (study/learn/hindsight.py; 0: none)."""
-    train: dict[str, Any] = _key(check=lambda where, value: _check_section(where, TrainConfig, value))
+    train: TrainOverrides
     """Overrides of ``train`` keys for these stages only (``{}``: none); ``StudyConfig.for_stage`` applies them."""
-    potential_shaping: bool = _key()
+    potential_shaping: bool
     """Progress terms as potential differences at these stages' discount (``RewardParams.progress_discount``)."""
-    plan_observation: bool = _key()
+    plan_observation: bool
     """Append the bang-bang follower's command to these stages' observation (``sim.env.plan_features``)."""
 
 
-@dataclass(frozen=True)
+MOVING_STAGE_KEYS = ("variant", "approach", "seed")
+
+
+def _check_moving_stages(stages: dict[str, dict[str, Any]]) -> dict[str, dict[str, Any]]:
+    """Each entry: variant, approach and seed, valid, and named ``<variant>-<approach>-<seed>`` (the stage's name)."""
+    if not stages:
+        raise _invalid("{where} must not be empty")
+    for name, stage in stages.items():
+        label = f"{{where}}.{name}"
+        if set(stage) != set(MOVING_STAGE_KEYS):
+            raise _invalid(f"{label} must be a mapping of exactly {', '.join(MOVING_STAGE_KEYS)}, got {stage!r}")
+        variant, approach, seed = (stage[key] for key in MOVING_STAGE_KEYS)
+        if variant not in rewards.names():
+            raise _invalid(f"unknown variant {variant!r} in {label}.variant{_suggest(str(variant), rewards.names())}")
+        if approach not in APPROACHES:
+            raise _invalid(f"unknown approach {approach!r} in {label}.approach (valid: {', '.join(APPROACHES)})")
+        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+            raise _invalid(f"{label}.seed must be an integer >= 0, got {seed!r}")
+        if name != f"{variant}-{approach}-{seed}":
+            raise _invalid(f"{label} must be named {variant}-{approach}-{seed} (its variant, approach and seed): "
+                           f"the name is the DVC stage's, train_moving@{variant}-{approach}-{seed}")
+    return stages
+
+
+@section
 class MatrixConfig:
     """Which stages the study runs; dvc.yaml's matrices read these lists."""
 
-    variants: list[str] = _key(choices=rewards.names, noun="variant", non_empty=True, distinct=True)
+    variants: Annotated[list[Annotated[str, one_of("variant", rewards.names)]], NON_EMPTY, DISTINCT]
     """Variants trained with target velocity zero."""
-    approaches: list[str] = _key(choices=lambda: APPROACHES, noun="approach", non_empty=True, distinct=True)
+    approaches: Annotated[list[Annotated[str, one_of("approach", lambda: APPROACHES)]], NON_EMPTY, DISTINCT]
     """control and direct."""
-    seeds: list[int] = _key(NON_NEGATIVE, non_empty=True, distinct=True)
+    seeds: Annotated[list[Annotated[int, NON_NEGATIVE]], NON_EMPTY, DISTINCT]
     """Training seeds of the target-velocity-zero stages."""
-    moving_stages: dict[str, dict[str, Any]] = _key(check=lambda where, value: _check_moving_stages(where, value))
+    moving_stages: Annotated[dict[str, dict[str, Any]], AfterValidator(_check_moving_stages)]
     """Stages with random target velocities, by name ``<variant>-<approach>-<seed>``: each its variant, approach, seed."""
 
     @property
@@ -225,76 +340,10 @@ class MatrixConfig:
         return list(dict.fromkeys(stage["variant"] for stage in self.moving_stages.values()))
 
 
-MOVING_STAGE_KEYS = ("variant", "approach", "seed")
+ControlSection = section(type("ControlSection", (), {
+    "__annotations__": {spec.name: float for spec in dataclasses.fields(ControlParams)}, "__module__": __name__}))
+"""``control``'s keys as numbers (sim.control.ControlParams, sim's own dataclass, then checks their values)."""
 
-
-def _check_moving_stages(where: str, stages: Mapping[str, Any]) -> None:
-    """Each entry: variant, approach and seed, valid, and named ``<variant>-<approach>-<seed>`` (the stage's name)."""
-    if not stages:
-        raise ConfigError(f"{where} must not be empty")
-    for name, stage in stages.items():
-        label = f"{where}.{name}"
-        if not isinstance(stage, Mapping) or set(stage) != set(MOVING_STAGE_KEYS):
-            raise ConfigError(f"{label} must be a mapping of exactly {', '.join(MOVING_STAGE_KEYS)}, got {stage!r}")
-        variant, approach, seed = (stage[key] for key in MOVING_STAGE_KEYS)
-        if variant not in rewards.names():
-            raise ConfigError(f"unknown variant {variant!r} in {label}.variant{_suggest(str(variant), rewards.names())}")
-        if approach not in APPROACHES:
-            raise ConfigError(f"unknown approach {approach!r} in {label}.approach (valid: {', '.join(APPROACHES)})")
-        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-            raise ConfigError(f"{label}.seed must be an integer >= 0, got {seed!r}")
-        if name != f"{variant}-{approach}-{seed}":
-            raise ConfigError(f"{label} must be named {variant}-{approach}-{seed} (its variant, approach and seed): "
-                              f"the name is the DVC stage's, train_moving@{variant}-{approach}-{seed}")
-
-
-@dataclass(frozen=True)
-class TrainConfig:
-    """The learning algorithm and its hyperparameters, named as stable-baselines3 names them; the run's budget."""
-
-    algorithm: str = _key(choices=lambda: list(ALGORITHM_NAMES), noun="algorithm")
-    """ddpg (the thesis's), td3 or sac: stable-baselines3's classes (study/policy/algorithms.py)."""
-    total_timesteps: int = _key(POSITIVE)
-    """Environment steps per training stage."""
-    learning_rate: float = _key(Bounds(0, 1, low_open=True, high_open=True))
-    """Adam learning rate of actor and critic."""
-    buffer_size: int = _key(POSITIVE)
-    """Replay buffer capacity (at least batch_size)."""
-    learning_starts: int = _key(NON_NEGATIVE)
-    """Steps of pure exploration before the first update."""
-    batch_size: int = _key(POSITIVE)
-    """Minibatch size."""
-    tau: float = _key(UNIT_OPEN_CLOSED)
-    """Soft target-update coefficient."""
-    gamma: float = _key(UNIT_OPEN_CLOSED)
-    """Discount factor."""
-    train_freq: int = _key(POSITIVE)
-    """Environment steps between update rounds."""
-    gradient_steps: int = _key(POSITIVE)
-    """Gradient steps per update round."""
-    n_steps: int = _key(POSITIVE)
-    """Steps of return before bootstrapping from the critic (SB3's n-step replay; 1 is plain DDPG's TD target)."""
-    net_arch: list[int] = _key(POSITIVE, non_empty=True)
-    """Hidden layer sizes of actor and critic."""
-    action_noise_sigma: float = _key(NON_NEGATIVE)
-    """Standard deviation of the Gaussian exploration noise, in normalised action units (DDPG, TD3; SAC has its own)."""
-    torch_threads: int = _key(POSITIVE)
-    """torch intra-op threads per stage (one per core when stages run in parallel)."""
-    checkpoint_every: int = _key(POSITIVE)
-    """Steps between checkpoints."""
-    eval_every: int = _key(POSITIVE)
-    """Steps between evaluations of the deterministic policy on fixed random targets."""
-    eval_targets: int = _key(AT_LEAST_ONE)
-    """Fixed random targets per periodic evaluation (study/learn/solve.py)."""
-    stop_at_success: float | None = _key(UNIT_OPEN_CLOSED)
-    """Stop once the kept policy's success reaches this and ``patience`` evaluations did not beat it (null: never)."""
-    patience: int = _key(AT_LEAST_ONE)
-    """Evaluations in a row without a better policy (success, then mean time) before a solved stage stops."""
-
-
-ALGORITHM_NAMES = ("ddpg", "td3", "sac")
-"""``train.algorithm``'s values: the keys of study.policy.algorithms.ALGORITHMS (kept here so reading params
-needs no torch)."""
 
 SECTIONS: dict[str, type] = {
     "env": EnvConfig,
@@ -443,120 +492,130 @@ def _suggest(name: str, known: Sequence[str]) -> str:
     return f"; did you mean {close[0]!r}?" if close else f"; valid keys: {', '.join(known)}"
 
 
-def _check_type(where: str, value: Any, annotation: Any) -> Any:
-    hint = annotation
-    origin = typing.get_origin(hint)
-    if origin is list:
-        (item,) = typing.get_args(hint)
-        if not isinstance(value, list):
-            raise ConfigError(f"{where} must be a list, got {type(value).__name__} {value!r}")
-        return [_check_type(f"{where}[{i}]", v, item) for i, v in enumerate(value)]
-    if origin is dict:
-        key_type, value_type = typing.get_args(hint)
-        if not isinstance(value, Mapping):
-            raise ConfigError(f"{where} must be a mapping, got {type(value).__name__} {value!r}")
-        return {
-            _check_type(f"{where} key", k, key_type): _check_type(f"{where}.{k}", v, value_type)
-            for k, v in value.items()
-        }
-    if hint is Any:  # checked by the field's own check
-        return value
-    if origin in (typing.Union, types.UnionType):
-        options = [a for a in typing.get_args(hint) if a is not type(None)]
-        if value is None:
-            return None
-        return _check_type(where, value, options[0])
-    if hint is bool:
-        if not isinstance(value, bool):
-            raise ConfigError(f"{where} must be true or false, got {value!r}")
-        return value
-    if hint is int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(f"{where} must be an integer, got {type(value).__name__} {value!r}")
-        return value
-    if hint is float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ConfigError(f"{where} must be a number, got {type(value).__name__} {value!r}")
-        if not math.isfinite(value):
-            raise ConfigError(f"{where} must be finite, got {value!r}")
-        return float(value)
-    if hint is str:
-        if not isinstance(value, str):
-            raise ConfigError(f"{where} must be a string, got {type(value).__name__} {value!r}")
-        return value
-    raise ConfigError(f"{where}: unsupported type {hint!r}")  # pragma: no cover
+def _split(annotation: Any) -> tuple[Any, list[Any]]:
+    """A type without its ``Annotated`` and ``| None`` wrappers, and the metadata they carried."""
+    metadata: list[Any] = []
+    while True:
+        if typing.get_origin(annotation) is Annotated:
+            annotation, *extra = typing.get_args(annotation)
+            metadata.extend(extra)
+        elif typing.get_origin(annotation) in (typing.Union, types.UnionType):
+            (annotation,) = [arg for arg in typing.get_args(annotation) if arg is not type(None)]
+        else:
+            return annotation, metadata
 
 
-def _check_value(where: str, value: Any, meta: Mapping[str, Any]) -> None:
-    """A present, well-typed value against its field's ``_key`` spec."""
-    if not meta:
-        return
-    if isinstance(value, list):
-        if meta["non_empty"] and not value:
-            raise ConfigError(f"{where} must not be empty")
-        if meta["distinct"] and len(set(value)) != len(value):
-            raise ConfigError(f"{where} must hold distinct values, got {value}")
-        items = [(f"{where}[{i}]", item) for i, item in enumerate(value)]
-    else:
-        items = [(where, value)]
-    for label, item in items:
-        if item is None:  # an optional value (stop_at_success: null)
-            continue
-        for bounds in meta["bounds"]:
-            if item not in bounds:
-                raise ConfigError(f"{label} must {bounds}, got {item!r}")
-        if meta["choices"] is not None:
-            valid = list(meta["choices"]())
-            if item not in valid:
-                close = difflib.get_close_matches(str(item), valid, n=1)
-                hint = f"; did you mean {close[0]!r}?" if close else ""
-                noun = meta["noun"]
-                plural = noun + ("es" if noun.endswith(("s", "ch")) else "s")
-                raise ConfigError(f"unknown {noun} {item!r} in {label}{hint} (valid {plural}: {', '.join(valid)})")
-    if meta["check"] is not None:
-        meta["check"](where, value)
+def _keys(annotation: Any) -> dict[str, Any]:
+    """A section's or a TypedDict's keys and their types ({} for anything else)."""
+    if dataclasses.is_dataclass(annotation) or is_typeddict(annotation):
+        return typing.get_type_hints(annotation, include_extras=True)
+    return {}
 
 
-def _check_section(name: str, cls: type, values: Any) -> dict[str, Any]:
-    """Keys, types and ranges of the values present in one section (missing keys are checked later)."""
+def _at(cls: type, loc: Sequence[Any]) -> tuple[Any, list[Any]]:
+    """The type (and its metadata) that a pydantic error's location ``loc`` points at inside section ``cls``."""
+    annotation, metadata = _split(cls)
+    for part in loc:
+        keys = _keys(annotation)
+        if part in keys:
+            annotation = keys[part]
+        elif typing.get_origin(annotation) is list:
+            annotation = typing.get_args(annotation)[0]
+        elif typing.get_origin(annotation) is dict:
+            annotation = typing.get_args(annotation)[1 if part != "[key]" else 0]
+        else:
+            return Any, []
+        annotation, metadata = _split(annotation)
+    return annotation, metadata
+
+
+_TYPE_WORDS = {"int_type": "an integer", "float_type": "a number", "string_type": "a string",
+               "list_type": "a list", "dict_type": "a mapping", "dataclass_type": "a mapping",
+               "bool_type": "true or false"}
+_CONSTRAINTS = {"greater_than": "gt", "greater_than_equal": "ge", "less_than": "lt", "less_than_equal": "le"}
+
+
+def _message(error: Mapping[str, Any], name: str, cls: type) -> str:
+    """One pydantic error of section ``name`` (class ``cls``) in this module's words: the key's dotted path, what
+    the value must be, the value, and the fix ("did you mean ...")."""
+    loc = [part for part in error["loc"]]
+    where = name + "".join(f"[{part}]" if isinstance(part, int) else f".{part}" for part in loc)
+    kind, value = error["type"], error.get("input")
+    got = f"got {type(value).__name__} {value!r}"
+    if kind in ("unexpected_keyword_argument", "extra_forbidden"):
+        parent, _ = _at(cls, loc[:-1])
+        return f"unknown key {where}{_suggest(str(loc[-1]), list(_keys(parent)))}"
+    if kind in _TYPE_WORDS:
+        return f"{where} must be {_TYPE_WORDS[kind]}, {got if kind != 'bool_type' else f'got {value!r}'}"
+    if kind == "finite_number":
+        return f"{where} must be finite, got {value!r}"
+    if kind == "too_short":
+        return f"{where} must not be empty"
+    if kind in _CONSTRAINTS:
+        constraint = _CONSTRAINTS[kind]
+        _, metadata = _at(cls, loc)
+        limit = error["ctx"][constraint]
+        words = next((str(item) for item in metadata if isinstance(item, Range) and item.bound(constraint) == limit),
+                     f"be {dict(gt='>', ge='>=', lt='<', le='<=')[constraint]} {_number(limit)}")
+        return f"{where} must {words}, got {value!r}"
+    if kind == "distinct":
+        return f"{where} must hold distinct values, got {value}"
+    if kind == "choice":
+        noun, valid = error["ctx"]["noun"], error["ctx"]["valid"]
+        close = difflib.get_close_matches(str(value), valid, n=1)
+        hint = f"; did you mean {close[0]!r}?" if close else ""
+        plural = noun + ("es" if noun.endswith(("s", "ch")) else "s")
+        return f"unknown {noun} {value!r} in {where}{hint} (valid {plural}: {', '.join(valid)})"
+    if kind == "study":
+        return error["ctx"]["detail"].replace("{where}", where)
+    return f"{where}: {error['msg']}, got {value!r}"  # pragma: no cover - a pydantic check this module does not use
+
+
+def _validate(name: str, cls: type, values: Any) -> tuple[Any, list[str]]:
+    """Section ``name`` built from ``values`` by pydantic: (the section, []) or (None, the names of its missing
+    keys); any other error is a ConfigError in :func:`_message`'s words."""
     if values is None:
         values = {}
     if not isinstance(values, Mapping):
         raise ConfigError(f"section {name!r} must be a mapping of keys to values, got {values!r}")
-    hints = typing.get_type_hints(cls)
-    specs = {f.name: f for f in fields(cls)}
-    checked = {}
-    for key, value in values.items():
-        if key not in specs:
-            raise ConfigError(f"unknown key {name}.{key}{_suggest(str(key), list(specs))}")
-        checked[key] = _check_type(f"{name}.{key}", value, hints[key])
-        _check_value(f"{name}.{key}", checked[key], specs[key].metadata)
-    return checked
+    if not all(isinstance(key, str) for key in values):
+        key = next(key for key in values if not isinstance(key, str))
+        raise ConfigError(f"section {name!r} has key {key!r}: keys are names; quote it or rename it")
+    try:
+        return cls(**values), []
+    except pydantic.ValidationError as error:
+        problems = error.errors(include_url=False)
+    wrong = [problem for problem in problems if problem["type"] != "missing"]
+    if wrong:
+        raise ConfigError(_message(wrong[0], name, cls)) from None
+    return None, [f"{name}.{'.'.join(str(part) for part in problem['loc'])}" for problem in problems]
 
 
-def _check_complete(name: str, cls: type, raw_values: Any, checked: Mapping[str, Any]) -> None:
-    known = [f.name for f in fields(cls)]
+def _check_complete(name: str, cls: type, raw_values: Any, missing: Sequence[str]) -> None:
     if raw_values is None:
+        known = [spec.name for spec in dataclasses.fields(cls)]
         raise ConfigError(f"params.yaml has no section {name!r}; add it to params.yaml with its keys "
                           f"{', '.join(known)}")
-    missing = [f"{name}.{key}" for key in known if key not in checked]
     if missing:
         raise ConfigError(f"{', '.join(missing)} {'is' if len(missing) == 1 else 'are'} missing; add "
                           f"{'it' if len(missing) == 1 else 'them'} to params.yaml (study/config.py's "
-                          f"{cls.__name__} says what each means)")
+                          f"{SECTIONS[name].__name__} says what each means)")
+
+
+VALIDATED: dict[str, type] = {**SECTIONS, "control": ControlSection}
+"""The class pydantic validates each section with (``control``: its keys as numbers, then sim's ControlParams)."""
 
 
 def _build(profile: str, sections: Mapping[str, Any]) -> StudyConfig:
-    """One profile's sections, checked key by key, then for completeness, then as a whole."""
-    checked = {name: _check_section(name, cls, sections.get(name)) for name, cls in SECTIONS.items()}
-    for name, cls in SECTIONS.items():
-        _check_complete(name, cls, sections.get(name), checked[name])
-    built = {}
-    for name, cls in SECTIONS.items():
-        try:
-            built[name] = cls(**checked[name])
-        except (RewardParamsError, ValueError) as error:  # ControlParams checks its own values
-            raise ConfigError(f"{name}: {error}") from None
+    """One profile's sections, checked by pydantic key by key, then for completeness, then as a whole."""
+    validated = {name: _validate(name, cls, sections.get(name)) for name, cls in VALIDATED.items()}
+    for name, cls in VALIDATED.items():
+        _check_complete(name, cls, sections.get(name), validated[name][1])
+    built = {name: value for name, (value, _) in validated.items()}
+    try:
+        built["control"] = ControlParams(**asdict(built["control"]))
+    except ValueError as error:  # ControlParams checks its own values
+        raise ConfigError(f"control: {error}") from None
     config = StudyConfig(profile=profile, **built)
     _check_whole(config)
     return config

@@ -324,3 +324,40 @@ def test_a_params_path_that_is_a_directory_or_a_list_is_named(tmp_path):
         load(tmp_path)
     with pytest.raises(ConfigError, match=r"params.yaml must be a mapping of sections .*got a YAML list"):
         load(_write(tmp_path, "- train\n- evaluate\n"))
+
+
+@pytest.mark.parametrize(("overrides", "message"), [
+    ({"train": {"gamma": float("nan")}}, r"^train\.gamma must be finite, got nan$"),
+    ({"train": {"batch_size": True}}, r"^train\.batch_size must be an integer, got bool True$"),
+    ({"train": {"batch_size": 256.0}}, r"^train\.batch_size must be an integer, got float 256\.0$"),
+    ({"env": {"max_velocity_m_s": "2"}}, r"^env\.max_velocity_m_s must be a number, got str '2'$"),
+    ({"reward": {"weights": {"final": {"k_angle": float("inf")}}}}, r"^reward\.weights\.final\.k_angle must be finite"),
+    ({"moving": {"train": {"net_arch": [64, -1]}}}, r"^moving\.train\.net_arch\[1\] must be > 0, got -1$"),
+    ({"moving": {"train": {"stop_at_success": 0.0}}}, r"^moving\.train\.stop_at_success must lie in \(0, 1\]"),
+    ({"reward": {"angle_tolerance_rad": 0.0}}, r"^reward\.angle_tolerance_rad must be > 0, got 0\.0$"),
+    ({"train": {1: 5}}, r"^section 'train' has key 1: keys are names"),
+])
+def test_pydantic_checks_types_strictly_and_the_message_keeps_the_keys_path(overrides, message):
+    with pytest.raises(ConfigError, match=message):
+        resolve(raw_params(overrides))
+
+
+def test_missing_keys_of_one_section_are_named_together():
+    raw = raw_params()
+    del raw["train"]["gamma"], raw["train"]["tau"]
+    with pytest.raises(ConfigError, match=r"^train\.tau, train\.gamma are missing; add them to params\.yaml"):
+        resolve(raw)
+
+
+def test_the_sections_are_pydantic_dataclasses_that_check_a_replaced_value_too():
+    import pydantic
+
+    config = load(PARAMS)
+    for name, cls in SECTIONS.items():
+        if name != "control":  # sim's own dataclass; study.config.ControlSection checks its keys
+            assert pydantic.dataclasses.is_pydantic_dataclass(cls), name
+    assert dataclasses.replace(config.train, gamma=0.5).gamma == 0.5
+    with pytest.raises(pydantic.ValidationError):
+        dataclasses.replace(config.train, gamma=1.5)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        config.train.gamma = 0.5
