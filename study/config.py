@@ -228,6 +228,11 @@ class EvaluateConfig:
     """Perceived velocity = finite difference of two noisy vision fixes this far apart (sim.perception)."""
 
 
+GRADIENT_UPDATES = ("sb3", "numpy")
+"""``train.gradient_update``'s values."""
+NUMPY_UPDATE_ALGORITHMS = ("ddpg", "td3")
+"""The algorithms whose update study/learn/numpy_update.py implements."""
+
 ALGORITHM_NAMES = ("ddpg", "td3", "sac")
 """``train.algorithm``'s values: the keys of study.policy.algorithms.ALGORITHMS (kept here so reading params
 needs no torch)."""
@@ -257,6 +262,9 @@ class TrainConfig:
     """Environment steps between update rounds."""
     gradient_steps: Annotated[int, POSITIVE]
     """Gradient steps per update round."""
+    gradient_update: Annotated[str, one_of("gradient update", lambda: list(GRADIENT_UPDATES))]
+    """Who computes a gradient step: ``sb3`` (stable-baselines3's own ``train``, in torch) or ``numpy``
+    (study/learn/numpy_update.py: the same DDPG / TD3 update in numpy, to float32 rounding; not for sac)."""
     n_steps: Annotated[int, POSITIVE]
     """Steps of return before bootstrapping from the critic (SB3's n-step replay; 1 is plain DDPG's TD target)."""
     net_arch: Annotated[list[Annotated[int, POSITIVE]], NON_EMPTY]
@@ -264,7 +272,7 @@ class TrainConfig:
     action_noise_sigma: Annotated[float, NON_NEGATIVE]
     """Standard deviation of the Gaussian exploration noise, in normalised action units (DDPG, TD3; SAC has its own)."""
     torch_threads: Annotated[int, POSITIVE]
-    """torch intra-op threads per stage (one per core when stages run in parallel)."""
+    """torch's intra-op threads per stage, and numpy's OpenBLAS's (one per core when stages run in parallel)."""
     checkpoint_every: Annotated[int, POSITIVE]
     """Steps between checkpoints."""
     eval_every: Annotated[int, POSITIVE]
@@ -625,6 +633,9 @@ def _check_whole(config: StudyConfig) -> None:
     """Checks that relate keys to each other or to the simulator."""
     for label, view in (("", config), ("with moving.train's overrides: ", config.for_stage("random"))):
         train = view.train
+        if train.gradient_update == "numpy" and train.algorithm not in NUMPY_UPDATE_ALGORITHMS:
+            raise ConfigError(f"{label}train.gradient_update numpy implements {' and '.join(NUMPY_UPDATE_ALGORITHMS)}, "
+                              f"not {train.algorithm}: set train.gradient_update: sb3 for {train.algorithm}")
         if train.batch_size > train.buffer_size:
             raise ConfigError(f"{label}train.batch_size {train.batch_size} exceeds train.buffer_size "
                               f"{train.buffer_size}: a minibatch is drawn from the replay buffer; lower batch_size "

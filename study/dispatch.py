@@ -1,4 +1,4 @@
-"""One CPU code path for torch's and MKL's kernels, whatever processor runs the study.
+"""One CPU code path for torch's, MKL's, OpenBLAS's and numpy's kernels, whatever processor runs the study.
 
 torch 2.13's CPU build picks its ATen kernels by the processor's instruction set
 (AVX-512, AVX2 or the plain "default" build) and calls MKL's SGEMM for every
@@ -23,7 +23,12 @@ results/bench/dispatch.json):
   host's own choice) and Haswell (an AVX2 host's; Zen runs Haswell's kernels)
   the actor's actions had other bytes, and each pre-AVX2 core others again
   (``python -m study.tools.blas_check``; results/bench/openblas_coretype.md).
-  Pinned to Haswell, the AVX2 kernels every host of the project has.
+  Pinned to Haswell, the AVX2 kernels every host of the project has;
+* numpy's own ufuncs pick their kernels by processor as well: on this host its
+  X86_V4 (AVX-512) kernels of float64 ``exp``, ``log``, ``arctan2`` and ``power``
+  round otherwise than its X86_V3 (AVX2) ones (``tanh``, ``sqrt``, sums and
+  the arithmetic agree). Nothing the study trains calls those today, but the
+  pin keeps numpy on X86_V3 so that nothing can.
 
 The variables are read once, when torch (ATen), MKL and OpenBLAS initialise, so
 they must be in the environment before ``import torch`` (and ``import numpy``): :func:`environ` builds a
@@ -61,6 +66,10 @@ PINNED: dict[str, str] = {
     # numpy's OpenBLAS kernels (the evaluation's actor): Haswell's (AVX2), which Zen hosts run too; AVX-512 hosts
     # pick SkylakeX's, whose actions had other bytes (results/bench/openblas_coretype.md). Read when numpy loads.
     "OPENBLAS_CORETYPE": "Haswell",
+    # numpy's own vector kernels (its ufuncs), AVX2's (X86_V3) on every host: an AVX-512 host otherwise runs its
+    # X86_V4 ones, whose float64 exp, log, arctan2 and power (and float32 arctan2 and power) round differently
+    # (python -m study.tools.blas_check --numpy). Disabling a level the host lacks is a no-op. Read when numpy loads.
+    "NPY_DISABLE_CPU_FEATURES": "X86_V4 AVX512_ICL AVX512_SPR",
 }
 """The environment that fixes the CPU code path; only variables measured to change the bytes."""
 
@@ -100,7 +109,54 @@ def check_torch() -> None:
         )
 
 
-READ_BY: dict[str, str] = {"ATEN_CPU_CAPABILITY": "torch", "MKL_CBWR": "torch", "OPENBLAS_CORETYPE": "numpy"}
+def _openblas():
+    """numpy's bundled OpenBLAS (scipy-openblas, 64-bit interface) as a ctypes library, or None where this process
+    has not loaded it (numpy not imported) or numpy uses another BLAS."""
+    import ctypes
+
+    if "numpy" not in sys.modules:
+        return None
+    try:
+        with open("/proc/self/maps") as maps:
+            paths = sorted({line.split()[-1] for line in maps if "openblas" in line.lower() and ".so" in line})
+    except OSError:  # not Linux
+        return None
+    for path in paths:
+        library = ctypes.CDLL(path)
+        if hasattr(library, "scipy_openblas_get_corename64_"):
+            library.scipy_openblas_get_corename64_.restype = ctypes.c_char_p
+            return library
+    return None
+
+
+def openblas_core() -> str | None:
+    """The kernels numpy's OpenBLAS runs in this process ("Haswell" under the pin), or None (not loaded)."""
+    library = _openblas()
+    return None if library is None else library.scipy_openblas_get_corename64_().decode()
+
+
+def check_numpy() -> None:
+    """Raise :class:`DispatchError` unless numpy's OpenBLAS (if loaded) runs the pinned kernels."""
+    core = openblas_core()
+    if core is not None and core.lower() != PINNED["OPENBLAS_CORETYPE"].lower():
+        raise DispatchError(
+            f"numpy's OpenBLAS runs its {core} kernels, not the pinned {PINNED['OPENBLAS_CORETYPE']} "
+            f"(OPENBLAS_CORETYPE={os.environ.get('OPENBLAS_CORETYPE')!r}): call study.dispatch.impose() before "
+            f"anything imports numpy, or start the process with study.dispatch.environ()"
+        )
+
+
+def set_openblas_threads(threads: int) -> None:
+    """numpy's OpenBLAS threads in this process (study/learn/numpy_update.py's products), as ``torch.set_num_threads``
+    sets torch's: by default OpenBLAS starts one per core, and two stages side by side then fight for them. The
+    bytes do not depend on it (OpenBLAS splits a product's rows and columns among threads, never a sum)."""
+    library = _openblas()
+    if library is not None:
+        library.scipy_openblas_set_num_threads64_(threads)
+
+
+READ_BY: dict[str, str] = {"ATEN_CPU_CAPABILITY": "torch", "MKL_CBWR": "torch", "OPENBLAS_CORETYPE": "numpy",
+                           "NPY_DISABLE_CPU_FEATURES": "numpy"}
 """The module whose loading reads each pinned variable: once it is imported, setting the variable changes nothing."""
 
 

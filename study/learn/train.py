@@ -42,7 +42,7 @@ from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 
 from sim.env import SSLPathPlanningEnv
 from study import atomic, dispatch
-from study.learn import checkpoint
+from study.learn import checkpoint, numpy_update
 from study.policy.algorithms import ALGORITHMS
 from study.config import StudyConfig
 from study.learn.hindsight import HINDSIGHT_STREAM, HindsightGoals
@@ -54,11 +54,13 @@ OUTPUT_KIND = "train"
 
 
 def seed_everything(seed: int, torch_threads: int) -> None:
-    """The one seeding function: Python, numpy's legacy global, torch; and torch's thread count."""
+    """The one seeding function: Python, numpy's legacy global, torch; and torch's (and numpy's OpenBLAS's) thread
+    count."""
     random.seed(seed)
     np.random.seed(seed)
     torch.manual_seed(seed)
     torch.set_num_threads(torch_threads)
+    dispatch.set_openblas_threads(torch_threads)
 
 
 class LearningCurve(BaseCallback):
@@ -91,6 +93,13 @@ class LearningCurve(BaseCallback):
         return buffer.getvalue()
 
 
+def algorithm_class(config: StudyConfig) -> type[OffPolicyAlgorithm]:
+    """``train.algorithm``'s class, with study/learn/numpy_update.py's ``train`` where ``train.gradient_update`` is
+    numpy (the saved model is the plain class's: ``load_model`` reads it)."""
+    cls = ALGORITHMS[config.train.algorithm]
+    return numpy_update.with_numpy_update(cls) if config.train.gradient_update == "numpy" else cls
+
+
 def build_model(config: StudyConfig, env: gym.Env, seed: int,
                 algorithm: type[OffPolicyAlgorithm] | None = None) -> OffPolicyAlgorithm:
     """The stage's model, of ``train.algorithm``'s class unless ``algorithm`` names another.
@@ -101,7 +110,7 @@ def build_model(config: StudyConfig, env: gym.Env, seed: int,
     coefficient) are stable-baselines3's defaults.
     """
     train = config.train
-    cls = algorithm or ALGORITHMS[train.algorithm]
+    cls = algorithm_class(config) if algorithm is None else algorithm
     size = env.action_space.shape[0]
     extra = {}
     if not issubclass(cls, SAC):
@@ -221,6 +230,7 @@ def train(config: StudyConfig, stage: Stage, out_dir: Path, progress_bar: bool =
     config = config.for_stage(stage.target_velocity)  # moving.train's overrides, for random target velocities
     digest = checkpoint.config_digest(resolved)
     dispatch.check_torch()  # another CPU code path trains other bytes: refused before any step
+    dispatch.check_numpy()
     seed_everything(stage.seed, config.train.torch_threads)
     env = make_env(config, stage)
     curve = LearningCurve()
@@ -232,7 +242,7 @@ def train(config: StudyConfig, stage: Stage, out_dir: Path, progress_bar: bool =
         config.train.patience,
     )
     hindsight = hindsight_goals(config, stage, env)
-    model = _resume(out_dir, digest, env, curve, evaluations, ALGORITHMS[config.train.algorithm], hindsight)
+    model = _resume(out_dir, digest, env, curve, evaluations, algorithm_class(config), hindsight)
     resumed = model is not None
     if model is None:
         model = build_model(config, env, stage.seed)

@@ -1,4 +1,4 @@
-"""Training speed and inference latency: ``python -m study.tools.bench train|algorithms|inference|relabel``.
+"""Training speed and inference latency: ``python -m study.tools.bench train|algorithms|updates|inference|relabel``.
 
 ``train`` trains two tasks with two configs in the same run, one after the
 other on one core each time, and prints, per run:
@@ -32,6 +32,14 @@ algorithms interleaved in ``--repeats`` rounds (so a noisy neighbour hits them
 alike), one thread; it prints each one's median agent steps per second, its
 ratio to DDPG's in the same run, and where the time goes (gradient updates,
 ``predict``, the environment, the rest of SB3's loop).
+
+``updates`` compares the cost of an agent step under ``train.gradient_update``'s
+two arms, SB3's own torch ``train`` and study/learn/numpy_update.py's, on a
+target-velocity-zero stage and a moving one (its 128-128 network, batch 512 and
+relabelling), each ``--steps`` agent steps after ``learning_starts``, the arms
+interleaved in ``--repeats`` rounds, one thread; it prints each arm's median
+agent steps per second, ``wall_per_step_vs_sb3`` (its wall time per agent step
+over sb3's from the same run), and where the time goes.
 
 ``inference`` times one action of a trained model (``--model``, or a freshly
 initialised one of the default net) three ways: SB3's ``predict``, the torch
@@ -214,6 +222,70 @@ def _algorithm_round(config: StudyConfig, stage: Stage, algorithm: str, steps: i
     return figures
 
 
+UPDATE_STAGES = {"zero": Stage("final", "direct", "zero", 0), "moving": Stage("final", "direct", "random", 0)}
+"""``updates``' stages: a target-velocity-zero one (64-64, batch 256) and a moving one (moving.train's 128-128, batch
+512, with its hindsight relabelling)."""
+
+
+def _update_round(config: StudyConfig, stage: Stage, update: str, steps: int) -> dict[str, float]:
+    """One timed training run of ``stage`` with ``train.gradient_update = update``: agent steps per second and
+    where they go, as the stage trains (its moving.train overrides and relabelling included)."""
+    from study.learn.train import hindsight_goals
+
+    config = config.for_stage(stage.target_velocity)
+    config = dataclasses.replace(config, train=dataclasses.replace(
+        config.train, gradient_update=update, total_timesteps=config.train.learning_starts + steps))
+    seed_everything(stage.seed, config.train.torch_threads)
+    env = make_env(config, stage)
+    model = build_model(config, env, stage.seed)
+    hindsight = hindsight_goals(config, stage, env)
+    model.learn(total_timesteps=config.train.learning_starts, callback=hindsight)  # the warm-up, not timed
+    totals = {"gradient_updates_s": 0.0, "predict_s": 0.0, "environment_s": 0.0}
+    _timed(model, "train", totals, "gradient_updates_s")
+    _timed(model, "predict", totals, "predict_s")
+    _timed(env, "step", totals, "environment_s")
+    _timed(env, "reset", totals, "environment_s")
+    began = time.perf_counter()
+    model.learn(total_timesteps=steps, reset_num_timesteps=False, callback=hindsight)
+    wall_s = time.perf_counter() - began
+    figures = {"agent_steps_per_s": steps / wall_s, "updates": model._n_updates}
+    figures |= {key.replace("_s", "_share"): value / wall_s for key, value in totals.items()}
+    figures["rest_share"] = 1.0 - sum(totals.values()) / wall_s  # SB3's loop, relabelling, buffer, noise
+    return figures
+
+
+def updates_main(args: argparse.Namespace) -> int:
+    """``train.gradient_update``'s arms (sb3, numpy) on each of ``--stages``, interleaved, one thread: the median
+    agent steps per second, and each arm's wall time per agent step as a ratio to sb3's from the same run."""
+    from study.config import GRADIENT_UPDATES
+
+    config = load(args.params, None)
+    report: dict[str, Any] = {"steps": args.steps, "repeats": args.repeats, "stages": {}}
+    print(f"{args.steps} agent steps after the warm-up, median of {args.repeats} interleaved rounds, one thread:")
+    for kind in args.stages:
+        stage = UPDATE_STAGES[kind]
+        rounds: dict[str, list[dict[str, float]]] = {update: [] for update in GRADIENT_UPDATES}
+        for index in range(args.repeats):
+            for update in GRADIENT_UPDATES:
+                rounds[update].append(_update_round(config, stage, update, args.steps))
+                print(f"{kind} round {index + 1}/{args.repeats} {update}: "
+                      f"{rounds[update][-1]['agent_steps_per_s']:.0f} steps/s", file=sys.stderr, flush=True)
+        medians = {update: statistics.median(r["agent_steps_per_s"] for r in rounds[update])
+                   for update in GRADIENT_UPDATES}
+        report["stages"][kind] = {"stage": stage.name}
+        for update in GRADIENT_UPDATES:
+            shares = {key: round(statistics.median(r[key] for r in rounds[update]), 3)
+                      for key in rounds[update][0] if key.endswith("_share")}
+            figures = {"agent_steps_per_s": round(medians[update], 1),
+                       "wall_per_step_vs_sb3": round(medians["sb3"] / medians[update], 3), **shares}
+            report["stages"][kind][update] = figures
+            print(f"  {kind} ({stage.name}) {update}: {json.dumps(figures)}")
+    if args.out is not None:
+        atomic.write_text(args.out, json.dumps(report, indent=1) + "\n")
+        print(f"wrote {args.out}", file=sys.stderr)
+    return 0
+
+
 def algorithms_main(args: argparse.Namespace) -> int:
     from study.policy.algorithms import ALGORITHMS
 
@@ -376,6 +448,13 @@ def main(argv: list[str] | None = None) -> int:
     algorithms.add_argument("--repeats", type=int, default=3, help="interleaved rounds (default 3)")
     algorithms.add_argument("--out", type=Path, default=None, help="write the figures as JSON here")
     algorithms.set_defaults(handler=algorithms_main)
+    updates = commands.add_parser("updates", help="cost of an agent step: SB3's update vs the numpy one, interleaved")
+    updates.add_argument("--params", type=Path, default=Path("params.yaml"))
+    updates.add_argument("--stages", nargs="+", choices=list(UPDATE_STAGES), default=list(UPDATE_STAGES))
+    updates.add_argument("--steps", type=int, default=5000, help="timed agent steps per run (default 5000)")
+    updates.add_argument("--repeats", type=int, default=3, help="interleaved rounds (default 3)")
+    updates.add_argument("--out", type=Path, default=None, help="write the figures as JSON here")
+    updates.set_defaults(handler=updates_main)
     inference = commands.add_parser("inference", help="microseconds per action: SB3, torch, numpy actor")
     inference.add_argument("--params", type=Path, default=Path("params.yaml"))
     inference.add_argument("--model", type=Path, default=None, help="a trained model.zip (default: untrained)")

@@ -1,4 +1,4 @@
-"""Does numpy's OpenBLAS kernel choice change the evaluation's actions? One subprocess per ``OPENBLAS_CORETYPE``.
+"""Does numpy's kernel choice change its results? OpenBLAS's per ``OPENBLAS_CORETYPE``, numpy's own per dispatch level.
 
 The evaluation stages act through ``study.policy.actor.NumpyActor`` (``x @ W.T + b``: OpenBLAS's SGEMV for one
 observation, SGEMM for a batch). OpenBLAS picks its kernels by processor unless ``OPENBLAS_CORETYPE`` names one,
@@ -8,7 +8,13 @@ actions of seeded random actors of the study's hidden sizes (64-64 default, 128-
 OpenBLAS reports (``OPENBLAS_VERBOSE=2``); a core the host cannot run is refused by OpenBLAS, which then falls back
 to the host's own (shown as the core it reports).
 
+With ``--numpy``: numpy's own ufuncs (its SIMD kernels, picked per processor unless
+``NPY_DISABLE_CPU_FEATURES`` rules levels out) on 200,003 seeded float32 and float64 values, one fresh
+interpreter per level: the host's own (X86_V4 here), X86_V3 (AVX2, the pinned one) and the X86_V2 baseline;
+each ufunc's md5 per level, and which ones differ from the pinned level's.
+
     python -m study.tools.blas_check                  # prints the table; --out FILE also writes it (atomically)
+    python -m study.tools.blas_check --numpy          # numpy's ufuncs per dispatch level
 """
 
 from __future__ import annotations
@@ -41,6 +47,54 @@ print(digest.hexdigest())
 """
 
 
+NUMPY_LEVELS = {"(unset: the host picks)": None, "X86_V3 (pinned)": "X86_V4 AVX512_ICL AVX512_SPR",
+                "X86_V2 (baseline)": "X86_V3 X86_V4 AVX512_ICL AVX512_SPR"}
+"""``NPY_DISABLE_CPU_FEATURES`` per level: the levels above the one named are disabled."""
+
+_UFUNCS = """
+import hashlib, json
+import numpy as np
+rng = np.random.default_rng(20261218)
+found = {}
+for dtype in (np.float32, np.float64):
+    x = (rng.standard_normal(200_003) * 3).astype(dtype)
+    p = np.abs(x) + dtype(0.1)
+    m = (rng.standard_normal((512, 64)) * 3).astype(dtype)
+    cases = {"tanh": np.tanh(x), "exp": np.exp(x), "log": np.log(p), "sqrt": np.sqrt(p), "sin": np.sin(x),
+             "cos": np.cos(x), "arctan2": np.arctan2(x, p), "hypot": np.hypot(x, p), "power": np.power(p, dtype(0.7)),
+             "maximum": np.maximum(x, 0), "clip": np.clip(x, -1, 1), "divide": x / p, "sum": np.array(x.sum()),
+             "sum axis 0": m.sum(axis=0), "min axis 1": m.min(axis=1), "cumsum": np.cumsum(x)}
+    for name, value in cases.items():
+        found[f"{dtype.__name__} {name}"] = hashlib.md5(np.ascontiguousarray(value).tobytes()).hexdigest()[:12]
+print(json.dumps(found))
+"""
+
+
+def ufunc_md5s(disabled: str | None) -> dict[str, str]:
+    """Each ufunc case's md5 under ``NPY_DISABLE_CPU_FEATURES=disabled`` (None: unset)."""
+    env = dict(os.environ)
+    env.pop("NPY_DISABLE_CPU_FEATURES", None)
+    if disabled:
+        env["NPY_DISABLE_CPU_FEATURES"] = disabled
+    done = subprocess.run([sys.executable, "-c", _UFUNCS], env=env, capture_output=True, text=True, check=True)
+    import json
+
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def numpy_rows() -> list[str]:
+    """The ``--numpy`` table: a row per ufunc case, a column per level, and whether the host's level agrees."""
+    found = {level: ufunc_md5s(disabled) for level, disabled in NUMPY_LEVELS.items()}
+    pinned = found["X86_V3 (pinned)"]
+    levels = list(NUMPY_LEVELS)
+    rows = ["| ufunc | " + " | ".join(levels) + " | host = pinned |", "|---|" + "---|" * (len(levels) + 1)]
+    for case in pinned:
+        same = found[levels[0]][case] == pinned[case]
+        rows.append(f"| {case} | " + " | ".join(f"`{found[level][case]}`" for level in levels)
+                    + f" | {'yes' if same else '**no**'} |")
+    return rows
+
+
 def actions_md5(coretype: str) -> tuple[str, str]:
     """(the core OpenBLAS reports, the md5 of the actions) under ``OPENBLAS_CORETYPE=coretype``."""
     env = {**os.environ, "OPENBLAS_VERBOSE": "2"}
@@ -58,6 +112,7 @@ def actions_md5(coretype: str) -> tuple[str, str]:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m study.tools.blas_check", description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, help="also write the table to this file")
+    parser.add_argument("--numpy", action="store_true", help="numpy's own ufuncs per dispatch level instead")
     args = parser.parse_args(argv)
     from study import atomic
     from study.tools import inputs
@@ -65,6 +120,12 @@ def main(argv: list[str] | None = None) -> int:
     def body() -> int:
         if args.out is not None:
             inputs.output_file("--out", args.out)  # before a minute of subprocesses
+        if args.numpy:
+            rows = numpy_rows()
+            print("\n".join(rows))
+            if args.out is not None:
+                atomic.write_text(args.out, "\n".join(rows) + "\n")
+            return 0
         rows = ["| OPENBLAS_CORETYPE | core OpenBLAS ran | md5 of the actions |", "|---|---|---|"]
         for coretype in CORETYPES:
             core, md5 = actions_md5(coretype)

@@ -18,7 +18,7 @@ OUTER = {
     # branch), and each trained other bytes than the host default (results/bench/dispatch.json)
     "host": {},
     "narrow": {"ATEN_CPU_CAPABILITY": "default", "MKL_ENABLE_INSTRUCTIONS": "SSE4_2", "MKL_CBWR": "AUTO",
-               "OPENBLAS_CORETYPE": "Prescott"},
+               "OPENBLAS_CORETYPE": "Prescott", "NPY_DISABLE_CPU_FEATURES": "X86_V3 X86_V4 AVX512_ICL AVX512_SPR"},
 }
 
 # A short DDPG on the study's environment (the smoke profile's): 100 gradient steps of a 64-64 network.
@@ -28,29 +28,33 @@ from study import dispatch
 import torch
 if sys.argv[1] == "pinned":
     dispatch.check_torch()
+    dispatch.check_numpy()
 from stable_baselines3 import DDPG
 from study.config import load
+from study.learn.numpy_update import with_numpy_update
 from study.learn.train import seed_everything
 from study.stage import Stage, make_env
 config = load(sys.argv[2], "smoke")
-seed_everything(0, 1)
-env = make_env(config, Stage("final", "direct", "zero", 0))
-model = DDPG("MlpPolicy", env, learning_starts=50, batch_size=64, buffer_size=1000, train_freq=(1, "step"),
-             policy_kwargs={"net_arch": [64, 64]}, seed=0, device="cpu", verbose=0)
-model.learn(total_timesteps=150)
-digest = hashlib.md5()
-for key, tensor in model.policy.state_dict().items():
-    digest.update(key.encode())
-    digest.update(tensor.contiguous().numpy().tobytes())
-print(json.dumps({"md5": digest.hexdigest(), "capability": torch.backends.cpu.get_cpu_capability(),
-                  "updates": model._n_updates}))
+found = {"capability": torch.backends.cpu.get_cpu_capability(), "openblas": dispatch.openblas_core()}
+for update, cls in (("sb3", DDPG), ("numpy", with_numpy_update(DDPG))):
+    seed_everything(0, 1)
+    env = make_env(config, Stage("final", "direct", "zero", 0))
+    model = cls("MlpPolicy", env, learning_starts=50, batch_size=64, buffer_size=1000, train_freq=(1, "step"),
+                policy_kwargs={"net_arch": [64, 64]}, seed=0, device="cpu", verbose=0)
+    model.learn(total_timesteps=150)
+    digest = hashlib.md5()
+    for key, tensor in model.policy.state_dict().items():
+        digest.update(key.encode())
+        digest.update(tensor.contiguous().numpy().tobytes())
+    found[update] = {"md5": digest.hexdigest(), "updates": model._n_updates}
+print(json.dumps(found))
 """
 
 
 def _clean(env):
     return {name: value for name, value in env.items()
             if name not in ("ATEN_CPU_CAPABILITY", "MKL_CBWR", "MKL_ENABLE_INSTRUCTIONS", "DNNL_MAX_CPU_ISA",
-                            "OPENBLAS_CORETYPE")}
+                            "OPENBLAS_CORETYPE", "NPY_DISABLE_CPU_FEATURES")}
 
 
 def _train(outer, pinned):
@@ -69,7 +73,8 @@ def test_the_environment_helper_imposes_the_pinned_values_over_conflicting_outer
     env = dispatch.environ(outer)
     assert env == outer | dispatch.PINNED
     assert outer["ATEN_CPU_CAPABILITY"] == "avx512"  # a copy: the outer mapping is left alone
-    assert dispatch.PINNED == {"ATEN_CPU_CAPABILITY": "avx2", "MKL_CBWR": "COMPATIBLE", "OPENBLAS_CORETYPE": "Haswell"}
+    assert dispatch.PINNED == {"ATEN_CPU_CAPABILITY": "avx2", "MKL_CBWR": "COMPATIBLE", "OPENBLAS_CORETYPE": "Haswell",
+                               "NPY_DISABLE_CPU_FEATURES": "X86_V4 AVX512_ICL AVX512_SPR"}
     assert set(dispatch.READ_BY) == set(dispatch.PINNED)
     assert dispatch.environ()["MKL_CBWR"] == "COMPATIBLE"
 
@@ -81,7 +86,7 @@ def _fake_torch(capability):
 
 def test_impose_sets_the_environment_before_torch_and_numpy_load(monkeypatch):
     monkeypatch.delitem(sys.modules, "torch", raising=False)
-    monkeypatch.delitem(sys.modules, "numpy")  # this process has it; restored after the test
+    monkeypatch.delitem(sys.modules, "numpy", raising=False)  # restored after the test
     for name in dispatch.PINNED:
         monkeypatch.setenv(name, "default")
     dispatch.impose()
@@ -90,6 +95,7 @@ def test_impose_sets_the_environment_before_torch_and_numpy_load(monkeypatch):
 
 def test_impose_refuses_once_numpy_has_loaded_without_the_openblas_pin(monkeypatch):
     monkeypatch.delitem(sys.modules, "torch", raising=False)
+    monkeypatch.setitem(sys.modules, "numpy", sys.modules.get("numpy") or types.ModuleType("numpy"))
     monkeypatch.setenv("OPENBLAS_CORETYPE", "SkylakeX")
     with pytest.raises(dispatch.DispatchError, match="numpy was imported before.*OPENBLAS_CORETYPE='SkylakeX'"):
         dispatch.impose()
@@ -130,8 +136,35 @@ def test_versions_name_the_packages_the_pin_and_the_capability(monkeypatch):
 
 def test_pinned_training_gives_the_same_bytes_under_outer_settings_that_unpinned_train_others():
     pinned = {name: _train(outer, pinned=True) for name, outer in OUTER.items()}
-    assert all(run["capability"] == dispatch.CAPABILITY and run["updates"] >= 90 for run in pinned.values())
-    assert pinned["host"]["md5"] == pinned["narrow"]["md5"]
+    for run in pinned.values():
+        assert run["capability"] == dispatch.CAPABILITY and run["openblas"] == "Haswell"
+        assert run["sb3"]["updates"] >= 90 and run["numpy"]["updates"] == run["sb3"]["updates"]
+    for update in ("sb3", "numpy"):  # SB3's torch update and study/learn/numpy_update.py's
+        assert pinned["host"][update]["md5"] == pinned["narrow"][update]["md5"], update
+    assert pinned["host"]["sb3"]["md5"] != pinned["host"]["numpy"]["md5"]  # equal to float32 rounding, not bytes
     free = {name: _train(outer, pinned=False) for name, outer in OUTER.items()}
-    assert free["narrow"]["capability"] == "DEFAULT"
-    assert free["host"]["md5"] != free["narrow"]["md5"], "unpinned, the outer settings should pick other kernels"
+    assert free["narrow"]["capability"] == "DEFAULT" and free["narrow"]["openblas"] != "Haswell"
+    for update in ("sb3", "numpy"):
+        assert free["host"][update]["md5"] != free["narrow"][update]["md5"], (
+            f"unpinned, the outer settings should pick other kernels ({update})")
+
+
+def test_check_numpy_refuses_openblas_on_other_kernels(monkeypatch):
+    monkeypatch.setattr(dispatch, "openblas_core", lambda: "SkylakeX")
+    with pytest.raises(dispatch.DispatchError, match="OpenBLAS runs its SkylakeX kernels, not the pinned Haswell"):
+        dispatch.check_numpy()
+    monkeypatch.setattr(dispatch, "openblas_core", lambda: "Haswell")
+    dispatch.check_numpy()
+
+
+def test_this_process_runs_the_pinned_openblas_and_its_thread_count_can_be_set():
+    import numpy  # noqa: F401 - loads OpenBLAS
+
+    assert dispatch.openblas_core() == "Haswell"  # tests/conftest.py imposes the pin
+    library = dispatch._openblas()
+    before = library.scipy_openblas_get_num_threads64_()
+    try:
+        dispatch.set_openblas_threads(1)
+        assert library.scipy_openblas_get_num_threads64_() == 1
+    finally:
+        dispatch.set_openblas_threads(before)

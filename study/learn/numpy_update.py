@@ -1,0 +1,306 @@
+"""DDPG's and TD3's gradient update in numpy: SB3's ``TD3.train`` step for step, on flat float32 buffers that
+the torch modules view.
+
+Why: a stage's gradient updates are most of its time (docs/performance.md), and under the pinned CPU code path
+(study.dispatch) every ``nn.Linear`` product runs MKL's COMPATIBLE SGEMM, 7.8x the host default's time on a
+moving stage's shape, while the rest of an update is torch's per-operation overhead on small tensors. Here
+one update is the same mathematics in a few dozen numpy calls: the products go through numpy's OpenBLAS,
+pinned to its Haswell kernels (AVX2, the same on every host of the project), and Adam and the soft target
+update each run once over one buffer per network instead of once per tensor.
+
+What stays SB3's: the algorithm classes, the replay buffer and its sampling (the same draws from numpy's
+global generator), the collection loop, the target-policy noise of TD3 (torch's generator, as SB3 draws it),
+saving and loading. What this owns: the forward and backward passes of the MLP actor and critics (ReLU hidden
+layers; tanh on the actor's output), the critic's mean squared TD error, the actor's ``-Q1`` loss, Adam
+(torch's algorithm: bias-corrected moments, ``eps`` added after the square root) and the Polyak update, in
+SB3's order: the critics step first, then (every ``policy_delay`` updates) the actor against the updated
+critic, then both targets move.
+
+The torch modules' parameters and the torch optimizers' state (``exp_avg``, ``exp_avg_sq``, ``step``) are
+views of this module's buffers, so ``model.save``, checkpoints and the numpy ``predict`` see every update;
+after a load (new tensors) the buffers adopt the loaded values before the next update.
+
+It computes what SB3's update computes to float32 rounding, not bit for bit (products and sums in another
+order): tests/study/learn/test_numpy_update.py checks the gradients against torch's autograd and whole
+updates against SB3's own ``train``. A run trained with it has its own bytes, so choosing it is an A/B
+(docs/defaults.md).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import torch as th
+from stable_baselines3.common.buffers import ReplayBuffer
+from torch import nn
+
+
+class UnsupportedNetworkError(TypeError):
+    """A network this update does not implement (not SB3's MLP of Linear layers with ReLU, and tanh at the actor)."""
+
+
+@dataclass
+class _Layer:
+    weight: np.ndarray  # (out, in), a view of FlatNetwork.values
+    bias: np.ndarray  # (out,)
+    weight_grad: np.ndarray
+    bias_grad: np.ndarray
+
+
+class FlatNetwork:
+    """One torch module's parameters (and its Adam state) in contiguous float32 buffers, the module viewing them.
+
+    ``values``, ``grads``, ``exp_avg`` and ``exp_avg_sq`` are flat; each parameter is a view of its slice, in the
+    order of ``module.parameters()``, so a network and its target line up element for element.
+    """
+
+    def __init__(self, module: nn.Module, optimizer: th.optim.Optimizer | None = None) -> None:
+        self.module = module
+        self.optimizer = optimizer
+        self.bind()
+
+    def _parameters(self) -> list[nn.Parameter]:
+        return list(self.module.parameters())
+
+    def bound(self) -> bool:
+        """Whether the module (and its optimizer's state) still views these buffers: a load replaces the tensors."""
+        parameters = self._parameters()
+        if parameters[0].data_ptr() != self.values.ctypes.data:
+            return False
+        if self.optimizer is None:
+            return True
+        state = self.optimizer.state.get(parameters[0], {})
+        average = state.get("exp_avg")
+        return average is not None and average.data_ptr() == self.exp_avg.ctypes.data
+
+    def bind(self) -> None:
+        """Copy the module's parameters (and the optimizer's Adam state, if any) into fresh buffers and point the
+        module's tensors (and the optimizer's state) at views of them."""
+        parameters = self._parameters()
+        sizes = [p.numel() for p in parameters]
+        total = sum(sizes)
+        self.values = np.empty(total, dtype=np.float32)
+        self.grads = np.zeros(total, dtype=np.float32)
+        self.exp_avg = np.zeros(total, dtype=np.float32)
+        self.exp_avg_sq = np.zeros(total, dtype=np.float32)
+        self.step = np.zeros((), dtype=np.float32)  # torch keeps Adam's step count as a float32 tensor
+        views = {name: [] for name in ("values", "grads", "exp_avg", "exp_avg_sq")}
+        offset = 0
+        old_state = self.optimizer.state if self.optimizer is not None else {}
+        for parameter, size in zip(parameters, sizes, strict=True):
+            if parameter.dtype != th.float32 or parameter.device.type != "cpu":
+                raise UnsupportedNetworkError(f"parameters must be float32 on the CPU, got {parameter.dtype} on "
+                                              f"{parameter.device}")
+            for name in views:
+                views[name].append(getattr(self, name)[offset:offset + size].reshape(parameter.shape))
+            views["values"][-1][...] = parameter.detach().numpy()
+            state = old_state.get(parameter)
+            if state:
+                views["exp_avg"][-1][...] = state["exp_avg"].detach().numpy()
+                views["exp_avg_sq"][-1][...] = state["exp_avg_sq"].detach().numpy()
+                self.step[...] = float(state["step"])
+            offset += size
+        step = th.from_numpy(self.step)
+        for index, parameter in enumerate(parameters):
+            parameter.data = th.from_numpy(views["values"][index])
+            if self.optimizer is not None:
+                self.optimizer.state[parameter] = {"step": step, "exp_avg": th.from_numpy(views["exp_avg"][index]),
+                                                   "exp_avg_sq": th.from_numpy(views["exp_avg_sq"][index])}
+        self.parameter_views = views["values"]
+        self.grad_views = views["grads"]
+
+    def layers(self, sequential: nn.Sequential) -> list[_Layer]:
+        """The Linear layers of ``sequential`` (a submodule of this network) as views of the buffers."""
+        index = {id(p): i for i, p in enumerate(self._parameters())}
+        layers = []
+        for child in sequential:
+            if isinstance(child, nn.Linear):
+                if child.bias is None:
+                    raise UnsupportedNetworkError("Linear layers without a bias are not supported")
+                w, b = index[id(child.weight)], index[id(child.bias)]
+                layers.append(_Layer(self.parameter_views[w], self.parameter_views[b], self.grad_views[w],
+                                     self.grad_views[b]))
+        return layers
+
+    def adam(self, learning_rate: float, betas: tuple[float, float], eps: float) -> None:
+        """One step of torch's Adam (no weight decay, no amsgrad) over the whole network, from ``grads``."""
+        beta1, beta2 = betas
+        self.step += 1
+        step = float(self.step)
+        # exp_avg.lerp_(grad, 1 - beta1): exp_avg + (1 - beta1) * (grad - exp_avg)
+        self.exp_avg += np.float32(1 - beta1) * (self.grads - self.exp_avg)
+        self.exp_avg_sq *= np.float32(beta2)
+        self.exp_avg_sq += np.float32(1 - beta2) * self.grads * self.grads
+        step_size = learning_rate / (1 - beta1 ** step)
+        denominator = np.sqrt(self.exp_avg_sq)
+        denominator /= np.float32((1 - beta2 ** step) ** 0.5)
+        denominator += np.float32(eps)
+        self.values -= np.float32(step_size) * (self.exp_avg / denominator)
+
+    def soft_update_from(self, online: FlatNetwork, tau: float) -> None:
+        """SB3's ``polyak_update``: this (a target network) times ``1 - tau``, plus ``tau`` times ``online``."""
+        self.values *= np.float32(1 - tau)
+        self.values += np.float32(tau) * online.values
+
+
+def _check_mlp(sequential: nn.Sequential, output: type[nn.Module] | None) -> None:
+    kinds = [type(child) for child in sequential]
+    hidden = kinds[:-1] if output is not None else kinds
+    ok = bool(hidden) and hidden[-1] is nn.Linear and all(
+        kind is (nn.Linear if i % 2 == 0 else nn.ReLU) for i, kind in enumerate(hidden))
+    if output is not None:
+        ok = ok and kinds[-1] is output
+    if not ok:
+        raise UnsupportedNetworkError(f"the numpy update needs Linear layers with ReLU between them"
+                                      f"{' and ' + output.__name__ + ' last' if output else ''}, got "
+                                      f"{[kind.__name__ for kind in kinds]}")
+
+
+def _forward(layers: list[_Layer], x: np.ndarray, squash: bool) -> tuple[np.ndarray, list[np.ndarray]]:
+    """The MLP's output and each layer's input (the ReLU outputs: their sign is ReLU's derivative)."""
+    inputs = []
+    for index, layer in enumerate(layers):
+        inputs.append(x)
+        z = x @ layer.weight.T
+        z += layer.bias
+        if index < len(layers) - 1:
+            np.maximum(z, 0, out=z)
+        elif squash:
+            np.tanh(z, out=z)
+        x = z
+    return x, inputs
+
+
+def _backward(layers: list[_Layer], inputs: list[np.ndarray], grad_out: np.ndarray, *, param_grads: bool,
+              input_columns: slice | None = None) -> np.ndarray | None:
+    """Back through ``_forward``'s layers (grad_out: d loss / d the last layer's pre-activation): writes the
+    parameters' gradients (``param_grads``) and returns d loss / d input[:, input_columns] (None: not needed)."""
+    grad = grad_out
+    for index in range(len(layers) - 1, -1, -1):
+        layer, x = layers[index], inputs[index]
+        if param_grads:
+            np.matmul(grad.T, x, out=layer.weight_grad)
+            np.sum(grad, axis=0, out=layer.bias_grad)
+        if index > 0:
+            grad = grad @ layer.weight
+            grad *= x > 0  # ReLU's derivative: its output is positive exactly where its input was
+        elif input_columns is not None:
+            return grad @ layer.weight[:, input_columns]
+    return None
+
+
+def sample(buffer, batch_size: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, Any]:
+    """A minibatch as numpy arrays: observations, actions, next observations, rewards, dones, discounts (None:
+    gamma). SB3's plain ``ReplayBuffer`` is read directly, with ``sample``'s own draws from numpy's global
+    generator (the same transitions, without the copies into torch tensors); any other buffer (SB3's n-step
+    one) through its own ``sample``."""
+    if type(buffer) is ReplayBuffer and not buffer.optimize_memory_usage:
+        upper = buffer.buffer_size if buffer.full else buffer.pos
+        rows = np.random.randint(0, upper, size=batch_size)
+        envs = np.random.randint(0, high=buffer.n_envs, size=(len(rows),))
+        dones = (buffer.dones[rows, envs] * (1 - buffer.timeouts[rows, envs])).reshape(-1, 1)
+        return (buffer.observations[rows, envs, :], buffer.actions[rows, envs, :],
+                buffer.next_observations[rows, envs, :], buffer.rewards[rows, envs].reshape(-1, 1), dones, None)
+    data = buffer.sample(batch_size)
+    discounts = getattr(data, "discounts", None)
+    return (data.observations.numpy(), data.actions.numpy(), data.next_observations.numpy(), data.rewards.numpy(),
+            data.dones.numpy(), None if discounts is None else discounts.numpy())
+
+
+class NumpyUpdate:
+    """Mixin for SB3's TD3 and DDPG (TD3 with one critic, no delay and no target noise): ``train`` in numpy."""
+
+    _flat: dict[str, FlatNetwork] | None = None
+
+    def _excluded_save_params(self) -> list[str]:
+        return [*super()._excluded_save_params(), "_flat"]
+
+    def _bind_flat(self) -> dict[str, FlatNetwork]:
+        flat = self._flat
+        if flat is None or not all(network.bound() for network in flat.values()):
+            policy = self.policy
+            _check_mlp(policy.actor.mu, nn.Tanh)
+            for q_network in policy.critic.q_networks:
+                _check_mlp(q_network, None)
+            flat = {"actor": FlatNetwork(policy.actor, policy.actor.optimizer),
+                    "actor_target": FlatNetwork(policy.actor_target),
+                    "critic": FlatNetwork(policy.critic, policy.critic.optimizer),
+                    "critic_target": FlatNetwork(policy.critic_target)}
+            self._flat = flat
+        return flat
+
+    def train(self, gradient_steps: int, batch_size: int = 100) -> None:
+        if self._vec_normalize_env is not None:
+            raise UnsupportedNetworkError("the numpy update reads the replay buffer unnormalised: no VecNormalize")
+        flat = self._bind_flat()
+        policy = self.policy
+        self._update_learning_rate([policy.actor.optimizer, policy.critic.optimizer])
+        actor_group = policy.actor.optimizer.param_groups[0]
+        critic_group = policy.critic.optimizer.param_groups[0]
+        actor = flat["actor"].layers(policy.actor.mu)
+        actor_target = flat["actor_target"].layers(policy.actor_target.mu)
+        critics = [flat["critic"].layers(q) for q in policy.critic.q_networks]
+        critic_targets = [flat["critic_target"].layers(q) for q in policy.critic_target.q_networks]
+        for _ in range(gradient_steps):
+            self._n_updates += 1
+            observations, actions, next_observations, rewards, dones, discounts = sample(self.replay_buffer,
+                                                                                         batch_size)
+            if discounts is None:
+                discounts = np.float32(self.gamma)
+
+            next_actions, _ = _forward(actor_target, next_observations, squash=True)
+            if self.target_policy_noise > 0:
+                noise = th.empty(actions.shape).normal_(0, self.target_policy_noise)
+                noise = noise.clamp(-self.target_noise_clip, self.target_noise_clip).numpy()
+                next_actions = np.clip(next_actions + noise, -1, 1)
+            next_input = np.concatenate([next_observations, next_actions], axis=1)
+            next_q = np.min(np.concatenate([_forward(q, next_input, squash=False)[0] for q in critic_targets],
+                                           axis=1), axis=1, keepdims=True)
+            target_q = rewards + (1 - dones) * discounts * next_q
+
+            # critic loss: sum over critics of mean((Q - target)^2); d/dQ = 2 (Q - target) / batch
+            critic_input = np.concatenate([observations, actions], axis=1)
+            for q in critics:
+                value, inputs = _forward(q, critic_input, squash=False)
+                value -= target_q
+                value *= np.float32(2.0 / len(value))
+                _backward(q, inputs, value, param_grads=True)
+            flat["critic"].adam(critic_group["lr"], critic_group["betas"], critic_group["eps"])
+
+            if self._n_updates % self.policy_delay == 0:
+                policy_actions, actor_inputs = _forward(actor, observations, squash=True)
+                q1 = critics[0]
+                _, inputs = _forward(q1, np.concatenate([observations, policy_actions], axis=1), squash=False)
+                # actor loss -mean(Q1(s, actor(s))): d/dQ1 = -1 / batch, back through Q1 to its action inputs
+                grad_q = np.full((len(observations), 1), -1.0 / len(observations), dtype=np.float32)
+                grad_actions = _backward(q1, inputs, grad_q, param_grads=False,
+                                         input_columns=slice(observations.shape[1], None))
+                grad_actions *= 1 - policy_actions * policy_actions  # tanh's derivative
+                _backward(actor, actor_inputs, grad_actions, param_grads=True)
+                flat["actor"].adam(actor_group["lr"], actor_group["betas"], actor_group["eps"])
+                flat["critic_target"].soft_update_from(flat["critic"], self.tau)
+                flat["actor_target"].soft_update_from(flat["actor"], self.tau)
+        self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
+
+
+_CLASSES: dict[type, type] = {}
+
+
+def with_numpy_update(cls: type) -> type:
+    """``cls`` (SB3's DDPG or TD3, or a subclass) with :class:`NumpyUpdate`'s ``train``; one class per ``cls``.
+
+    The class keeps ``cls``'s ``algorithm_name``, so a saved model loads with ``cls`` (study.policy.algorithms).
+    """
+    from stable_baselines3 import TD3
+    from stable_baselines3.sac import SAC
+
+    if issubclass(cls, SAC) or not issubclass(cls, TD3):
+        raise UnsupportedNetworkError(f"the numpy update implements DDPG and TD3, not {cls.__name__}")
+    if cls not in _CLASSES:
+        name = f"NumpyUpdate{cls.__name__}"
+        _CLASSES[cls] = type(name, (NumpyUpdate, cls), {"__module__": __name__, "__qualname__": name,
+                             "__doc__": f"{cls.__name__} with study.learn.numpy_update's gradient update."})
+        globals()[name] = _CLASSES[cls]  # findable by name, as pickle looks a class up
+    return _CLASSES[cls]
