@@ -64,15 +64,16 @@ class FlatNetwork:
     def _parameters(self) -> list[nn.Parameter]:
         return list(self.module.parameters())
 
-    def bound(self) -> bool:
-        """Whether the module (and its optimizer's state) still views these buffers: a load replaces the tensors."""
-        parameters = self._parameters()
-        if parameters[0].data_ptr() != self.values.ctypes.data:
+    def bound(self, module: nn.Module, optimizer: th.optim.Optimizer | None = None) -> bool:
+        """Whether ``module`` (and ``optimizer``'s state) is this network's and still views these buffers: a loaded
+        model has other modules, a loaded optimizer state other tensors."""
+        if module is not self.module or optimizer is not self.optimizer:
             return False
-        if self.optimizer is None:
+        if self._first.data_ptr() != self.values.ctypes.data:
+            return False
+        if optimizer is None:
             return True
-        state = self.optimizer.state.get(parameters[0], {})
-        average = state.get("exp_avg")
+        average = optimizer.state.get(self._first, {}).get("exp_avg")
         return average is not None and average.data_ptr() == self.exp_avg.ctypes.data
 
     def bind(self) -> None:
@@ -110,9 +111,13 @@ class FlatNetwork:
                                                    "exp_avg_sq": th.from_numpy(views["exp_avg_sq"][index])}
         self.parameter_views = views["values"]
         self.grad_views = views["grads"]
+        self._first = parameters[0]
+        self._layers: dict[int, list[_Layer]] = {}
 
     def layers(self, sequential: nn.Sequential) -> list[_Layer]:
         """The Linear layers of ``sequential`` (a submodule of this network) as views of the buffers."""
+        if id(sequential) in self._layers:
+            return self._layers[id(sequential)]
         index = {id(p): i for i, p in enumerate(self._parameters())}
         layers = []
         for child in sequential:
@@ -122,6 +127,7 @@ class FlatNetwork:
                 w, b = index[id(child.weight)], index[id(child.bias)]
                 layers.append(_Layer(self.parameter_views[w], self.parameter_views[b], self.grad_views[w],
                                      self.grad_views[b]))
+        self._layers[id(sequential)] = layers
         return layers
 
     def adam(self, learning_rate: float, betas: tuple[float, float], eps: float) -> None:
@@ -219,15 +225,14 @@ class NumpyUpdate:
 
     def _bind_flat(self) -> dict[str, FlatNetwork]:
         flat = self._flat
-        if flat is None or not all(network.bound() for network in flat.values()):
-            policy = self.policy
+        policy = self.policy
+        modules = {"actor": (policy.actor, policy.actor.optimizer), "actor_target": (policy.actor_target, None),
+                   "critic": (policy.critic, policy.critic.optimizer), "critic_target": (policy.critic_target, None)}
+        if flat is None or not all(flat[name].bound(*pair) for name, pair in modules.items()):
             _check_mlp(policy.actor.mu, nn.Tanh)
             for q_network in policy.critic.q_networks:
                 _check_mlp(q_network, None)
-            flat = {"actor": FlatNetwork(policy.actor, policy.actor.optimizer),
-                    "actor_target": FlatNetwork(policy.actor_target),
-                    "critic": FlatNetwork(policy.critic, policy.critic.optimizer),
-                    "critic_target": FlatNetwork(policy.critic_target)}
+            flat = {name: FlatNetwork(*pair) for name, pair in modules.items()}
             self._flat = flat
         return flat
 

@@ -40,9 +40,15 @@ class NumpyPredict:
     """False where ``predict(deterministic=False)`` samples (SAC): then SB3's own predict serves it."""
     _numpy_actor: NumpyActor | None = None
     _numpy_actor_key: tuple[int, ...] = ()
+    _numpy_actor_parameters: tuple[object, list] | None = None
 
     def _live_actor(self) -> NumpyActor:
-        key = tuple(p.data_ptr() for p in self.policy.actor.parameters())
+        # The views stay valid while every parameter keeps its storage (an optimizer step or load_state_dict
+        # writes in place); the key catches a module replaced (a load) or a parameter re-pointed (.data = ...).
+        actor = self.policy.actor
+        if self._numpy_actor_parameters is None or self._numpy_actor_parameters[0] is not actor:
+            self._numpy_actor_parameters = (actor, list(actor.parameters()))
+        key = tuple(p.data_ptr() for p in self._numpy_actor_parameters[1])
         if self._numpy_actor is None or key != self._numpy_actor_key:
             self._numpy_actor = NumpyActor.from_model(self)
             self._numpy_actor_key = key
@@ -61,7 +67,7 @@ class NumpyPredict:
         self.algorithm_name = type(self).algorithm_name  # an instance attribute, so the zip records it
 
     def _excluded_save_params(self) -> list[str]:
-        return [*super()._excluded_save_params(), "_numpy_actor", "_numpy_actor_key"]
+        return [*super()._excluded_save_params(), "_numpy_actor", "_numpy_actor_key", "_numpy_actor_parameters"]
 
 
 class FastPredictDDPG(NumpyPredict, DDPG):
