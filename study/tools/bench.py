@@ -1,4 +1,4 @@
-"""Training speed and inference latency: ``python -m study.tools.bench train|algorithms|updates|inference|relabel``.
+"""Training speed and inference latency: ``python -m study.tools.bench train|algorithms|updates|drift|inference|relabel``.
 
 ``train`` trains two tasks with two configs in the same run, one after the
 other on one core each time, and prints, per run:
@@ -40,6 +40,13 @@ relabelling), each ``--steps`` agent steps after ``learning_starts``, the arms
 interleaved in ``--repeats`` rounds, one thread; it prints each arm's median
 agent steps per second, ``wall_per_step_vs_sb3`` (its wall time per agent step
 over sb3's from the same run), and where the time goes.
+
+``drift`` asks whether the numpy update is SB3's: from one model of a
+target-velocity-zero stage (trained ``--warmup`` steps), two copies take the
+same minibatches, one with the numpy update and one with SB3's, and a second
+pair both with SB3's, one weight one float32 ulp apart; it prints the largest
+parameter difference of each pair after each of ``--checkpoints`` updates.
+Rounding alone separates both pairs at the same pace (the updates are chaotic).
 
 ``inference`` times one action of a trained model (``--model``, or a freshly
 initialised one of the default net) three ways: SB3's ``predict``, the torch
@@ -286,6 +293,58 @@ def updates_main(args: argparse.Namespace) -> int:
     return 0
 
 
+def _drift_pair(config: StudyConfig, stage: Stage, warmup_steps: int, numpy_twin: bool):
+    """A stage's model after ``warmup_steps`` of training, and its twin: the same weights, Adam state and replay
+    buffer, either with the numpy update (``numpy_twin``) or SB3's with one critic weight one float32 ulp up."""
+    import copy
+
+    import torch
+
+    seed_everything(stage.seed, config.train.torch_threads)
+    reference = build_model(config, make_env(config, stage), stage.seed)
+    reference.learn(total_timesteps=warmup_steps)
+    twin_config = dataclasses.replace(config, train=dataclasses.replace(
+        config.train, gradient_update="numpy" if numpy_twin else "sb3"))
+    twin = build_model(twin_config, make_env(twin_config, stage), stage.seed)
+    twin.policy.load_state_dict(copy.deepcopy(reference.policy.state_dict()))
+    for name in ("actor", "critic"):  # deep copies: torch's load_state_dict would share the state's tensors
+        getattr(twin, name).optimizer.load_state_dict(copy.deepcopy(getattr(reference, name).optimizer.state_dict()))
+    twin.replay_buffer = copy.deepcopy(reference.replay_buffer)
+    if not numpy_twin:
+        with torch.no_grad():
+            weight = next(twin.policy.critic.parameters())
+            weight[0, 0] = float(np.nextafter(np.float32(weight[0, 0].item()), np.float32(np.inf)))
+    return reference, twin
+
+
+def drift_main(args: argparse.Namespace) -> int:
+    """How far apart two trainings drift from the same state on the same minibatches: SB3's update against the
+    numpy one, and SB3's against itself with one weight one ulp off, after each of ``--checkpoints`` updates."""
+    import torch
+
+    config = load(args.params, None)
+    stage = UPDATE_STAGES["zero"]
+    report: dict[str, Any] = {"stage": stage.name, "warmup_steps": args.warmup, "pairs": {}}
+    for label, numpy_twin in (("numpy update vs SB3", True), ("SB3 vs SB3, one weight 1 ulp up", False)):
+        reference, twin = _drift_pair(config, stage, args.warmup, numpy_twin)
+        done, rows = 0, []
+        for index, checkpoint in enumerate(args.checkpoints):
+            for model in (reference, twin):
+                np.random.seed(1000 + index)  # the same minibatches for both
+                torch.manual_seed(1000 + index)
+                model.train(gradient_steps=checkpoint - done, batch_size=config.train.batch_size)
+            done = checkpoint
+            gap = max((a - b).abs().max().item() for a, b in zip(reference.policy.state_dict().values(),
+                                                                 twin.policy.state_dict().values(), strict=True))
+            rows.append({"updates": checkpoint, "max_parameter_difference": gap})
+            print(f"{label}: after {checkpoint} updates, largest parameter difference {gap:.3g}", flush=True)
+        report["pairs"][label] = rows
+    if args.out is not None:
+        atomic.write_text(args.out, json.dumps(report, indent=1) + "\n")
+        print(f"wrote {args.out}", file=sys.stderr)
+    return 0
+
+
 def algorithms_main(args: argparse.Namespace) -> int:
     from study.policy.algorithms import ALGORITHMS
 
@@ -455,6 +514,13 @@ def main(argv: list[str] | None = None) -> int:
     updates.add_argument("--repeats", type=int, default=3, help="interleaved rounds (default 3)")
     updates.add_argument("--out", type=Path, default=None, help="write the figures as JSON here")
     updates.set_defaults(handler=updates_main)
+    drift = commands.add_parser("drift", help="how far the numpy update drifts from SB3's, against SB3 from itself")
+    drift.add_argument("--params", type=Path, default=Path("params.yaml"))
+    drift.add_argument("--warmup", type=int, default=3000, help="agent steps trained before the pair splits")
+    drift.add_argument("--checkpoints", type=int, nargs="+", default=[1, 10, 100, 500, 2000],
+                       help="update counts at which to compare (increasing)")
+    drift.add_argument("--out", type=Path, default=None, help="write the figures as JSON here")
+    drift.set_defaults(handler=drift_main)
     inference = commands.add_parser("inference", help="microseconds per action: SB3, torch, numpy actor")
     inference.add_argument("--params", type=Path, default=Path("params.yaml"))
     inference.add_argument("--model", type=Path, default=None, help="a trained model.zip (default: untrained)")
@@ -475,9 +541,15 @@ def main(argv: list[str] | None = None) -> int:
 def _checked(args: argparse.Namespace) -> argparse.Namespace:
     """Every argument of the subcommand, before anything trains or is timed."""
     inputs.params(args.params)
-    for flag in ("steps", "repeats", "calls", "episodes"):
+    for flag in ("steps", "repeats", "calls", "episodes", "warmup"):
         if hasattr(args, flag):
             inputs.integer(f"--{flag}", getattr(args, flag), 1)
+    if hasattr(args, "checkpoints"):
+        for value in args.checkpoints:
+            inputs.integer("--checkpoints", value, 1)
+        if list(args.checkpoints) != sorted(set(args.checkpoints)):
+            raise StudyError(f"--checkpoints must increase, got {' '.join(map(str, args.checkpoints))}; "
+                                    f"e.g. --checkpoints 1 10 100")
     if hasattr(args, "budget_s"):
         inputs.positive("--budget-s", args.budget_s)
         inputs.positive("--solve-at", args.solve_at, 1.0)

@@ -143,6 +143,8 @@ def _dispatch_bench():
     (_bench, ["train", "--params", "{t}/missing.yaml"], ["--params", "missing.yaml not found"]),
     (_bench, ["algorithms", "--params", "{t}/list.yaml"], ["--params", "holds a YAML list, not a mapping"]),
     (_bench, ["algorithms", "--steps", "0"], ["--steps must be an integer >= 1, got 0"]),
+    (_bench, ["updates", "--repeats", "0"], ["--repeats must be an integer >= 1, got 0"]),
+    (_bench, ["drift", "--checkpoints", "10", "5"], ["--checkpoints must increase, got 10 5"]),
     (_bench, ["train", "--budget-s", "nan"], ["--budget-s must be a finite number above 0, got nan"]),
     (_bench, ["train", "--solve-at", "-1"], ["--solve-at must be in (0, 1]"]),
     (_bench, ["train", "--out", "{t}/a_dir"], ["--out", "a_dir is a directory"]),

@@ -33,3 +33,25 @@ def test_the_relabelling_benchmark_compares_both_ways_on_the_same_bytes(capsys):
                  "--repeats", "1"]) == 0
     out = capsys.readouterr().out
     assert "with retarget_many" in out and "same bytes" in out and "2 episodes" in out
+
+
+def test_the_updates_benchmark_times_both_gradient_updates_on_a_zero_velocity_stage(tmp_path, capsys):
+    out = tmp_path / "updates.json"
+    assert main(["updates", "--params", str(ROOT / "params.yaml"), "--stages", "zero", "--steps", "40",
+                 "--repeats", "1", "--out", str(out)]) == 0
+    report = json.loads(out.read_text())["stages"]["zero"]
+    assert report["stage"] == "final-direct-zero-0" and report["sb3"]["wall_per_step_vs_sb3"] == 1.0
+    assert report["numpy"]["wall_per_step_vs_sb3"] == pytest.approx(
+        report["sb3"]["agent_steps_per_s"] / report["numpy"]["agent_steps_per_s"], abs=0.002)
+    assert "wall_per_step_vs_sb3" in capsys.readouterr().out
+
+
+def test_the_drift_benchmark_starts_both_pairs_together(tmp_path):
+    out = tmp_path / "drift.json"
+    assert main(["drift", "--params", str(ROOT / "params.yaml"), "--warmup", "2100", "--checkpoints", "1", "3",
+                 "--out", str(out)]) == 0
+    pairs = json.loads(out.read_text())["pairs"]
+    assert len(pairs) == 2
+    for rows in pairs.values():
+        assert [row["updates"] for row in rows] == [1, 3]
+        assert 0 < rows[0]["max_parameter_difference"] < 1e-5  # apart by rounding, not by another algorithm
