@@ -4,11 +4,15 @@
   the off-field control (thesis Algorithm 1), in field coordinates or as
   offsets from the final target (``control_action_origin``).
 * ``DirectAction`` (``approach="direct"``): the command <v_x, v_y, omega> in the field frame.
+* ``ResidualAction`` (``approach="residual"``, not the thesis's): a bounded correction to the
+  bang-bang follower's command (residual policy learning: Silver et al. 2018, Johannink et al.
+  2019), so that action 0 is the hand-made planner.
 
 Each has its ``space`` (a ``Box(-1, 1)``), ``validated`` (the action as
 clipped floats, or ``ValueError``) and the mapping to the wheels, in two parts
 because an action is held for ``action_repeat`` ticks: ``control_target``
-once per action, ``command`` once per tick from the robot as perceived then.
+once per action, ``command`` once per tick from the robot as perceived then;
+``reset`` at the start of each episode (the residual follower's memory).
 """
 
 from __future__ import annotations
@@ -18,9 +22,11 @@ import math
 import numpy as np
 from gymnasium import spaces
 
+from sim.bangbang import BangBangLimits
 from sim.control import ControlParams, Motion, go_to_point, to_robot_command
 from sim.entities import Command, Robot, Target
 from sim.field import Field
+from sim.follow import STEP_S, FollowGains, follow_bangbang
 from sim.geometry import wrap_angle
 from sim.options import APPROACHES, CONTROL_ACTION_ORIGINS, EnvOptions
 
@@ -55,6 +61,9 @@ class ActionType:
     def command(self, values: list[float], robot: Robot, control_target: Target | None) -> Command:
         """The robot-frame wheel command of one tick, from the (perceived) robot and ``control_target``."""
         raise NotImplementedError
+
+    def reset(self) -> None:
+        """A new episode begins (an action type with memory forgets it)."""
 
 
 class ControlAction(ActionType):
@@ -147,7 +156,77 @@ class DirectAction(ActionType):
         return to_robot_command(self.motion(values), robot.theta)
 
 
-def action_factory(options: EnvOptions) -> ControlAction | DirectAction:
+class ResidualAction(ActionType):
+    """<dv_x, dv_y, domega>: a correction added to the bang-bang follower's command, tick by tick.
+
+    Every tick the follower (``sim.follow.follow_bangbang`` planned with
+    ``limits`` towards the episode's target, looking one tick ahead, turning no
+    faster than ``max_angular_velocity_rad_s``) proposes a command in the
+    direct approach's units, from the perceived robot's position and heading
+    and the velocity it last commanded (the perceived one on an episode's first
+    tick), as ``study``'s bang-bang baseline plans. The action, times ``scale``
+    and held for the action's ticks, is added to that proposal; the sum is
+    clipped to the box and driven as ``DirectAction`` drives it. Action 0 is
+    the follower's own command at every tick, so an untrained residual policy
+    starts as the hand-made planner, as the control approach's action 0 (with
+    ``control_action_origin="target"``) is the no-RL control.
+
+    The proposal passes through float32, as a direct-approach policy's action does, so action 0 gives the ticks
+    of the follower acting as a direct policy at the control's 40 Hz exactly.
+    """
+
+    approach = "residual"
+    size = 3
+
+    def __init__(self, limits: BangBangLimits, max_velocity_m_s: float, max_angular_velocity_rad_s: float,
+                 scale: float) -> None:
+        self.limits = limits
+        self.scale = scale
+        self.direct = DirectAction(max_velocity_m_s, max_angular_velocity_rad_s)
+        self.gains = FollowGains(lookahead_s=STEP_S, max_angular_velocity_rad_s=max_angular_velocity_rad_s)
+        self._last_velocity: tuple[float, float] | None = None
+
+    def reset(self) -> None:
+        self._last_velocity = None
+
+    def validated(self, action: np.ndarray) -> list[float]:
+        """As every action type's, but a correction outside the box is an error, not clipped: it would otherwise
+        pass for a bounded one."""
+        values = super().validated(action)
+        raw = np.asarray(action, dtype=np.float64).tolist()
+        if raw != values:
+            raise ValueError(f"a residual correction must lie in [-{ACTION_LIMIT:g}, {ACTION_LIMIT:g}] (the box; "
+                             f"residual_scale sets its size), got {raw}")
+        return values
+
+    def control_target(self, values: list[float], target: Target) -> Target:
+        return target  # where the follower plans to; the learned values only correct its command
+
+    def proposal(self, robot: Robot, target: Target) -> np.ndarray:
+        """The follower's command for this tick in the direct approach's units (float32), before the correction;
+        remembers the velocity it plans with next tick."""
+        direct = self.direct
+        planning = robot if self._last_velocity is None else robot._replace(
+            v_x=self._last_velocity[0], v_y=self._last_velocity[1])
+        motion = follow_bangbang(planning, target, self.limits, self.gains)
+        speed = math.hypot(motion.v_x, motion.v_y)
+        cap = min(1.0, direct.max_velocity_m_s / speed) if speed > 0.0 else 1.0  # the direct approach's cap
+        self._last_velocity = (motion.v_x * cap, motion.v_y * cap)
+        return np.array([motion.v_x / direct.max_velocity_m_s, motion.v_y / direct.max_velocity_m_s,
+                         motion.omega / direct.max_angular_velocity_rad_s], dtype=np.float32)
+
+    def command(self, values: list[float], robot: Robot, control_target: Target | None) -> Command:
+        assert control_target is not None
+        proposal = self.proposal(robot, control_target).tolist()
+        corrected = [p + self.scale * v for p, v in zip(proposal, values, strict=True)]  # action 0: p exactly
+        clipped = [-ACTION_LIMIT if v < -ACTION_LIMIT else min(v, ACTION_LIMIT) for v in corrected]  # as validated
+        if any(values):  # the plan continues from what was commanded (action 0: the follower's own record)
+            motion = self.direct.motion(clipped)
+            self._last_velocity = (motion.v_x, motion.v_y)
+        return self.direct.command(clipped, robot, None)
+
+
+def action_factory(options: EnvOptions) -> ControlAction | DirectAction | ResidualAction:
     """The action type of ``options.approach``."""
     field = options.field
     assert not isinstance(field, str)  # EnvOptions stores the Field
@@ -156,4 +235,8 @@ def action_factory(options: EnvOptions) -> ControlAction | DirectAction:
         return ControlAction(field, options.max_velocity_m_s, options.control_params, options.control_action_origin)
     if options.approach == "direct":
         return DirectAction(options.max_velocity_m_s, options.max_angular_velocity_rad_s)
+    if options.approach == "residual":
+        assert options.residual_limits is not None  # EnvOptions requires them
+        return ResidualAction(options.residual_limits, options.max_velocity_m_s, options.max_angular_velocity_rad_s,
+                              options.residual_scale)
     raise ValueError(f"unknown approach {options.approach!r}; valid approaches: {', '.join(APPROACHES)}")

@@ -9,7 +9,7 @@ from typing import Any, Literal
 import gymnasium as gym
 import numpy as np
 
-from sim.action import ControlAction, DirectAction, action_factory
+from sim.action import ControlAction, DirectAction, ResidualAction, action_factory
 from sim.bangbang import BangBangLimits
 from sim.control import ControlParams
 from sim.entities import Ball, Frame, Robot, Target
@@ -30,6 +30,7 @@ from sim.options import (  # re-exported likewise
     APPROACHES,
     CONTROL_ACTION_ORIGINS,
     RENDER_MODES,
+    RESIDUAL_SCALE,
     START_INSET_M,
     TARGET_VELOCITY_MODES,
     EnvOptions,
@@ -46,6 +47,7 @@ __all__ = [
     "OBSERVATION_CLIP",
     "PLAN_SIZE",
     "RELATIVE_SIZE",
+    "RESIDUAL_SCALE",
     "START_INSET_M",
     "TARGET_VELOCITY_MODES",
     "EnvOptions",
@@ -95,6 +97,13 @@ class SSLPathPlanningEnv(gym.Env):
       ``max_angular_velocity_rad_s``; a linear speed above ``max_velocity_m_s``
       is scaled back to it. It is rotated into the robot's frame before it
       reaches the wheels.
+    * ``approach="residual"`` (not the thesis's; ``sim.action.ResidualAction``): shape (3,), a
+      correction <dv_x, dv_y, domega> to the bang-bang follower's command, on the direct
+      approach's scales times ``residual_scale``. Every tick the follower
+      (``sim.follow.follow_bangbang`` with ``residual_limits``, from the perceived robot and the
+      velocity it last commanded) proposes the direct approach's action; the held correction is
+      added, the sum clipped to the box and driven as the direct approach drives it. Action 0
+      is the follower at the control's 40 Hz, tick for tick.
 
     ## Observation Space
     ``Box(-1.2, 1.2, (17 + 7 * extra_robots,), float32)``, thesis chapter 4.1
@@ -189,7 +198,7 @@ class SSLPathPlanningEnv(gym.Env):
     Every argument is an ``EnvOptions`` field, validated there: an invalid
     value raises ``ValueError`` naming the argument and the valid values.
 
-    * ``approach``: ``"control"`` or ``"direct"``.
+    * ``approach``: ``"control"``, ``"direct"`` or ``"residual"``.
     * ``field``: ``"hardware"`` (6 x 4 m, default), ``"div_b"``, ``"div_a"``, or a ``Field``.
     * ``reward``: the reward object; default ``ReachPosition()``.
     * ``target_velocity``: ``"zero"`` or ``"random"``.
@@ -209,6 +218,9 @@ class SSLPathPlanningEnv(gym.Env):
       that a random target must pass.
     * ``plan_observation``: None (the thesis's) or the ``BangBangLimits`` of the follower
       whose command the observation appends.
+    * ``residual_limits``: the ``BangBangLimits`` the residual approach's follower plans with
+      (required for it, ignored otherwise); ``residual_scale`` (0.3): the largest correction,
+      as a fraction of each maximum, in (0, 2].
     * ``render_mode``: None or ``"rgb_array"``.
     """
 
@@ -216,7 +228,7 @@ class SSLPathPlanningEnv(gym.Env):
 
     def __init__(
         self,
-        approach: Literal["control", "direct"] = "control",
+        approach: Literal["control", "direct", "residual"] = "control",
         field: str | Field = "hardware",
         reward: RewardFunction | None = None,
         target_velocity: Literal["zero", "random"] = "zero",
@@ -236,6 +248,8 @@ class SSLPathPlanningEnv(gym.Env):
         control_action_origin: Literal["field", "target"] = "field",
         target_filter: Callable[[Robot, Target], bool] | None = None,
         plan_observation: BangBangLimits | None = None,
+        residual_limits: BangBangLimits | None = None,
+        residual_scale: float = RESIDUAL_SCALE,
     ) -> None:
         self.options = EnvOptions(
             approach=approach, field=field, reward=reward, target_velocity=target_velocity, n_blue=n_blue,
@@ -244,7 +258,7 @@ class SSLPathPlanningEnv(gym.Env):
             min_separation_m=min_separation_m, max_episode_steps=max_episode_steps, render_mode=render_mode,
             action_repeat=action_repeat, relative_observation=relative_observation, perception=perception,
             control_action_origin=control_action_origin, target_filter=target_filter,
-            plan_observation=plan_observation,
+            plan_observation=plan_observation, residual_limits=residual_limits, residual_scale=residual_scale,
         )
         options = self.options
         self.targets_drawn = 0
@@ -252,7 +266,7 @@ class SSLPathPlanningEnv(gym.Env):
         self.world = World(self.field, options.robot_spec, n_blue=options.n_blue, n_yellow=options.n_yellow,
                            ball_collides=options.ball_collides)
         self.observation_type: Observation = observation_factory(options)
-        self.action_type: ControlAction | DirectAction = action_factory(options)
+        self.action_type: ControlAction | DirectAction | ResidualAction = action_factory(options)
         self.observation_space = self.observation_type.space
         self.action_space = self.action_type.space
 
@@ -282,6 +296,8 @@ class SSLPathPlanningEnv(gym.Env):
     control_action_origin = _option("control_action_origin")
     target_filter = _option("target_filter")
     plan_observation = _option("plan_observation")
+    residual_limits = _option("residual_limits")
+    residual_scale = _option("residual_scale")
 
     @property
     def perception(self) -> Callable[[Frame], Frame] | None:
@@ -318,6 +334,7 @@ class SSLPathPlanningEnv(gym.Env):
         self._target = target
         self._steps = 0
         self._control_target = None
+        self.action_type.reset()
         self._trail = [(self._frame.blue[0].x, self._frame.blue[0].y)]
         return self._observe(self._perceived), {"elapsed_ms": 0.0}
 

@@ -21,7 +21,9 @@ from sim.field import Field, get_field
 from sim.reward import ReachPosition, RewardFunction
 from sim.robot import RobotSpec
 
-APPROACHES = ("control", "direct")  # sim.action's two action types
+APPROACHES = ("control", "direct", "residual")  # sim.action's action types
+RESIDUAL_SCALE = 0.3
+"""The residual approach's default correction: at most 0.3 of each maximum on top of the follower's command."""
 CONTROL_ACTION_ORIGINS = ("field", "target")  # what the control approach's action is relative to
 TARGET_VELOCITY_MODES = ("zero", "random")
 RENDER_MODES = ("rgb_array",)
@@ -51,7 +53,7 @@ class EnvOptions:
     ``dataclasses.replace`` (validated again).
     """
 
-    approach: Literal["control", "direct"] = "control"
+    approach: Literal["control", "direct", "residual"] = "control"
     field: str | Field = "hardware"
     reward: RewardFunction | None = None
     target_velocity: Literal["zero", "random"] = "zero"
@@ -71,6 +73,8 @@ class EnvOptions:
     control_action_origin: Literal["field", "target"] = "field"
     target_filter: Callable[[Robot, Target], bool] | None = None
     plan_observation: BangBangLimits | None = None
+    residual_limits: BangBangLimits | None = None
+    residual_scale: float = RESIDUAL_SCALE
 
     def __post_init__(self) -> None:
         # The first checks and their messages are the environment's from before it had EnvOptions, in that order.
@@ -97,6 +101,15 @@ class EnvOptions:
         if self.plan_observation is not None and not isinstance(self.plan_observation, BangBangLimits):
             raise ValueError(f"plan_observation must be None or a sim.bangbang.BangBangLimits, "
                              f"got {type(self.plan_observation).__name__}")
+        if self.residual_limits is not None and not isinstance(self.residual_limits, BangBangLimits):
+            raise ValueError(f"residual_limits must be None or a sim.bangbang.BangBangLimits, "
+                             f"got {type(self.residual_limits).__name__}")
+        if self.approach == "residual" and self.residual_limits is None:
+            raise ValueError("approach 'residual' needs residual_limits: the BangBangLimits its follower plans with "
+                             "(e.g. sim.limits.measure_limits(field.diagonal_direction_rad, 2.5).bangbang())")
+        scale = self.residual_scale
+        if isinstance(scale, bool) or not isinstance(scale, numbers.Real) or not (0.0 < scale <= 2.0):
+            raise ValueError(f"residual_scale must be a number in (0, 2], got {scale!r}")
         if self.robot_spec is not None and not isinstance(self.robot_spec, RobotSpec):
             raise ValueError(f"robot_spec must be None or a sim.robot.RobotSpec, got {type(self.robot_spec).__name__}")
         if self.control_params is not None and not isinstance(self.control_params, ControlParams):
@@ -117,6 +130,7 @@ class EnvOptions:
             "n_blue": int(self.n_blue),
             "n_yellow": int(self.n_yellow),
             "relative_observation": bool(self.relative_observation),
+            "residual_scale": float(self.residual_scale),
         }
         for name, value in resolved.items():
             object.__setattr__(self, name, value)  # frozen: the one place the stored values are set

@@ -306,6 +306,8 @@ class MovingConfig:
 
 
 MOVING_STAGE_KEYS = ("variant", "approach", "seed")
+MATRIX_APPROACHES = ("control", "direct")
+"""The approaches the study's stages, tables and plots know (``sim.env.APPROACHES`` also has ``residual``)."""
 
 
 def _check_moving_stages(stages: dict[str, dict[str, Any]]) -> dict[str, dict[str, Any]]:
@@ -319,8 +321,8 @@ def _check_moving_stages(stages: dict[str, dict[str, Any]]) -> dict[str, dict[st
         variant, approach, seed = (stage[key] for key in MOVING_STAGE_KEYS)
         if variant not in rewards.names():
             raise _invalid(f"unknown variant {variant!r} in {label}.variant{_suggest(str(variant), rewards.names())}")
-        if approach not in APPROACHES:
-            raise _invalid(f"unknown approach {approach!r} in {label}.approach (valid: {', '.join(APPROACHES)})")
+        if approach not in MATRIX_APPROACHES:
+            raise _invalid(f"unknown approach {approach!r} in {label}.approach (valid: {', '.join(MATRIX_APPROACHES)})")
         if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
             raise _invalid(f"{label}.seed must be an integer >= 0, got {seed!r}")
         if name != f"{variant}-{approach}-{seed}":
@@ -335,8 +337,9 @@ class MatrixConfig:
 
     variants: Annotated[list[Annotated[str, one_of("variant", rewards.names)]], NON_EMPTY, DISTINCT]
     """Variants trained with target velocity zero."""
-    approaches: Annotated[list[Annotated[str, one_of("approach", lambda: APPROACHES)]], NON_EMPTY, DISTINCT]
-    """control and direct."""
+    approaches: Annotated[list[Annotated[str, one_of("approach", lambda: MATRIX_APPROACHES)]], NON_EMPTY, DISTINCT]
+    """control and direct (the thesis's two; the residual approach trains and evaluates with ``study train`` and
+    the probe, and has no stage of the matrix yet)."""
     seeds: Annotated[list[Annotated[int, NON_NEGATIVE]], NON_EMPTY, DISTINCT]
     """Training seeds of the target-velocity-zero stages."""
     moving_stages: Annotated[dict[str, dict[str, Any]], AfterValidator(_check_moving_stages)]

@@ -64,7 +64,8 @@ def make_env(
     baseline passes "field": it hands the control the target's coordinates),
     ``plan_observation`` to ``StudyConfig.observes_plan`` of the stage's target
     velocity (the evaluation passes the trained stage's: it also drives a
-    model trained on moving targets to standing ones).
+    model trained on moving targets to standing ones). The residual approach's
+    follower plans with ``follower_limits``, as ``study bangbang``'s does.
     """
     env_config = config.env
     episode_steps = max_episode_steps or env_config.max_episode_steps
@@ -87,6 +88,7 @@ def make_env(
         control_action_origin=control_action_origin or env_config.control_action_origin,
         target_filter=reachable_targets(config, episode_steps) if env_config.reachable_targets else None,
         plan_observation=follower_limits(config) if plan_observation else None,
+        residual_limits=follower_limits(config) if stage.approach == "residual" else None,
     )
 
 

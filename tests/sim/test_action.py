@@ -5,7 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from sim.action import ActionType, ControlAction, DirectAction, action_factory
+from sim.action import ActionType, ControlAction, DirectAction, ResidualAction, action_factory
+from sim.follow import FollowGains, follow_bangbang
+from sim.limits import measure_limits
 from sim.control import ControlParams, go_to_point, to_robot_command
 from sim.entities import Ball, Frame, Robot, Target
 from sim.env import SSLPathPlanningEnv
@@ -15,6 +17,7 @@ from sim.options import APPROACHES, EnvOptions
 FIELD = get_field("hardware")  # half length 3 m, half width 2 m
 PARAMS = ControlParams()
 GOAL = Target(1.5, -0.5, 1.0, 0.4, -0.2)
+LIMITS = measure_limits(FIELD.diagonal_direction_rad, 2.5).bangbang()
 
 
 @pytest.mark.parametrize(("action_type", "size"), [
@@ -84,8 +87,9 @@ def test_unknown_origin_is_refused_with_the_valid_ones():
 
 
 def test_factory_builds_one_action_type_per_approach():
-    kinds = {approach: type(action_factory(EnvOptions(approach=approach))) for approach in APPROACHES}
-    assert kinds == {"control": ControlAction, "direct": DirectAction}
+    kinds = {approach: type(action_factory(EnvOptions(approach=approach, residual_limits=LIMITS)))
+             for approach in APPROACHES}
+    assert kinds == {"control": ControlAction, "direct": DirectAction, "residual": ResidualAction}
     assert all(issubclass(kind, ActionType) and kind.approach == name for name, kind in kinds.items())
     control = action_factory(EnvOptions(control_action_origin="target", max_velocity_m_s=2.0))
     assert control.origin == "target" and control.max_velocity_m_s == 2.0 and control.field is FIELD
@@ -104,3 +108,80 @@ def test_the_environment_acts_through_its_action_type(origin):
     info = env.step(action)[4]
     assert info["control_target"] == expected_target and info["command"] == expected_command
     assert env.action_space == env.action_type.space
+
+
+def _residual(scale=0.3):
+    return ResidualAction(LIMITS, 2.5, 10.0, scale)
+
+
+def test_residual_action_0_commands_the_follower_and_plans_from_its_own_last_command():
+    residual = _residual()
+    robot = Robot(0, False, -2.0, 0.5, 0.3, 0.4, -0.1, 0.2)
+    gains = FollowGains(lookahead_s=0.025, max_angular_velocity_rad_s=10.0)
+    first = follow_bangbang(robot, GOAL, LIMITS, gains)
+    direct = DirectAction(2.5, 10.0)
+    as_direct = np.array([first.v_x / 2.5, first.v_y / 2.5, first.omega / 10.0], dtype=np.float32)  # a policy's
+    assert residual.command([0.0, 0.0, 0.0], robot, GOAL) == direct.command(direct.validated(as_direct), robot, None)
+    # the next tick plans from the velocity commanded (capped at 2.5 m/s), not from the perceived one
+    moved = robot._replace(x=robot.x + 0.01, v_x=9.0, v_y=9.0)
+    speed = math.hypot(first.v_x, first.v_y)
+    cap = min(1.0, 2.5 / speed)
+    second = follow_bangbang(moved._replace(v_x=first.v_x * cap, v_y=first.v_y * cap), GOAL, LIMITS, gains)
+    as_direct = np.array([second.v_x / 2.5, second.v_y / 2.5, second.omega / 10.0], dtype=np.float32)
+    assert residual.command([0.0, 0.0, 0.0], moved, GOAL) == direct.command(direct.validated(as_direct), moved, None)
+    residual.reset()  # a new episode plans from the perceived velocity again
+    assert residual.command([0.0, 0.0, 0.0], robot, GOAL) == _residual().command([0.0, 0.0, 0.0], robot, GOAL)
+
+
+@pytest.mark.parametrize("scale", [0.1, 0.3, 1.0])
+def test_a_residual_correction_moves_the_command_by_at_most_its_scale(scale):
+    rng = np.random.default_rng(7)
+    direct = DirectAction(2.5, 10.0)
+    for _ in range(200):
+        robot = Robot(0, False, *rng.uniform(-1.5, 1.5, 2), rng.uniform(-3, 3), *rng.uniform(-2, 2, 2),
+                      rng.uniform(-5, 5))
+        values = rng.uniform(-1, 1, 3).tolist()
+        residual = _residual(scale)
+        proposal = residual.proposal(robot, GOAL)
+        residual.reset()
+        command = residual.command(values, robot, GOAL)
+        corrected = np.clip(proposal.astype(np.float64) + scale * np.array(values), -1, 1)
+        assert command == direct.command(corrected.tolist(), robot, None)
+        base = direct.motion(np.clip(proposal.astype(np.float64), -1, 1).tolist())
+        moved = direct.motion(corrected.tolist())
+        # the field-frame command moves by at most the scale of each maximum (the speed cap only shortens it)
+        assert abs(moved.omega - base.omega) <= scale * 10.0 + 1e-9
+        assert math.hypot(moved.v_x - base.v_x, moved.v_y - base.v_y) <= scale * 2.5 * math.sqrt(2) + 1e-9
+
+
+def test_a_residual_correction_outside_the_box_or_not_finite_is_refused():
+    residual = _residual()
+    assert residual.validated(np.array([1.0, -1.0, 0.5], dtype=np.float32)) == [1.0, -1.0, 0.5]
+    with pytest.raises(ValueError, match=r"residual correction must lie in \[-1, 1\].*got \[1.5, 0.0, 0.0\]"):
+        residual.validated(np.array([1.5, 0.0, 0.0]))
+    with pytest.raises(ValueError, match="NaN or inf"):
+        residual.validated(np.array([math.nan, 0.0, 0.0]))
+    with pytest.raises(ValueError, match=r"shape \(3,\) for approach 'residual'"):
+        residual.validated(np.zeros(5))
+
+
+def test_the_residual_approach_needs_its_follower_limits_and_a_sane_scale():
+    with pytest.raises(ValueError, match="approach 'residual' needs residual_limits"):
+        EnvOptions(approach="residual")
+    for scale in (0.0, -0.3, 2.5, math.nan, True):
+        with pytest.raises(ValueError, match="residual_scale must be a number in"):
+            EnvOptions(approach="residual", residual_limits=LIMITS, residual_scale=scale)
+    env = SSLPathPlanningEnv(approach="residual", residual_limits=LIMITS, residual_scale=0.5)
+    assert env.action_type.scale == 0.5 and env.residual_limits is LIMITS and env.action_space.shape == (3,)
+
+
+def test_the_environment_resets_the_residual_followers_memory_each_episode():
+    env = SSLPathPlanningEnv(approach="residual", residual_limits=LIMITS, action_repeat=4)
+    start = Frame(0.0, Ball(0.0, 1.5), (Robot(0, False, -2.0, 0.5, 0.3),))
+    first = [env.reset(options={"frame": start, "target": GOAL})[0]]
+    for _ in range(5):
+        first.append(env.step(np.zeros(3, dtype=np.float32))[0])
+    again = [env.reset(options={"frame": start, "target": GOAL})[0]]
+    for _ in range(5):
+        again.append(env.step(np.zeros(3, dtype=np.float32))[0])
+    np.testing.assert_array_equal(np.array(first), np.array(again))

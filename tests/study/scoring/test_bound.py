@@ -88,3 +88,33 @@ def test_policy_refuses_the_control_approach():
     observation, _ = environment.reset(seed=0)
     with pytest.raises(ValueError, match="direct approach"):
         bangbang_policy(observation, environment)
+
+
+@pytest.mark.parametrize("target_velocity", ["zero", "random"])
+def test_the_residual_approachs_action_0_drives_the_bangbang_stages_follower_tick_for_tick(config, target_velocity):
+    """#30: action 0 of the residual approach is the hand-made planner, as ``study bangbang`` runs it (a direct
+    policy at the control's 40 Hz), under the evaluation's noisy perception too."""
+    from study.scoring.evaluate import perception
+    from study.stage import Stage, make_env
+
+    follower = make_env(config, Stage("final", "direct", target_velocity, 0), action_repeat=1)
+    residual = make_env(config, Stage("final", "residual", target_velocity, 0), action_repeat=8)
+    follower.perception = perception(config, 11)
+    follower.reset(seed=5)
+    frame, target = follower.frame, follower.target
+    follower.perception = perception(config, 11)  # the same noise from the first tick on, for both
+    residual.perception = perception(config, 11)
+    follower.reset(seed=5, options={"frame": frame, "target": target})
+    residual.reset(seed=5, options={"frame": frame, "target": target})
+    ticks_follower, ticks_residual = [], []
+    done = False
+    while not done:
+        _, _, terminated, truncated, info = follower.step(bangbang_policy(None, follower))
+        ticks_follower.append(info["frames"][-1])
+        done = terminated or truncated
+    done = False
+    while not done:
+        _, _, terminated, truncated, info = residual.step(np.zeros(3, dtype=np.float32))
+        ticks_residual.extend(info["frames"][1:])
+        done = terminated or truncated
+    assert len(ticks_follower) > 40 and ticks_residual == ticks_follower  # the same frames, bit for bit
