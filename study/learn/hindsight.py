@@ -74,6 +74,11 @@ class HindsightGoals(BaseCallback):
         super().__init__()
         if goals_per_transition < 1:
             raise ValueError(f"goals_per_transition must be at least 1, got {goals_per_transition}")
+        if env.approach == "residual":
+            # A residual action is a correction to the follower's command towards the episode's target, tick by
+            # tick: towards another goal the follower commands otherwise, and no one held correction re-expresses it.
+            raise ValueError("hindsight relabelling cannot re-express a residual correction for another goal; "
+                             "set moving.hindsight_goals: 0 for residual stages")
         self.env = env
         self.goals_per_transition = goals_per_transition
         self.rng = rng

@@ -6,6 +6,7 @@ import math
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 import rewards
 from sim.env import SSLPathPlanningEnv
@@ -149,3 +150,12 @@ def test_a_smoke_stage_with_relabelling_trains_reproducibly(tmp_path):
     assert first["hindsight_transitions"] == second["hindsight_transitions"]
     assert (tmp_path / "a" / "model.zip").read_bytes() == (tmp_path / "b" / "model.zip").read_bytes()
     assert first["targets_drawn"] == first["targets_rejected"] + first["episodes"] + 1  # the episode in progress
+
+
+def test_relabelling_refuses_the_residual_approach():
+    from sim.env import SSLPathPlanningEnv
+    from sim.limits import measure_limits
+
+    env = SSLPathPlanningEnv(approach="residual", residual_limits=measure_limits(0.6, 2.5).bangbang())
+    with pytest.raises(ValueError, match="cannot re-express a residual correction.*moving.hindsight_goals: 0"):
+        HindsightGoals(env, 4, np.random.default_rng(0))
