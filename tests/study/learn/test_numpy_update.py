@@ -174,8 +174,9 @@ def test_what_the_numpy_update_does_not_implement_is_refused():
 def test_the_stage_model_takes_the_numpy_update_when_params_say_so():
     from study.stage import Stage, make_env
 
-    config = load(PARAMS, "smoke")
-    numpy_config = dataclasses.replace(config, train=dataclasses.replace(config.train, gradient_update="numpy"))
+    numpy_config = load(PARAMS, "smoke")
+    assert numpy_config.train.gradient_update == "numpy"  # the default profile's, since its A/B
+    config = dataclasses.replace(numpy_config, train=dataclasses.replace(numpy_config.train, gradient_update="sb3"))
     assert algorithm_class(config) is ALGORITHMS[config.train.algorithm]
     cls = algorithm_class(numpy_config)
     assert issubclass(cls, numpy_update.NumpyUpdate) and issubclass(cls, ALGORITHMS[config.train.algorithm])
