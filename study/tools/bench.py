@@ -78,7 +78,7 @@ from stable_baselines3 import DDPG
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 
 from study import atomic
-from study.config import StudyConfig, load
+from study.config import NUMPY_UPDATE_ALGORITHMS, StudyConfig, load
 from study.errors import StudyError
 from study.learn.solve import PeriodicEvaluation
 from study.learn.train import build_model, seed_everything
@@ -209,8 +209,9 @@ def train_main(args: argparse.Namespace) -> int:
 
 def _algorithm_round(config: StudyConfig, stage: Stage, algorithm: str, steps: int) -> dict[str, float]:
     """One timed training run of ``algorithm``: seconds per agent step and the share of each part."""
+    update = config.train.gradient_update if algorithm in NUMPY_UPDATE_ALGORITHMS else "sb3"  # SAC: SB3's own
     config = dataclasses.replace(config, train=dataclasses.replace(
-        config.train, algorithm=algorithm, total_timesteps=config.train.learning_starts + steps))
+        config.train, algorithm=algorithm, gradient_update=update, total_timesteps=config.train.learning_starts + steps))
     seed_everything(stage.seed, config.train.torch_threads)
     env = make_env(config, stage)
     model = build_model(config, env, stage.seed)
@@ -300,8 +301,9 @@ def _drift_pair(config: StudyConfig, stage: Stage, warmup_steps: int, numpy_twin
 
     import torch
 
+    config = dataclasses.replace(config, train=dataclasses.replace(config.train, gradient_update="sb3"))
     seed_everything(stage.seed, config.train.torch_threads)
-    reference = build_model(config, make_env(config, stage), stage.seed)
+    reference = build_model(config, make_env(config, stage), stage.seed)  # SB3's own update, whatever the default
     reference.learn(total_timesteps=warmup_steps)
     twin_config = dataclasses.replace(config, train=dataclasses.replace(
         config.train, gradient_update="numpy" if numpy_twin else "sb3"))

@@ -19,7 +19,9 @@ SB3_CLASSES = {"ddpg": DDPG, "td3": TD3, "sac": SAC}
 
 def smoke(algorithm: str):
     config = load(ROOT / "params.yaml", "smoke")
-    return dataclasses.replace(config, train=dataclasses.replace(config.train, algorithm=algorithm))
+    update = "sb3" if algorithm == "sac" else config.train.gradient_update  # SAC has no numpy update
+    return dataclasses.replace(config, train=dataclasses.replace(config.train, algorithm=algorithm,
+                                                                 gradient_update=update))
 
 
 @pytest.fixture(scope="module", params=sorted(ALGORITHMS))
