@@ -214,19 +214,24 @@ def _algorithm_round(config: StudyConfig, stage: Stage, algorithm: str, steps: i
         config.train, algorithm=algorithm, gradient_update=update, total_timesteps=config.train.learning_starts + steps))
     seed_everything(stage.seed, config.train.torch_threads)
     env = make_env(config, stage)
-    model = build_model(config, env, stage.seed)
-    model.learn(total_timesteps=config.train.learning_starts)  # the replay buffer's warm-up, not timed
+    return _timed_training(build_model(config, env, stage.seed), env, config.train.learning_starts, steps)
+
+
+def _timed_training(model, env, warmup_steps: int, steps: int, callback=None) -> dict[str, float]:
+    """``steps`` agent steps of ``model`` after ``warmup_steps`` untimed ones: agent steps per second and the share
+    of the gradient updates, ``predict``, the environment and the rest (SB3's loop, relabelling, buffer, noise)."""
+    model.learn(total_timesteps=warmup_steps, callback=callback)  # the replay buffer's warm-up, not timed
     totals = {"gradient_updates_s": 0.0, "predict_s": 0.0, "environment_s": 0.0}
     _timed(model, "train", totals, "gradient_updates_s")
     _timed(model, "predict", totals, "predict_s")
     _timed(env, "step", totals, "environment_s")
     _timed(env, "reset", totals, "environment_s")
     began = time.perf_counter()
-    model.learn(total_timesteps=steps, reset_num_timesteps=False)
+    model.learn(total_timesteps=steps, reset_num_timesteps=False, callback=callback)
     wall_s = time.perf_counter() - began
     figures = {"agent_steps_per_s": steps / wall_s}
     figures |= {key.replace("_s", "_share"): value / wall_s for key, value in totals.items()}
-    figures["rest_share"] = 1.0 - sum(totals.values()) / wall_s  # SB3's loop: buffer, noise, bookkeeping
+    figures["rest_share"] = 1.0 - sum(totals.values()) / wall_s
     return figures
 
 
@@ -246,20 +251,7 @@ def _update_round(config: StudyConfig, stage: Stage, update: str, steps: int) ->
     seed_everything(stage.seed, config.train.torch_threads)
     env = make_env(config, stage)
     model = build_model(config, env, stage.seed)
-    hindsight = hindsight_goals(config, stage, env)
-    model.learn(total_timesteps=config.train.learning_starts, callback=hindsight)  # the warm-up, not timed
-    totals = {"gradient_updates_s": 0.0, "predict_s": 0.0, "environment_s": 0.0}
-    _timed(model, "train", totals, "gradient_updates_s")
-    _timed(model, "predict", totals, "predict_s")
-    _timed(env, "step", totals, "environment_s")
-    _timed(env, "reset", totals, "environment_s")
-    began = time.perf_counter()
-    model.learn(total_timesteps=steps, reset_num_timesteps=False, callback=hindsight)
-    wall_s = time.perf_counter() - began
-    figures = {"agent_steps_per_s": steps / wall_s, "updates": model._n_updates}
-    figures |= {key.replace("_s", "_share"): value / wall_s for key, value in totals.items()}
-    figures["rest_share"] = 1.0 - sum(totals.values()) / wall_s  # SB3's loop, relabelling, buffer, noise
-    return figures
+    return _timed_training(model, env, config.train.learning_starts, steps, hindsight_goals(config, stage, env))
 
 
 def updates_main(args: argparse.Namespace) -> int:
@@ -503,19 +495,19 @@ def main(argv: list[str] | None = None) -> int:
     train.add_argument("--solve-at", type=float, default=0.95, help="success rate that counts as solved")
     train.add_argument("--out", type=Path, default=None, help="write the figures as JSON here")
     train.set_defaults(handler=train_main)
-    algorithms = commands.add_parser("algorithms", help="cost of an agent step: DDPG, TD3, SAC, interleaved")
-    algorithms.add_argument("--params", type=Path, default=Path("params.yaml"))
-    algorithms.add_argument("--steps", type=int, default=5000, help="timed agent steps per run (default 5000)")
-    algorithms.add_argument("--repeats", type=int, default=3, help="interleaved rounds (default 3)")
-    algorithms.add_argument("--out", type=Path, default=None, help="write the figures as JSON here")
-    algorithms.set_defaults(handler=algorithms_main)
-    updates = commands.add_parser("updates", help="cost of an agent step: SB3's update vs the numpy one, interleaved")
-    updates.add_argument("--params", type=Path, default=Path("params.yaml"))
+    def interleaved(name: str, help_text: str, handler) -> argparse.ArgumentParser:
+        """A subcommand timing arms in interleaved rounds of ``--steps`` agent steps."""
+        command = commands.add_parser(name, help=help_text)
+        command.add_argument("--params", type=Path, default=Path("params.yaml"))
+        command.add_argument("--steps", type=int, default=5000, help="timed agent steps per run (default 5000)")
+        command.add_argument("--repeats", type=int, default=3, help="interleaved rounds (default 3)")
+        command.add_argument("--out", type=Path, default=None, help="write the figures as JSON here")
+        command.set_defaults(handler=handler)
+        return command
+
+    interleaved("algorithms", "cost of an agent step: DDPG, TD3, SAC, interleaved", algorithms_main)
+    updates = interleaved("updates", "cost of an agent step: SB3's update vs the numpy one, interleaved", updates_main)
     updates.add_argument("--stages", nargs="+", choices=list(UPDATE_STAGES), default=list(UPDATE_STAGES))
-    updates.add_argument("--steps", type=int, default=5000, help="timed agent steps per run (default 5000)")
-    updates.add_argument("--repeats", type=int, default=3, help="interleaved rounds (default 3)")
-    updates.add_argument("--out", type=Path, default=None, help="write the figures as JSON here")
-    updates.set_defaults(handler=updates_main)
     drift = commands.add_parser("drift", help="how far the numpy update drifts from SB3's, against SB3 from itself")
     drift.add_argument("--params", type=Path, default=Path("params.yaml"))
     drift.add_argument("--warmup", type=int, default=3000, help="agent steps trained before the pair splits")
