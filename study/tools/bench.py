@@ -251,7 +251,8 @@ def _update_round(config: StudyConfig, stage: Stage, update: str, steps: int) ->
     seed_everything(stage.seed, config.train.torch_threads)
     env = make_env(config, stage)
     model = build_model(config, env, stage.seed)
-    return _timed_training(model, env, config.train.learning_starts, steps, hindsight_goals(config, stage, env))
+    figures = _timed_training(model, env, config.train.learning_starts, steps, hindsight_goals(config, stage, env))
+    return figures | {"updates": model._n_updates}  # the gradient updates of both parts, as before the shared helper
 
 
 def updates_main(args: argparse.Namespace) -> int:
