@@ -133,19 +133,17 @@ matrix:                      # dvc.yaml's stage matrices read these lists
   variants: [initial, angle_adjust_radius, angle_none, angle_full_path,
              velocity_tolerance, velocity_reward, velocity_terminal, final]
   approaches: [control, direct]
-  seeds: [0, 1]              # stages with target velocity zero
-  moving_stages:             # random target velocities (dvc.yaml's foreach): `final` on both seeds, the other
-                             # velocity designs beside it on seed 0 (16 stages would pass the study's hour)
-    velocity_tolerance-control-0: {variant: velocity_tolerance, approach: control, seed: 0}
-    velocity_tolerance-direct-0: {variant: velocity_tolerance, approach: direct, seed: 0}
-    velocity_reward-control-0: {variant: velocity_reward, approach: control, seed: 0}
-    velocity_reward-direct-0: {variant: velocity_reward, approach: direct, seed: 0}
-    velocity_terminal-control-0: {variant: velocity_terminal, approach: control, seed: 0}
-    velocity_terminal-direct-0: {variant: velocity_terminal, approach: direct, seed: 0}
+  seeds: [0, 1, 2, 3, 4]      # stages with target velocity zero: 5 runs per design and approach, the fewest the
+                             # interval estimates of the ablation and findings should rest on (Agarwal et al. 2021)
+  moving_stages:             # random target velocities (dvc.yaml's foreach): `final` on 3 seeds. The other
+                             # velocity designs are left out (docs/defaults.md, "Seeds"): no finding rests on them,
+                             # and 2 seeds of each would add 12 moving trainings, about 40 % of the study's time
     final-control-0: {variant: final, approach: control, seed: 0}
     final-control-1: {variant: final, approach: control, seed: 1}
+    final-control-2: {variant: final, approach: control, seed: 2}
     final-direct-0: {variant: final, approach: direct, seed: 0}
     final-direct-1: {variant: final, approach: direct, seed: 1}
+    final-direct-2: {variant: final, approach: direct, seed: 2}
 
 profiles:
   thesis:

@@ -143,7 +143,8 @@ class OmniDrive:
         fastest = 0.0
         for jx, jy, jw in self._speed_rows:
             speed = abs(jx * cx + jy * cy + jw * cw)
-            fastest = max(fastest, speed)
+            if speed > fastest:  # max() without its call: this runs every tick
+                fastest = speed
         limit = self.spec.motor_max_speed_rad_s
         if fastest <= limit:
             return command
@@ -169,7 +170,8 @@ class OmniDrive:
         busiest = 0.0
         for tx, ty, tw in self._torque_rows:
             torque = abs(tx * a_x + ty * a_y + tw * alpha)
-            busiest = max(busiest, torque)
+            if torque > busiest:  # max() without its call: this runs every substep
+                busiest = torque
         limit = self.spec.motor_torque_limit_n_m
         if busiest > limit:
             scale = limit / busiest
