@@ -130,6 +130,11 @@ def _dispatch_bench():
     return main
 
 
+def _step_bench():
+    from study.tools.step_bench import main
+    return main
+
+
 @pytest.mark.parametrize("tool, argv, needles", [
     (_near_misses, ["{t}/a_dir"], ["a_dir is a directory", "runs.mcap"]),
     (_near_misses, ["{t}/missing.mcap"], ["missing.mcap not found", "run the evaluation stage"]),
@@ -164,6 +169,11 @@ def _dispatch_bench():
     (_dispatch_bench, ["--timeout", "nan", "--out", "{t}/d.json"], ["--timeout must be a finite number above 0"]),
     (_dispatch_bench, ["--out", "{t}/a_dir"], ["--out", "a_dir is a directory"]),
     (_dispatch_bench, ["--out", "{t}/a_file/d.json"], ["--out", "a_file is a file, not a directory"]),
+    (_step_bench, ["--baseline", "HEAD", "--steps", "0"], ["--steps must be an integer >= 1, got 0"]),
+    (_step_bench, ["--baseline", "HEAD", "--repeats", "0"], ["--repeats must be an integer >= 1, got 0"]),
+    (_step_bench, ["--baseline", "HEAD", "--params", "{t}/missing.yaml"], ["--params", "missing.yaml not found"]),
+    (_step_bench, ["--baseline", "HEAD", "--out", "{t}/a_dir"], ["--out", "a_dir is a directory"]),
+    (_step_bench, ["--baseline", "no-such-revision-xyz"], ["names no commit", "git log --oneline"]),
 ])
 def test_each_tool_refuses_bad_input_by_name_before_any_work(files, capsys, monkeypatch, tool, argv, needles):
     for name, config in (("run_list", "- x\n"), ("run_junk", "stage: {variant: final, approach: direct, "
