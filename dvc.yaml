@@ -63,7 +63,7 @@ stages:
       study/stage.py,
       study/policy,
       study/scoring/__init__.py, study/scoring/bound.py, study/scoring/evaluate.py, study/scoring/learned.py,
-      study/scoring/logs.py, study/scoring/passes.py]
+      study/scoring/logs.py, study/scoring/passes.py, study/scoring/routes.py]
     params: [profile, profiles, env.field, env.min_separation_m, env.ball_collides, env.max_velocity_m_s,
              env.max_angular_velocity_rad_s, env.action_repeat, env.relative_observation,
              env.control_action_origin, env.reachable_targets, control, reward.success_bonus,
@@ -88,7 +88,7 @@ stages:
         study/stage.py,
         study/policy,
         study/scoring/__init__.py, study/scoring/bound.py, study/scoring/evaluate.py, study/scoring/learned.py,
-        study/scoring/logs.py, study/scoring/passes.py]
+        study/scoring/logs.py, study/scoring/passes.py, study/scoring/routes.py]
       params:                # the evaluate stage's, and the observation its model was trained with
         [profile, profiles, env.field, env.min_separation_m, env.ball_collides, env.max_velocity_m_s,
          env.max_angular_velocity_rad_s, env.action_repeat, env.relative_observation,
@@ -107,7 +107,7 @@ stages:
       study/__init__.py, study/atomic.py, study/cli.py, study/config.py, study/dispatch.py, study/errors.py, study/paths.py,
       study/stage.py,
       study/scoring/__init__.py, study/scoring/bound.py, study/scoring/evaluate.py, study/scoring/logs.py,
-      study/scoring/passes.py]
+      study/scoring/passes.py, study/scoring/routes.py]
     params: &baseline_params
       [profile, profiles, env.field, env.min_separation_m, env.ball_collides, env.max_velocity_m_s,
        env.max_angular_velocity_rad_s, env.relative_observation, env.reachable_targets, control, evaluate]
@@ -135,7 +135,7 @@ stages:
       study/__init__.py, study/atomic.py, study/cli.py, study/config.py, study/dispatch.py, study/errors.py, study/paths.py,
       study/stage.py,
       study/scoring/__init__.py, study/scoring/bestknown.py, study/scoring/bound.py, study/scoring/evaluate.py,
-      study/scoring/logs.py, study/scoring/passes.py]
+      study/scoring/logs.py, study/scoring/passes.py, study/scoring/routes.py]
     params: *baseline_params
     outs:
       - results/runs/bestknown/eval.json
@@ -148,8 +148,8 @@ stages:
       results/runs,
       results/bench/train.json,
       study/__init__.py, study/atomic.py, study/cli.py, study/dispatch.py, study/errors.py, study/paths.py,
-      study/report/__init__.py, study/report/findings.py, study/report/stats.py, study/report/tables.py,
-      study/report/thesis.py]
+      study/report/__init__.py, study/report/findings.py, study/report/route_table.py, study/report/stats.py,
+      study/report/tables.py, study/report/thesis.py]
     outs:
       - results/tables:
           cache: false

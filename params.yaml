@@ -90,6 +90,8 @@ evaluate:
   diagonal_runs: 10          # per situation: angle right from the start; opposite angle
   random_targets: 30
   pass_runs: 10              # stages with random target velocities: Table 4's pass-like runs (study/scoring/passes.py)
+  route_runs: 2              # runs per held-out route (study/scoring/routes.py: 20 routes off the diagonal), every
+                             # planner: results/tables/routes.md
   position_noise_m: 0.002    # SSL-Vision-like observation noise
   angle_noise_rad: 0.005
   start_jitter_m: 0.02
@@ -198,3 +200,4 @@ profiles:
       diagonal_runs: 2
       random_targets: 3
       pass_runs: 2
+      route_runs: 1

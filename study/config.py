@@ -208,6 +208,9 @@ class EvaluateConfig:
     """Random targets for the success rate (0: none)."""
     pass_runs: Annotated[int, NON_NEGATIVE]
     """Stages with random target velocities: fixed runs like receiving a pass (study/scoring/passes.py, Table 4; 0: none)."""
+    route_runs: Annotated[int, NON_NEGATIVE]
+    """Runs per held-out route of the route benchmark (study/scoring/routes.py, routes.md), each with its own
+    perception seed; every evaluation times them (0: none)."""
     position_noise_m: Annotated[float, NON_NEGATIVE]
     """Standard deviation of the observed positions, SSL-Vision-like (millimetres)."""
     angle_noise_rad: Annotated[float, NON_NEGATIVE, BELOW_PI]

@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from study.report import findings, thesis
+from study.report import findings, route_table, thesis
 from study import atomic
 from study.atomic import write_text
 from study.errors import DamagedInputError, MissingInputError
@@ -579,6 +579,24 @@ def pass_table(runs: list[dict[str, Any]]) -> tuple[list[str], list[list[str]], 
     return header, rows, metrics
 
 
+ROUTE_VARIANT = "final"
+"""The design whose learned planners routes.md times beside the planners without training."""
+ROUTE_COLUMNS = ("no_rl", "bangbang", "bestknown", "control", "direct")
+ROUTE_NOTE = ("The route benchmark's held-out routes (study/scoring/routes.py; no training, model selection or A/B "
+              "reads them), every planner with target velocity zero, learned planners with the final reward over "
+              "all their seeds. A cell: runs complete under the common criterion, and their mean time over each "
+              "run's lower bound. IQM: the interquartile mean of time / bound over every run (a timeout slower "
+              "than any) with its 95 % stratified bootstrap interval, each route a stratum. A route counts as "
+              "faster when the planner's mean time / bound on it is lower, a route with a timeout counting as "
+              "infinitely slow; the hand-made planners are the bang-bang follower and the best known planner.")
+
+
+def route_columns(runs: list[dict[str, Any]]) -> list[route_table.Column]:
+    """routes.md's columns: the planners without training, then the learned ``ROUTE_VARIANT`` of each approach."""
+    return [(column, COLUMN_TITLES[column].replace(" (ms)", ""), column_runs(runs, ROUTE_VARIANT, column))
+            for column in ROUTE_COLUMNS]
+
+
 def bench_metrics(bench_path: Path | None) -> dict[str, Any]:
     """The default config's time-to-solve figures from ``python -m study.tools.bench train --out`` (if run)."""
     if bench_path is None or not bench_path.is_file():
@@ -633,6 +651,18 @@ def write_tables(runs_dir: Path, out_dir: Path, metrics_path: Path, bench_path: 
         absences.append(f"table4: {absent}")
         outputs["table4.md"] = f"# Table 4: moving targets like receiving a pass\n\n{absent}\n"
         outputs["table4.csv"] = csv_text(["run"], [])
+    on_routes = route_table.route_table(route_columns(runs))
+    if on_routes is not None:
+        header, rows, route_metrics = on_routes
+        outputs["routes.md"] = markdown("Routes off the diagonal: the held-out route benchmark", header, rows,
+                                        ROUTE_NOTE)
+        outputs["routes.csv"] = csv_text(header, rows)
+        metrics.update(route_metrics)
+    else:  # written anyway, so an old route table never stands beside new tables
+        absent = "Absent (no evaluated run timed the held-out routes): set evaluate.route_runs above 0 and rerun."
+        absences.append(f"routes: {absent}")
+        outputs["routes.md"] = f"# Routes off the diagonal: the held-out route benchmark\n\n{absent}\n"
+        outputs["routes.csv"] = csv_text(["route"], [])
     header, rows, records = ablation_table(runs)
     outputs["ablation.md"] = markdown("Ablation: every stage over its seeds", header, rows, ABLATION_NOTE)
     outputs["ablation.csv"] = csv_text(header, rows)

@@ -29,7 +29,10 @@ hardware field: (-2.9, -1.9) to (2.9, 1.9), target angle 0, target velocity
 zero): situation ``right_angle`` starts at heading 0, ``opposite_angle`` at
 pi, each run seeded (``evaluate.seed`` + i) with a small start jitter. Random
 targets: ``evaluate.random_targets`` episodes from seeded random starts with the
-stage's target-velocity mode.
+stage's target-velocity mode. Routes: ``evaluate.route_runs`` runs of each route
+of the route benchmark's held-out half (``study.scoring.routes``: long runs,
+short hops with a half turn, sideways runs, runs near a wall, U-turns), which no
+training, model selection or A/B reads.
 
 Writes ``eval.json`` (every run) and ``runs.mcap`` (every run step by step:
 pose, velocity, command, control target, target, reward terms; see
@@ -59,6 +62,7 @@ from study.scoring import logs
 from study.scoring.bound import bangbang_policy, bound_ms, envelope
 from study.config import StudyConfig
 from study.scoring.passes import PASS_SEED_OFFSET, pass_run
+from study.scoring.routes import routes
 from study.stage import Stage, make_env, reachable_targets
 
 Policy = Callable[[np.ndarray, SSLPathPlanningEnv], np.ndarray]
@@ -72,6 +76,11 @@ OUTPUT_KIND = "evaluate"
 """The run directory's ``evaluate.complete.json`` records eval.json and runs.mcap as one set (``study.atomic``)."""
 RANDOM_TARGET_SEED_OFFSET = 10_000
 """Random target i uses seed ``evaluate.seed + RANDOM_TARGET_SEED_OFFSET + i``, apart from the diagonal's."""
+ROUTE_SEED_OFFSET = 30_000
+"""Run r of held-out route i uses seed ``evaluate.seed + ROUTE_SEED_OFFSET + i * evaluate.route_runs + r``
+(study.scoring.passes uses 20,000)."""
+ROUTE_HALF = "held_out"
+"""The half of the route benchmark every evaluation times: no training, selection or A/B reads it."""
 
 
 def no_rl_policy(observation: np.ndarray, env: SSLPathPlanningEnv) -> np.ndarray:
@@ -265,6 +274,36 @@ def pass_target_runs(
     return {"n": len(runs), "success_rate": success, "mean_time_ms": mean_ms, "runs": runs}
 
 
+def route_runs(
+    config: StudyConfig, env: SSLPathPlanningEnv, policy: Policy, log: logs.LogWriter | None = None,
+    half: str = ROUTE_HALF,
+) -> dict[str, Any]:
+    """``evaluate.route_runs`` runs of each route of ``half`` (study.scoring.routes, targets at rest); each is written
+    to ``log`` (as ``route/<route name>/<run>``) if given.
+
+    Every run starts at the route's start at rest, with its own perception seed; it records the route's name and
+    kind beside the completion, time and lower bound.
+    """
+    evaluate = config.evaluate
+    reachable = reachable_targets(config, evaluate.max_episode_steps)
+    runs = []
+    for index, route in enumerate(routes(half, env.field, reachable)):
+        for run in range(evaluate.route_runs):
+            seed = evaluate.seed + ROUTE_SEED_OFFSET + index * evaluate.route_runs + run
+            env.perception = perception(config, seed)
+            frame = Frame(0.0, Ball(0.0, 0.0), (route.start,))
+            record, episode = run_episode(env, policy, {"seed": seed, "options": {"frame": frame,
+                                                                                  "target": route.target}})
+            runs.append({"route": route.name, "kind": route.kind, "run": run, "seed": seed, **record,
+                         "bound_ms": run_bound_ms(config, env, route.start, route.target)})
+            if log is not None:
+                log.add_run(f"route/{route.name}/{run}", episode, {"kind": "route", "route": route.name,
+                                                                   "route_kind": route.kind, "run": run,
+                                                                   "episode_seed": seed, **record})
+    success, mean_ms = _rate_and_mean(runs, "completed", "time_ms")
+    return {"half": half, "n": len(runs), "success_rate": success, "mean_time_ms": mean_ms, "runs": runs}
+
+
 def log_identity(config: StudyConfig, label: dict[str, Any], kind: str) -> dict[str, Any]:
     """What every run in a stage's runs.mcap carries: the stage label and the hash of the params it reads.
 
@@ -310,7 +349,8 @@ def evaluate_policy(
     extra: dict[str, Any] | None = None,
     control_action_origin: str | None = None,
 ) -> dict[str, Any]:
-    """Diagonal and random-target runs of ``policy``; writes eval.json (with ``extra``) and runs.mcap.
+    """Diagonal, random-target, held-out route (and, with random target velocities, pass-like) runs of ``policy``;
+    writes eval.json (with ``extra``) and runs.mcap.
 
     ``design`` names the reward whose own criterion is recorded beside the
     common one (None for the baselines). ``action_repeat`` defaults to the
@@ -322,6 +362,7 @@ def evaluate_policy(
     diagonal_env = evaluation_env(config, stage, design, "zero", action_repeat, control_action_origin)
     random_env = evaluation_env(config, stage, design, stage.target_velocity, action_repeat, control_action_origin)
     moving = stage.target_velocity == "random" and config.evaluate.pass_runs > 0
+    timed_routes = config.evaluate.route_runs > 0
     # runs.mcap and eval.json as one unit (study.atomic.output_set): study.report refuses a mismatched pair
     with atomic.output_set(out_dir, OUTPUT_KIND) as outputs:
         if write_log:
@@ -329,13 +370,17 @@ def evaluate_policy(
                 diagonal = diagonal_runs(config, diagonal_env, policy, log)
                 random = random_target_runs(config, random_env, policy, log)
                 passes = pass_target_runs(config, random_env, policy, log) if moving else None
+                on_routes = route_runs(config, diagonal_env, policy, log) if timed_routes else None
         else:
             diagonal = diagonal_runs(config, diagonal_env, policy)
             random = random_target_runs(config, random_env, policy)
             passes = pass_target_runs(config, random_env, policy) if moving else None
+            on_routes = route_runs(config, diagonal_env, policy) if timed_routes else None
         summary = {"stage": label, **(extra or {}), "diagonal": diagonal, "random_targets": random}
         if passes is not None:
             summary["passes"] = passes
+        if on_routes is not None:
+            summary["routes"] = on_routes
         atomic.write_text(outputs.path("eval.json"), json.dumps(summary, indent=1) + "\n")
     return summary
 

@@ -99,3 +99,23 @@ def test_every_planner_reads_the_perceived_state():
 def test_the_evaluation_s_tolerances_are_the_thesis_s():
     tolerances = load(ROOT / "params.yaml").evaluation_tolerances()
     assert tolerances == pytest.approx(THESIS_TOLERANCES, abs=1e-4)
+
+
+def test_every_held_out_route_is_timed_with_its_own_seed_and_bound_and_the_follower_completes_them():
+    from study.scoring.bound import bangbang_policy
+    from study.scoring.evaluate import ROUTE_HALF, evaluation_env, planner_stage, route_runs
+    from study.scoring.routes import routes
+    from study.stage import reachable_targets
+
+    config = load(ROOT / "params.yaml")  # the default profile's time limit: 30 s
+    env = evaluation_env(config, planner_stage("direct"), None, "zero", 1)
+    result = route_runs(config, env, bangbang_policy)
+    expected = routes(ROUTE_HALF, env.field, reachable_targets(config, config.evaluate.max_episode_steps))
+    assert result["half"] == "held_out" and result["n"] == len(expected) * config.evaluate.route_runs
+    assert [r["route"] for r in result["runs"][::config.evaluate.route_runs]] == [route.name for route in expected]
+    assert len({r["seed"] for r in result["runs"]}) == result["n"]  # each run its own perception
+    assert all(r["bound_ms"] > 0 for r in result["runs"])
+    assert result["success_rate"] == 1.0  # the time-optimal follower arrives on every route
+    assert all(r["time_ms"] >= r["bound_ms"] for r in result["runs"])  # no run beats its lower bound
+    again = route_runs(config, evaluation_env(config, planner_stage("direct"), None, "zero", 1), bangbang_policy)
+    assert again == result
