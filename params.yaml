@@ -131,6 +131,14 @@ moving:                      # read by the stages with random target velocities 
                              # 0.95 / 0.75; held-out pass runs 1.46 / 2.29 control, 2.15 / 1.98 direct times
                              # the plan on average, against 2.31 / 1.89 and 2.04 / 2.69
 
+residual:                    # read by the residual approach's stages only (train_residual, evaluate_residual)
+  # The learned action is a bounded correction to the bang-bang follower's command (sim.action.ResidualAction;
+  # residual policy learning, Silver et al. 2018, Johannink et al. 2019): action 0 is the hand-made planner.
+  # Values from one-seed probes (../shared/probes.md, docs/defaults.md section 10), not yet an A/B.
+  scale: 0.3                 # the largest correction, a fraction of the direct approach's command scales
+  action_repeat: 4           # ticks per correction: the follower holds its times at 4 and loses them at 8
+  train: {}                  # overrides of train's keys (after moving.train's for random target velocities)
+
 matrix:                      # dvc.yaml's stage matrices read these lists
   variants: [initial, angle_adjust_radius, angle_none, angle_full_path,
              velocity_tolerance, velocity_reward, velocity_terminal, final]
@@ -146,6 +154,15 @@ matrix:                      # dvc.yaml's stage matrices read these lists
     final-direct-0: {variant: final, approach: direct, seed: 0}
     final-direct-1: {variant: final, approach: direct, seed: 1}
     final-direct-2: {variant: final, approach: direct, seed: 2}
+  residual_stages:           # the residual approach with the final reward, on final's seeds (train_residual@<name>)
+    zero-0: {target_velocity: zero, seed: 0}
+    zero-1: {target_velocity: zero, seed: 1}
+    zero-2: {target_velocity: zero, seed: 2}
+    zero-3: {target_velocity: zero, seed: 3}
+    zero-4: {target_velocity: zero, seed: 4}
+    random-0: {target_velocity: random, seed: 0}
+    random-1: {target_velocity: random, seed: 1}
+    random-2: {target_velocity: random, seed: 2}
 
 profiles:
   thesis:

@@ -80,6 +80,11 @@ def _print_summary(name: str, summary: dict) -> None:
     passes = summary.get("passes")
     if passes is not None and passes["n"]:
         print(f"{name} pass-like runs (Table 4): {round(passes['success_rate'] * passes['n'])}/{passes['n']} complete")
+    on_routes = summary.get("routes")
+    if on_routes is not None and on_routes["n"]:
+        done = round(on_routes["success_rate"] * on_routes["n"])
+        mean = "no run complete" if on_routes["mean_time_ms"] is None else f"mean {on_routes['mean_time_ms']:.1f} ms"
+        print(f"{name} held-out routes (routes.md): {done}/{on_routes['n']} complete, {mean}")
 
 
 def _evaluate(args: argparse.Namespace) -> int:
@@ -173,7 +178,7 @@ def _int_at_least(low: int):
 
 def _stage_flags(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--variant", required=True, help="reward variant, e.g. final")
-    parser.add_argument("--approach", required=True, help="control or direct")
+    parser.add_argument("--approach", required=True, help="control, direct or residual")
     parser.add_argument("--target-velocity", default="zero", help="zero (default) or random")
     parser.add_argument("--seed", type=_int_at_least(0), default=0, help="stage seed (default 0)")
 

@@ -289,7 +289,7 @@ class TrainConfig:
 
 
 TrainOverrides = TypedDict(  # noqa: UP013 - the keys are TrainConfig's, read at import
-    "TrainOverrides", typing.get_type_hints(TrainConfig, include_extras=True), total=False)
+    "TrainOverrides", typing.get_type_hints(TrainConfig, globalns=globals(), include_extras=True), total=False)
 """Some of ``train``'s keys, each checked as ``train`` checks it (``moving.train``)."""
 TrainOverrides.__pydantic_config__ = ConfigDict(extra="forbid")
 
@@ -308,6 +308,21 @@ class MovingConfig:
     """Append the bang-bang follower's command to these stages' observation (``sim.env.plan_features``)."""
 
 
+@section
+class ResidualConfig:
+    """What only the residual approach's stages read: the correction's size, its ticks, and ``train`` overrides."""
+
+    scale: Annotated[float, UNIT_OPEN_CLOSED]
+    """The largest correction, as a fraction of the direct approach's command scales (``sim.action.ResidualAction``)."""
+    action_repeat: Annotated[int, POSITIVE]
+    """Control ticks each correction holds (``env.action_repeat`` for these stages only)."""
+    train: TrainOverrides
+    """Overrides of ``train`` keys for these stages, applied after ``moving.train``'s (``StudyConfig.for_stage``)."""
+
+
+RESIDUAL_VARIANT = "final"
+"""The reward design the residual stages train with."""
+RESIDUAL_STAGE_KEYS = ("target_velocity", "seed")
 MOVING_STAGE_KEYS = ("variant", "approach", "seed")
 MATRIX_APPROACHES = ("control", "direct")
 """The approaches the study's stages, tables and plots know (``sim.env.APPROACHES`` also has ``residual``)."""
@@ -334,6 +349,24 @@ def _check_moving_stages(stages: dict[str, dict[str, Any]]) -> dict[str, dict[st
     return stages
 
 
+def _check_residual_stages(stages: dict[str, dict[str, Any]]) -> dict[str, dict[str, Any]]:
+    """Each entry: target velocity and seed, valid, and named ``<target_velocity>-<seed>`` (the stage's name)."""
+    for name, stage in stages.items():
+        label = f"{{where}}.{name}"
+        if not isinstance(stage, dict) or set(stage) != set(RESIDUAL_STAGE_KEYS):
+            raise _invalid(f"{label} must be a mapping of exactly {', '.join(RESIDUAL_STAGE_KEYS)}, got {stage!r}")
+        target_velocity, seed = (stage[key] for key in RESIDUAL_STAGE_KEYS)
+        if target_velocity not in TARGET_VELOCITY_MODES:
+            raise _invalid(f"unknown target velocity {target_velocity!r} in {label}.target_velocity "
+                           f"(valid: {', '.join(TARGET_VELOCITY_MODES)})")
+        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+            raise _invalid(f"{label}.seed must be an integer >= 0, got {seed!r}")
+        if name != f"{target_velocity}-{seed}":
+            raise _invalid(f"{label} must be named {target_velocity}-{seed} (its target velocity and seed): "
+                           f"the name is the DVC stage's, train_residual@{target_velocity}-{seed}")
+    return stages
+
+
 @section
 class MatrixConfig:
     """Which stages the study runs; dvc.yaml's matrices read these lists."""
@@ -341,12 +374,13 @@ class MatrixConfig:
     variants: Annotated[list[Annotated[str, one_of("variant", rewards.names)]], NON_EMPTY, DISTINCT]
     """Variants trained with target velocity zero."""
     approaches: Annotated[list[Annotated[str, one_of("approach", lambda: MATRIX_APPROACHES)]], NON_EMPTY, DISTINCT]
-    """control and direct (the thesis's two; the residual approach trains and evaluates with ``study train`` and
-    the probe, and has no stage of the matrix yet)."""
+    """control and direct, the thesis's two (the residual approach's stages are ``residual_stages``)."""
     seeds: Annotated[list[Annotated[int, NON_NEGATIVE]], NON_EMPTY, DISTINCT]
     """Training seeds of the target-velocity-zero stages."""
     moving_stages: Annotated[dict[str, dict[str, Any]], AfterValidator(_check_moving_stages)]
     """Stages with random target velocities, by name ``<variant>-<approach>-<seed>``: each its variant, approach, seed."""
+    residual_stages: Annotated[dict[str, dict[str, Any]], AfterValidator(_check_residual_stages)]
+    """The residual approach's stages (``RESIDUAL_VARIANT``), by name ``<target_velocity>-<seed>``; ``{}``: none."""
 
     @property
     def moving_variants(self) -> list[str]:
@@ -366,6 +400,7 @@ SECTIONS: dict[str, type] = {
     "train": TrainConfig,
     "evaluate": EvaluateConfig,
     "moving": MovingConfig,
+    "residual": ResidualConfig,
     "matrix": MatrixConfig,
 }
 
@@ -383,6 +418,8 @@ STAGE_PARAMS: dict[str, tuple[str, ...]] = {
     "train_moving": (*_TRAIN_PARAMS, "moving"),  # random target velocities: the train stage's keys and moving
     "evaluate": _EVALUATE_PARAMS,
     "evaluate_moving": (*_EVALUATE_PARAMS, "moving.plan_observation"),  # the observation its model was trained with
+    "train_residual": (*_TRAIN_PARAMS, "moving", "residual"),
+    "evaluate_residual": (*_EVALUATE_PARAMS, "residual.scale", "residual.action_repeat"),
     "baseline": _BASELINE_PARAMS,  # controllers at the control's own 40 Hz: no env.action_repeat
     "bangbang": _BASELINE_PARAMS,
     "bestknown": _BASELINE_PARAMS,
@@ -409,18 +446,26 @@ class StudyConfig:
     train: TrainConfig
     evaluate: EvaluateConfig
     moving: MovingConfig
+    residual: ResidualConfig
     matrix: MatrixConfig
 
     def to_dict(self) -> dict[str, Any]:
         """Plain data: every resolved value."""
         return asdict(self)
 
-    def for_stage(self, target_velocity: str) -> StudyConfig:
-        """The config a stage trains with: ``train`` with ``moving.train``'s overrides for random target velocities."""
+    def for_stage(self, target_velocity: str, approach: str | None = None) -> StudyConfig:
+        """The config a stage trains and is evaluated with: ``train`` with ``moving.train``'s overrides for random
+        target velocities; for the residual approach then ``residual.train``'s, and ``env.action_repeat`` set to
+        ``residual.action_repeat``. Applying it twice gives the same config."""
         check_target_velocity(target_velocity)
-        if target_velocity != "random" or not self.moving.train:
-            return self
-        return dataclasses.replace(self, train=dataclasses.replace(self.train, **self.moving.train))
+        config = self
+        if target_velocity == "random" and self.moving.train:
+            config = dataclasses.replace(config, train=dataclasses.replace(config.train, **self.moving.train))
+        if approach is not None and check_approach(approach) == "residual":
+            config = dataclasses.replace(
+                config, train=dataclasses.replace(config.train, **self.residual.train),
+                env=dataclasses.replace(config.env, action_repeat=self.residual.action_repeat))
+        return config
 
     def _weights(self, variant: str) -> dict[str, float]:
         check_variant(variant)
@@ -429,21 +474,25 @@ class StudyConfig:
                               f"(RewardParams's weights of 1) or its weights to reward.weights in params.yaml")
         return self.reward.weights[variant]
 
-    def progress_discount(self, target_velocity: str) -> float:
+    def progress_discount(self, target_velocity: str, approach: str | None = None) -> float:
         """``RewardParams.progress_discount`` of a stage: 1, or with ``moving.potential_shaping`` for random target
         velocities the stage's ``train.gamma`` per 25 ms tick (gamma ** (1 / env.action_repeat))."""
         check_target_velocity(target_velocity)
         if target_velocity != "random" or not self.moving.potential_shaping:
             return 1.0
-        return self.for_stage(target_velocity).train.gamma ** (1.0 / self.env.action_repeat)
+        stage = self.for_stage(target_velocity, approach)
+        return stage.train.gamma ** (1.0 / stage.env.action_repeat)
 
-    def observes_plan(self, target_velocity: str) -> bool:
+    def observes_plan(self, target_velocity: str, approach: str | None = None) -> bool:
         """Whether a stage trained with ``target_velocity`` observes the bang-bang follower's command
-        (``moving.plan_observation``, random target velocities only)."""
+        (``moving.plan_observation``, random target velocities only; always for the residual approach, whose
+        action corrects that command)."""
         check_target_velocity(target_velocity)
+        if approach is not None and check_approach(approach) == "residual":
+            return True
         return target_velocity == "random" and self.moving.plan_observation
 
-    def reward_params(self, variant: str, target_velocity: str = "zero") -> RewardParams:
+    def reward_params(self, variant: str, target_velocity: str = "zero", approach: str | None = None) -> RewardParams:
         """The variant's training RewardParams: shared tolerances, its own weights, bounds from env and control,
         the progress discount of a stage with ``target_velocity``."""
         return RewardParams(
@@ -454,7 +503,7 @@ class StudyConfig:
             velocity_tolerance_m_s=self.reward.velocity_tolerance_m_s,
             success_bonus=self.reward.success_bonus,
             angle_adjust_radius_m=self.control.angle_adjust_radius_m,
-            progress_discount=self.progress_discount(target_velocity),
+            progress_discount=self.progress_discount(target_velocity, approach),
             **self._weights(variant),
         )
 
@@ -637,7 +686,10 @@ def _build(profile: str, sections: Mapping[str, Any]) -> StudyConfig:
 
 def _check_whole(config: StudyConfig) -> None:
     """Checks that relate keys to each other or to the simulator."""
-    for label, view in (("", config), ("with moving.train's overrides: ", config.for_stage("random"))):
+    views = (("", config), ("with moving.train's overrides: ", config.for_stage("random")),
+             ("with residual.train's overrides: ", config.for_stage("zero", "residual")),
+             ("with moving.train's and residual.train's overrides: ", config.for_stage("random", "residual")))
+    for label, view in views:
         train = view.train
         if train.gradient_update == "numpy" and train.algorithm not in NUMPY_UPDATE_ALGORITHMS:
             raise ConfigError(f"{label}train.gradient_update numpy implements {' and '.join(NUMPY_UPDATE_ALGORITHMS)}, "
@@ -661,7 +713,12 @@ def _check_whole(config: StudyConfig) -> None:
     if evaluate.velocity_estimate_window_s >= run_s:
         raise ConfigError(f"evaluate.velocity_estimate_window_s {evaluate.velocity_estimate_window_s} s must be "
                           f"shorter than an evaluation run ({run_s:g} s, evaluate.max_episode_steps); lower it")
-    missing = [v for v in dict.fromkeys([*matrix.variants, *matrix.moving_variants]) if v not in config.reward.weights]
+    if config.residual.action_repeat > env.max_episode_steps:
+        raise ConfigError(f"residual.action_repeat {config.residual.action_repeat} exceeds env.max_episode_steps "
+                          f"{env.max_episode_steps}: a training episode must hold at least one action; lower it")
+    residual_variants = [RESIDUAL_VARIANT] if matrix.residual_stages else []
+    missing = [v for v in dict.fromkeys([*matrix.variants, *matrix.moving_variants, *residual_variants])
+               if v not in config.reward.weights]
     if missing:
         raise ConfigError(f"reward.weights has no entry for {', '.join(missing)} (in matrix); add "
                           f"`<variant>: {{}}` (RewardParams's weights of 1) or its weights to reward.weights")

@@ -28,7 +28,7 @@ class Stage:
     variant: str
     """Reward variant name (rewards.names())."""
     approach: str
-    """control or direct."""
+    """control, direct or residual."""
     target_velocity: str
     """zero or random."""
     seed: int
@@ -42,6 +42,15 @@ class Stage:
     @property
     def name(self) -> str:
         return f"{self.variant}-{self.approach}-{self.target_velocity}-{self.seed}"
+
+    def kind(self, verb: str) -> str:
+        """The kind of DVC stage (``study.config.STAGE_PARAMS``) that runs ``verb`` (train, evaluate) for this
+        stage: ``train``, ``train_moving`` (random target velocities) or ``train_residual``, and likewise."""
+        if verb not in ("train", "evaluate"):
+            raise ValueError(f"unknown verb {verb!r}; valid: train, evaluate")
+        if self.approach == "residual":
+            return f"{verb}_residual"
+        return f"{verb}_moving" if self.target_velocity == "random" else verb
 
 
 def make_env(
@@ -65,16 +74,19 @@ def make_env(
     ``plan_observation`` to ``StudyConfig.observes_plan`` of the stage's target
     velocity (the evaluation passes the trained stage's: it also drives a
     model trained on moving targets to standing ones). The residual approach's
-    follower plans with ``follower_limits``, as ``study bangbang``'s does.
+    follower plans with ``follower_limits``, as ``study bangbang``'s does, and its
+    corrections are at most ``residual.scale``; its ticks per action are
+    ``residual.action_repeat`` in a config from ``StudyConfig.for_stage``.
     """
     env_config = config.env
     episode_steps = max_episode_steps or env_config.max_episode_steps
     if plan_observation is None:
-        plan_observation = config.observes_plan(stage.target_velocity)
+        plan_observation = config.observes_plan(stage.target_velocity, stage.approach)
     return SSLPathPlanningEnv(
         approach=stage.approach,
         field=sim.get_field(env_config.field),
-        reward=reward if reward is not None else rewards.get(stage.variant, config.reward_params(stage.variant, stage.target_velocity)),
+        reward=reward if reward is not None else rewards.get(
+            stage.variant, config.reward_params(stage.variant, stage.target_velocity, stage.approach)),
         target_velocity=stage.target_velocity,
         ball_collides=env_config.ball_collides,
         control_params=config.control,
@@ -89,6 +101,7 @@ def make_env(
         target_filter=reachable_targets(config, episode_steps) if env_config.reachable_targets else None,
         plan_observation=follower_limits(config) if plan_observation else None,
         residual_limits=follower_limits(config) if stage.approach == "residual" else None,
+        residual_scale=config.residual.scale,
     )
 
 

@@ -214,8 +214,11 @@ def _resume(out_dir: Path, digest: str, env: SSLPathPlanningEnv, curve: Learning
 
 
 def hindsight_goals(config: StudyConfig, stage: Stage, env: SSLPathPlanningEnv) -> HindsightGoals | None:
-    """The stage's hindsight relabelling (``moving.hindsight_goals``, random target velocities only), or None."""
-    goals = config.moving.hindsight_goals if stage.target_velocity == "random" else 0
+    """The stage's hindsight relabelling (``moving.hindsight_goals``, random target velocities, not the residual
+    approach), or None."""
+    # A residual correction is relative to the follower's command towards the episode's own target: it cannot be
+    # re-expressed for another goal (study.learn.hindsight), so residual stages never relabel.
+    goals = config.moving.hindsight_goals if stage.target_velocity == "random" and stage.approach != "residual" else 0
     if goals == 0:
         return None
     return HindsightGoals(env, goals, np.random.default_rng([stage.seed, HINDSIGHT_STREAM]))
@@ -225,9 +228,9 @@ def train(config: StudyConfig, stage: Stage, out_dir: Path, progress_bar: bool =
     """Train one stage (resuming its last checkpoint if one is there) and write its outputs into ``out_dir``."""
     # Only the params this stage reads (dvc.yaml lists the same): the saved config and the resume digest
     # then change exactly when DVC reruns the stage.
-    kind = "train_moving" if stage.target_velocity == "random" else "train"
+    kind = stage.kind("train")
     resolved = {"stage": vars(stage) | {"name": stage.name}, "config": config.stage_params(kind, stage.variant)}
-    config = config.for_stage(stage.target_velocity)  # moving.train's overrides, for random target velocities
+    config = config.for_stage(stage.target_velocity, stage.approach)  # moving.train's and residual's overrides
     digest = checkpoint.config_digest(resolved)
     dispatch.check_torch()  # another CPU code path trains other bytes: refused before any step
     dispatch.check_numpy()

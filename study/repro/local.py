@@ -40,7 +40,7 @@ LOGS = Path("results/logs")
 SUMMARY = LOGS / "repro-local.json"
 FINAL_REPRO = "dvc repro (what is left)"
 """The summary's name for the closing ``dvc repro``: the tables, the plots and any stage no chain ran."""
-CHAINS = {"train": "evaluate", "train_moving": "evaluate_moving"}
+CHAINS = {"train": "evaluate", "train_moving": "evaluate_moving", "train_residual": "evaluate_residual"}
 INTERRUPTED_EXIT = 130
 """128 + SIGINT: what a shell reports for a command Ctrl-C stopped; the Ray backend exits so too."""
 SIGNAL_POLL_S = 0.2
@@ -53,7 +53,7 @@ def dvc_command() -> list[str]:
     return [sys.executable, "-m", "dvc", "--wait-for-lock"]
 
 
-CHAIN_ORDER = ("train_moving", "train")
+CHAIN_ORDER = ("train_moving", "train_residual", "train")
 """Chains start longest first: a moving-target training takes 3-4 times a zero-velocity one (more steps, a larger
 network, relabelling), and started last, as dvc.yaml's order would have it, they left one core idle for the study's
 last 9 minutes (fresh-clone study at cbd2116). Stand-alone stages (no upstream stage: the baselines) come after."""

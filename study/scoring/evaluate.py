@@ -311,7 +311,7 @@ def log_identity(config: StudyConfig, label: dict[str, Any], kind: str) -> dict[
     revision: the file's bytes are a function of the stage's inputs, which
     dvc.lock records with their hashes.
     """
-    variant = label.get("variant") if kind in ("evaluate", "evaluate_moving") else None
+    variant = label.get("variant") if kind in ("evaluate", "evaluate_moving", "evaluate_residual") else None
     return {**{("stage" if k == "name" else k): v for k, v in label.items()},
             "profile": config.profile, "params_sha256": logs.params_hash(config.stage_params(kind, variant))}
 
@@ -333,7 +333,7 @@ def evaluation_env(config: StudyConfig, stage: Stage, design: str | None, target
     return make_env(config, dataclasses.replace(stage, target_velocity=target_velocity),
                     config.evaluate.max_episode_steps, action_repeat=action_repeat, reward=scored,
                     control_action_origin=control_action_origin,
-                    plan_observation=design is not None and config.observes_plan(stage.target_velocity))
+                    plan_observation=design is not None and config.observes_plan(stage.target_velocity, stage.approach))
 
 
 def evaluate_policy(

@@ -94,8 +94,8 @@ def evaluate_stage(config: StudyConfig, stage: Stage, run_dir: Path) -> dict[str
     # the model must be the one its set recorded (dvc.yaml hands a Ray worker the model and the record alone)
     atomic.verify(run_dir, TRAIN_OUTPUTS, f"`study train --variant {stage.variant} {flags} --seed {stage.seed} "
                   f"--out {run_dir}`", only=["model.zip"])
+    config = config.for_stage(stage.target_velocity, stage.approach)  # the residual approach's ticks per action
     env = evaluation_env(config, stage, stage.variant, stage.target_velocity, None)
     policy, algorithm = model_policy(run_dir / "model.zip", fits=env, flags=flags)
     label = {**vars(stage), "name": stage.name, "policy": "learned", "algorithm": algorithm}
-    kind = "evaluate_moving" if stage.target_velocity == "random" else "evaluate"
-    return evaluate_policy(config, stage, policy, run_dir, label, kind, design=stage.variant)
+    return evaluate_policy(config, stage, policy, run_dir, label, stage.kind("evaluate"), design=stage.variant)
