@@ -215,7 +215,11 @@ NOTE = ("Each verdict is computed from this study's runs (study/report/findings.
         "above 0.5, not reproduced when below, inconclusive when it straddles 0.5. Within 1.5 % of no RL: the "
         "interval of the mean-time ratio, reproduced when its upper end is within 1.5 %, not reproduced when its "
         "lower end is beyond. Converged (a periodic evaluation at 90 % or more): decided per seed, inconclusive "
-        "when the seeds disagree. Diagonal times under the common criterion.")
+        "when the seeds disagree. Diagonal times under the common criterion. The last row is ours, not the "
+        "thesis's: the learned final planners against the faster hand-made planner (the bang-bang follower or the "
+        "best known planner) on the diagonal, the random targets at rest, the held-out routes and, with random "
+        "target velocities, Table 4's pass-like runs against the follower; each setting by its probability of "
+        "improvement, reproduced for an approach whose interval lies above 0.5 in every setting.")
 
 
 def findings_rows(records: list[Record], diagonal: DiagonalTimes) -> list[list[str]]:
@@ -225,3 +229,53 @@ def findings_rows(records: list[Record], diagonal: DiagonalTimes) -> list[list[s
         result = check(records, diagonal)
         rows.append([finding, *(result if result is not None else ("stages not in the runs", "not measured"))])
     return rows
+
+
+# ------------------------------------------------------------------ [planner]: learned against hand-made
+HAND_MADE_FINDING = "a learned planner is faster than the best hand-made planner (ours, not the thesis's)"
+PlannerTimes = dict[str, dict[str, list[list[float | None]]]]
+"""``{setting: {planner: strata}}``: per setting (``diagonal right_angle``, ``random targets``, ``routes``,
+``passes``, ...) and planner (``control``, ``direct``, ``residual`` for the learned ``final`` planners;
+``bangbang``, ``bestknown`` for the hand-made ones), one list per stratum (a run, target or route that every
+planner drove) of its times in ms over seeds and repeats (None for a timeout)."""
+HAND_MADE_PLANNERS = ("bangbang", "bestknown")
+LEARNED_PLANNERS = ("control", "direct", "residual")
+
+
+def _mean_time(strata: list[list[float | None]]) -> float:
+    times = [np.inf if t is None else t for stratum in strata for t in stratum]
+    return float(np.mean(times)) if times else np.inf
+
+
+def hand_made_row(times: PlannerTimes) -> list[str]:
+    """The [planner] issue's verdict: in each setting, P(a run of the learned planner is faster than the faster
+    hand-made planner's, the one with the lower mean time there) with its interval. A learned approach is faster
+    when its interval lies above 0.5 in every setting, and is not when it lies below 0.5 in one; the finding is
+    reproduced when one approach is faster, not reproduced when every approach is not, else inconclusive."""
+    settings = [s for s, planners in times.items()
+                if any(p in planners for p in HAND_MADE_PLANNERS) and any(p in planners for p in LEARNED_PLANNERS)]
+    if not settings:
+        return [HAND_MADE_FINDING, "stages not in the runs", "not measured"]
+    parts, per_approach = [], {}
+    for setting in settings:
+        planners = times[setting]
+        hand = min((p for p in HAND_MADE_PLANNERS if p in planners), key=lambda p: _mean_time(planners[p]))
+        cells = []
+        for approach in LEARNED_PLANNERS:
+            if approach not in planners:
+                continue
+            point, low, high = faster(planners[approach], planners[hand])
+            per_approach.setdefault(approach, []).append(interval_verdict(low, high))
+            cells.append(f"{approach} {_poi_text(point, low, high)}")
+        parts.append(f"{setting}, over {hand}: " + ", ".join(cells))
+    outcomes = {approach: (REPRODUCED if set(verdicts) == {REPRODUCED} else
+                           NOT_REPRODUCED if NOT_REPRODUCED in verdicts else INCONCLUSIVE)
+                for approach, verdicts in per_approach.items()}
+    if REPRODUCED in outcomes.values():
+        verdict = REPRODUCED + " (" + ", ".join(a for a, o in outcomes.items() if o == REPRODUCED) + ")"
+    elif set(outcomes.values()) == {NOT_REPRODUCED}:
+        verdict = NOT_REPRODUCED
+    else:
+        verdict = INCONCLUSIVE
+    return [HAND_MADE_FINDING, "P(learned final faster than the faster hand-made planner), 95 % interval: "
+            + "; ".join(parts), verdict]

@@ -44,9 +44,12 @@ from sim.entities import Target
 from study.report.stats import performance_profile, stratified_interval
 from study.report.tables import TABLES, absent_note, column_runs, evaluated_runs, learned_runs, run_ratios
 
-COLORS = {"no_rl": "red", "control": "magenta", "direct": "gold", "bestknown": "deepskyblue", "bangbang": "white"}
+COLORS = {"no_rl": "red", "control": "magenta", "direct": "gold", "residual": "limegreen", "bestknown": "deepskyblue",
+          "bangbang": "white"}
 LABELS = {"no_rl": "direct control (no RL)", "control": "path planning for a given control", "direct": "single component",
-          "bestknown": "best known planner", "bangbang": "bang-bang follower"}
+          "residual": "residual over the follower", "bestknown": "best known planner", "bangbang": "bang-bang follower"}
+LEARNED_APPROACHES = ("control", "direct", "residual")
+"""The learned approaches, in the order the figures draw them (the residual approach trains ``final`` only)."""
 FIELD = get_field("hardware")
 DIAGONAL_TARGET = Target(*FIELD.diagonal_end_m, 0.0)
 GRID_POINTS = 60
@@ -126,6 +129,8 @@ def profile_figures(runs: list[dict[str, Any]], out_dir: Path) -> list[Path]:
     learned = sorted({r["stage"]["variant"] for r in runs if r["stage"]["policy"] == "learned"
                       and r["stage"]["target_velocity"] == "zero"})
     planners = [(LABELS[key], members, color) for key, members, color in (
+        ("residual", [r for r in runs if r["stage"]["policy"] == "learned" and r["stage"]["approach"] == "residual"
+                      and r["stage"]["target_velocity"] == "zero"], "limegreen"),
         ("no_rl", [r for r in runs if r["stage"]["policy"] == "no_rl"], "red"),
         ("bestknown", [r for r in runs if r["stage"]["policy"] == "bestknown"], "deepskyblue"),
         ("bangbang", [r for r in runs if r["stage"]["policy"] == "bangbang" and r["stage"]["target_velocity"] == "zero"],
@@ -141,7 +146,7 @@ def profile_figures(runs: list[dict[str, Any]], out_dir: Path) -> list[Path]:
                              variant, palette(index % 10))
             for label, members, color in planners:
                 _profile(axis, [_random_ratio(r) for m in members for r in m["random_targets"]["runs"]], label, color,
-                         dashed=True)
+                         dashed=label != LABELS["residual"])
             _profile_axis(axis, f"{approach}: random targets at rest (every seed)")
         figure.suptitle("Performance profiles of the ablation: time / lower bound on the evaluate stages' random targets")
         path = out_dir / "profile_ablation.png"
@@ -159,7 +164,7 @@ def learning_curves(runs: list[dict[str, Any]], out_dir: Path) -> list[Path]:
     variants = sorted({r["stage"]["variant"] for r in runs if r["stage"]["policy"] == "learned" and "curve" in r})
     for variant in variants:
         figure, axes = plt.subplots(1, 2, figsize=(11, 4))
-        for approach in ("control", "direct"):
+        for approach in LEARNED_APPROACHES:
             members = [m for m in learned_runs(runs, variant, approach) if "curve" in m and m["curve"]["timestep"]]
             if not members:
                 continue
@@ -266,7 +271,7 @@ def pass_figure(runs: list[dict[str, Any]], out_dir: Path) -> Path | None:
     """Pass-like run 1 (``pass/0`` in runs.mcap): routes and speed profiles; None without such runs."""
     chosen = [("bangbang", r) for r in runs if r["stage"]["policy"] == "bangbang"
               and r["stage"]["target_velocity"] == "random" and "passes" in r]
-    chosen += [(approach, members[0]) for approach in ("control", "direct")
+    chosen += [(approach, members[0]) for approach in LEARNED_APPROACHES
                if (members := [m for m in learned_runs(runs, PASS_VARIANT, approach, "random") if "passes" in m])]
     if not chosen:
         return None

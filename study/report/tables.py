@@ -35,7 +35,8 @@ from study.errors import DamagedInputError, MissingInputError
 from study.report.stats import mean_and_interval, steps_to_converge, stratified_interval
 
 COLUMN_TITLES = {"no_rl": "Without RL (ms)", "control": "With aid of control (ms)", "direct": "Without aid of control (ms)",
-                 "bestknown": "Best known planner (ms)", "bangbang": "Bang-bang (ms)"}
+                 "residual": "Residual over the follower (ms)", "bestknown": "Best known planner (ms)",
+                 "bangbang": "Bang-bang (ms)"}
 PLANNERS = {"no_rl": "baseline", "bestknown": "best known planner", "bangbang": "bang-bang"}
 """The columns of planners that are not trained, with the stage that makes each."""
 DISPLAY_NAMES = {"ddpg": "DDPG", "td3": "TD3", "sac": "SAC"}
@@ -476,11 +477,11 @@ TABLES = {
                "angle_full_path", "right_angle", ["no_rl", "control", "direct", "bestknown", "bangbang"], thesis.TABLE1,
                thesis.TABLE1_MEANS),
     "table2": ("Table 2: final reward, angle right from the start",
-               "final", "right_angle", ["no_rl", "control", "direct", "bestknown", "bangbang"], thesis.TABLE2,
-               thesis.TABLE2_MEANS),
+               "final", "right_angle", ["no_rl", "control", "direct", "residual", "bestknown", "bangbang"],
+               thesis.TABLE2, thesis.TABLE2_MEANS),
     "table3": ("Table 3: final reward, starting with the opposite angle",
-               "final", "opposite_angle", ["no_rl", "control", "direct", "bestknown", "bangbang"], thesis.TABLE3,
-               thesis.TABLE3_MEANS),
+               "final", "opposite_angle", ["no_rl", "control", "direct", "residual", "bestknown", "bangbang"],
+               thesis.TABLE3, thesis.TABLE3_MEANS),
 }
 
 
@@ -583,7 +584,7 @@ def pass_table(runs: list[dict[str, Any]]) -> tuple[list[str], list[list[str]], 
 
 ROUTE_VARIANT = "final"
 """The design whose learned planners routes.md times beside the planners without training."""
-ROUTE_COLUMNS = ("no_rl", "bangbang", "bestknown", "control", "direct")
+ROUTE_COLUMNS = ("no_rl", "bangbang", "bestknown", "control", "direct", "residual")
 ROUTE_NOTE = ("The route benchmark's held-out routes (study/scoring/routes.py; no training, model selection or A/B "
               "reads them), every planner with target velocity zero, learned planners with the final reward over "
               "all their seeds. A cell: runs complete under the common criterion, and their mean time over each "
@@ -597,6 +598,42 @@ def route_columns(runs: list[dict[str, Any]]) -> list[route_table.Column]:
     """routes.md's columns: the planners without training, then the learned ``ROUTE_VARIANT`` of each approach."""
     return [(column, COLUMN_TITLES[column].replace(" (ms)", ""), column_runs(runs, ROUTE_VARIANT, column))
             for column in ROUTE_COLUMNS]
+
+
+def _strata(members: list[dict[str, Any]], runs_of) -> list[list[float | None]] | None:
+    """Per stratum (the k-th run of ``runs_of(member)``, the same start and target for every planner), the times of
+    every member; None without members."""
+    if not members or not all(runs_of(m) for m in members):
+        return None
+    per_member = [runs_of(m) for m in members]
+    count = min(len(r) for r in per_member)
+    return [[r[k]["time_ms"] for r in per_member] for k in range(count)]
+
+
+def _route_strata(members: list[dict[str, Any]]) -> list[list[float | None]] | None:
+    """Per held-out route, the times of every member's runs on it; None without route runs."""
+    if not members or not all(m.get("routes", {}).get("runs") for m in members):
+        return None
+    strata: dict[str, list[float | None]] = {}
+    for member in members:
+        for run in member["routes"]["runs"]:
+            strata.setdefault(run["route"], []).append(run["time_ms"])
+    return list(strata.values())
+
+
+def planner_times(runs: list[dict[str, Any]]) -> findings.PlannerTimes:
+    """The learned ``final`` planners' and the hand-made planners' times, per setting and stratum, for the
+    [planner] finding (``findings.hand_made_row``)."""
+    zero = {c: column_runs(runs, ROUTE_VARIANT, c) for c in (*findings.LEARNED_PLANNERS, *findings.HAND_MADE_PLANNERS)}
+    moving = {c: learned_runs(runs, ROUTE_VARIANT, c, "random") for c in findings.LEARNED_PLANNERS}
+    moving["bangbang"] = _bangbang(runs, "random")
+    settings = {f"diagonal {s}": {c: _strata(m, lambda r, s=s: r["diagonal"][s]) for c, m in zero.items()}
+                for s in ("right_angle", "opposite_angle")}
+    settings["random targets"] = {c: _strata(m, lambda r: r["random_targets"]["runs"]) for c, m in zero.items()}
+    settings["routes"] = {c: _route_strata(m) for c, m in zero.items()}
+    settings["passes"] = {c: _strata(m, _pass_runs) for c, m in moving.items()}
+    return {setting: {c: strata for c, strata in planners.items() if strata}
+            for setting, planners in settings.items()}
 
 
 def bench_metrics(bench_path: Path | None) -> dict[str, Any]:
@@ -681,6 +718,7 @@ def write_tables(runs_dir: Path, out_dir: Path, metrics_path: Path, bench_path: 
         metrics[f"diagonal_ratio_to_bound_{key}"] = record["diagonal_mean_ratio_to_bound"]
     finding_rows = findings.findings_rows(records, lambda variant, column, situation: diagonal_times(
         runs, variant, column, situation))
+    finding_rows.append(findings.hand_made_row(planner_times(runs)))
     outputs["findings.md"] = markdown("The thesis's findings, checked", findings.HEADER, finding_rows, findings.NOTE)
     outputs["findings.csv"] = csv_text(findings.HEADER, finding_rows)
     for filename, text in outputs.items():

@@ -49,7 +49,8 @@ from study.errors import DamagedInputError, StudyError
 from study.tools import inputs
 from study.policy.actor import NumpyActor
 from study.config import StudyConfig, resolve
-from study.scoring.evaluate import diagonal_runs, evaluation_env, pass_target_runs, random_target_runs
+from study.report.route_table import time_over_bound
+from study.scoring.evaluate import diagonal_runs, evaluation_env, pass_target_runs, random_target_runs, route_runs
 from study.learn.solve import PeriodicEvaluation, selection_key
 from sim.env import PLAN_SIZE
 from study.learn.train import build_model, hindsight_goals, seed_everything
@@ -137,14 +138,28 @@ def _selected(records, states, rule: str) -> int:
     return max(range(len(records)), key=lambda i: (selection_key(records[i]), -i))
 
 
-def _score(config, stage: Stage, actor: NumpyActor) -> dict[str, Any]:
+TUNING_HALF = "tuning"
+"""The route benchmark's half a probe may read (study.scoring.routes); the evaluate stages time the other one."""
+
+
+def _mean_x_bound(runs: list[dict[str, Any]]) -> float | None:
+    ratios = [r for r in map(time_over_bound, runs) if r is not None]
+    return round(float(np.mean(ratios)), 4) if ratios else None
+
+
+def _score(config, stage: Stage, actor) -> dict[str, Any]:
+    """The study's evaluation of one policy (``actor(observation)``), plus the route benchmark's tuning half."""
     def policy(observation, env):
         return actor(observation)
 
-    diagonal = diagonal_runs(config, evaluation_env(config, stage, stage.variant, "zero", None), policy)
+    diagonal_env = evaluation_env(config, stage, stage.variant, "zero", None)
+    diagonal = diagonal_runs(config, diagonal_env, policy)
     random = random_target_runs(config, evaluation_env(config, stage, stage.variant, stage.target_velocity, None), policy)
+    tuning = route_runs(config, diagonal_env, policy, half=TUNING_HALF)
     row = {"random_success": random["success_rate"], "random_own_success": random["own_success_rate"],
-           "random_mean_ms": random["mean_time_ms"]}
+           "random_mean_ms": random["mean_time_ms"], "random_mean_x_bound": _mean_x_bound(random["runs"]),
+           "tuning_routes_complete": f"{round(tuning['success_rate'] * tuning['n'])}/{tuning['n']}",
+           "tuning_routes_mean_x_bound": _mean_x_bound(tuning["runs"])}
     if stage.target_velocity == "random":
         n, ratios = pass_ratios(config, stage, policy, PROBE_PASS_SEED_OFFSET, PROBE_PASS_RUNS)
         row.update({"pass_complete": f"{len(ratios)}/{n}",
@@ -163,7 +178,7 @@ def probe_run(job: tuple[str, dict[str, Any], dict[str, Any], str, str, int]) ->
     """One (arm, variant, approach, seed): train without stopping, then score best, fastest and last."""
     arm, raw, overrides, variant, approach, target_velocity, seed = job
     config, _ = arm_config(raw, dict(overrides))
-    config = config.for_stage(target_velocity)
+    config = config.for_stage(target_velocity, approach)  # moving.train's, and the residual approach's, overrides
     algorithm = config.train.algorithm
     config = dataclasses.replace(config, train=dataclasses.replace(config.train, stop_at_success=None))
     stage = Stage(variant, approach, target_velocity, seed)
@@ -210,6 +225,18 @@ def _ms(value: float | None) -> str:
     return "-" if value is None else f"{value:.0f}"
 
 
+def _ratio(value: float | None) -> str:
+    return "-" if value is None else f"{value:.3f}x"
+
+
+def follower_row(config: StudyConfig, target_velocity: str = "zero") -> dict[str, Any]:
+    """``_score``'s row for the residual approach's action 0 (the bang-bang follower at ``residual.action_repeat``
+    ticks, no training): the base a residual policy must beat."""
+    stage = Stage("final", "residual", target_velocity, 0)
+    config = config.for_stage(target_velocity, "residual")
+    return _score(config, stage, lambda observation: np.zeros(3, dtype=np.float32))
+
+
 def copy_plan_row(config: StudyConfig) -> dict[str, Any]:
     """``_score``'s row for the direct planner that sends its plan features: no training, moving targets."""
     config = dataclasses.replace(config, moving=dataclasses.replace(config.moving, plan_observation=True))
@@ -220,8 +247,9 @@ def report(paths: list[Path], rule: str = "fastest") -> str:
     """A Markdown table of probe rows (``--out`` files), scored by ``rule``'s policy, with each arm's means per approach."""
     rows = [row for path in paths for row in json.loads(path.read_text())["rows"]]
     lines = ["| arm | overrides | run | best evaluation (mean of last 3) | kept at step | noisy random-target success "
-             "| diagonal complete, right / opposite | diagonal mean ms, right / opposite | wall s |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             "| diagonal complete, right / opposite | diagonal mean ms, right / opposite | random targets x bound "
+             "| tuning routes complete, x bound | wall s |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     arms: dict[str, list[dict[str, Any]]] = {}
     for row in rows:
         arms.setdefault(row["arm"], []).append(row)
@@ -230,10 +258,14 @@ def report(paths: list[Path], rule: str = "fastest") -> str:
         lines.append(f"| {row['arm']} | {overrides} | {row['variant']} {row['approach']} {row['seed']} "
                      f"| {row['best_eval_success']:.2f} ({row['last3_eval_success']:.2f}) | {r['timestep']} "
                      f"| {r['random_success']:.2f} | {r['right_angle_complete']} / {r['opposite_angle_complete']} "
-                     f"| {_ms(r['right_angle_mean_ms'])} / {_ms(r['opposite_angle_mean_ms'])} | {row['wall_s']:.0f} |")
+                     f"| {_ms(r['right_angle_mean_ms'])} / {_ms(r['opposite_angle_mean_ms'])} "
+                     f"| {_ratio(r.get('random_mean_x_bound'))} "
+                     f"| {r.get('tuning_routes_complete', '-')}, {_ratio(r.get('tuning_routes_mean_x_bound'))} "
+                     f"| {row['wall_s']:.0f} |")
     lines += ["", "| arm | approach | runs | best evaluation, per seed | noisy random-target success, per seed "
-              "| diagonal runs complete | diagonal mean ms, right / opposite (runs with all complete) |",
-              "|---|---|---|---|---|---|---|"]
+              "| diagonal runs complete | diagonal mean ms, right / opposite (runs with all complete) "
+              "| random targets x bound, per seed | tuning routes x bound, per seed |",
+              "|---|---|---|---|---|---|---|---|---|"]
     groups = {(arm, m["approach"]): [r for r in members if r["approach"] == m["approach"]]
               for arm, members in arms.items() for m in members}
     for (arm, approach), members in groups.items():
@@ -246,8 +278,11 @@ def report(paths: list[Path], rule: str = "fastest") -> str:
             means.append(f"{np.mean(values):.0f} ({len(values)})" if values else "-")
         best = " / ".join(f"{m['best_eval_success']:.2f}" for m in members)
         success = " / ".join(f"{m[rule]['random_success']:.2f}" for m in members)
+        random_x = " / ".join(_ratio(m[rule].get("random_mean_x_bound")) for m in members)
+        routes_x = " / ".join(f"{_ratio(m[rule].get('tuning_routes_mean_x_bound'))} "
+                              f"({m[rule].get('tuning_routes_complete', '-')})" for m in members)
         lines.append(f"| {arm} | {approach} | {len(members)} | {best} | {success} | {complete}/{total} "
-                     f"| {means[0]} / {means[1]} |")
+                     f"| {means[0]} / {means[1]} | {random_x} | {routes_x} |")
     moving = {key: members for key, members in groups.items() if all("pass_complete" in m[rule] for m in members)}
     if moving:
         lines += ["", f"Pass-like runs apart from Table 4's (seed offset {PROBE_PASS_SEED_OFFSET}), time as a multiple "
@@ -329,8 +364,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=None, help="write every row as JSON")
     parser.add_argument("--copy-plan", action="store_true",
                         help="score the direct planner that sends its observation's plan features (no training)")
+    parser.add_argument("--follower", action="store_true",
+                        help="score the residual approach's action 0, the bang-bang follower (no training)")
     args = parser.parse_args(argv)
-    if args.report is None and not args.copy_plan and not args.arm:
+    if args.report is None and not args.copy_plan and not args.follower and not args.arm:
         parser.error("--arm is required (or --report FILE...)")
     return inputs.run(PROG, lambda: _main(args, argv))
 
@@ -344,13 +381,17 @@ def _main(args: argparse.Namespace, argv: list[str] | None) -> int:
     if args.copy_plan:
         print(json.dumps(copy_plan_row(config), indent=1))
         return 0
+    if args.follower:
+        print(json.dumps(follower_row(config, args.target_velocity), indent=1))
+        return 0
     _check(args)  # fail on a bad variant, approach, seed, --jobs, --out or arm before anything trains
     arms = check_arms(raw, args.arm)
     for text, (_, overrides) in zip(args.arm, arms):
         arm, _ = arm_config(raw, dict(overrides))
         for variant in args.variant:  # each variant has its weights under this arm's params
             try:
-                arm.for_stage(args.target_velocity).reward_params(variant, args.target_velocity)
+                for approach in args.approach:
+                    arm.for_stage(args.target_velocity, approach).reward_params(variant, args.target_velocity, approach)
             except StudyError as error:
                 raise type(error)(f"--arm {text!r}, --variant {variant}: {error}") from None
     jobs = [(name, raw, overrides, variant, approach, args.target_velocity, seed) for name, overrides in arms

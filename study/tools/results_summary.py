@@ -35,6 +35,14 @@ def _learned_title(header: list[str], prefix: str) -> str:
     return next(title for title in header if title.startswith(prefix) and not title.startswith("thesis"))
 
 
+RESIDUAL = "Residual over the follower"
+"""The residual approach's column title prefix: its columns and rows appear only where a study has them."""
+
+
+def _has_residual(tables: Path) -> bool:
+    return any(title.startswith(RESIDUAL) for title in read_csv(tables / "table2.csv")[0])
+
+
 def _all_seeds(cell: str) -> tuple[str, str]:
     """'4318.8 (1.27x) [2 seeds]' -> ('4318.8 (1.27x)', '2 seeds'); a partial one keeps its '(k/n complete)'."""
     match = re.fullmatch(r"(.*?) \[(.*)\]", cell)
@@ -43,9 +51,10 @@ def _all_seeds(cell: str) -> tuple[str, str]:
 
 def diagonal_rows(tables: Path, metrics: dict) -> list[str]:
     """docs/results.md's Tables 1-3 summary: bound, then each column's all-seed mean (ours / thesis)."""
+    residual = _has_residual(tables)
     lines = ["| table | situation | lower bound (ms) | no RL (ms), ours / thesis | with control (ms), ours / thesis | "
-             "single component (ms), ours / thesis | best known planner (ms) | bang-bang (ms) |",
-             "|---|---|---|---|---|---|---|---|"]
+             "single component (ms), ours / thesis | " + ("residual over the follower (ms) | " if residual else "")
+             + "best known planner (ms) | bang-bang (ms) |", "|---|---|---|---|---|---|---|---|" + ("---|" * residual)]
     for name, situation in TABLE_SITUATIONS.items():
         rows = read_csv(tables / f"{name}.csv")
         header, mean, every = rows[0], rows[-2], rows[-1]
@@ -63,8 +72,12 @@ def diagonal_rows(tables: Path, metrics: dict) -> list[str]:
 
         control = _learned_title(header, "With aid of control")
         direct = _learned_title(header, "Without aid of control")
+        extra = ""
+        if residual:
+            title = next((t for t in header if t.startswith(RESIDUAL)), None)
+            extra = f"{column(title, True).removesuffix(' / -') if title else '-'} | "
         lines.append(f"| {name[-1]} | {situation} | {metrics.get(f'{name}_bound_mean_ms')} | "
-                     f"{column('Without RL (ms)')} | {column(control, True)} | {column(direct, True)} | "
+                     f"{column('Without RL (ms)')} | {column(control, True)} | {column(direct, True)} | {extra}"
                      f"{column('Best known planner (ms)')} | {column('Bang-bang (ms)')} |")
     return lines
 
@@ -109,8 +122,15 @@ def ablation_rows(tables: Path) -> list[str]:
 
 def headline_rows(tables: Path, metrics: dict) -> list[str]:
     """The README's headline table: Tables 2-3, the random targets, and Table 4, for ``final``."""
-    lines = ["| | lower bound | no RL | `final`, with control | `final`, single component | best known planner | "
-             "bang-bang follower |", "|---|---|---|---|---|---|---|"]
+    residual = _has_residual(tables)
+    lines = ["| | lower bound | no RL | `final`, with control | `final`, single component | "
+             + ("`final`, residual over the follower | " if residual else "") + "best known planner | "
+             "bang-bang follower |", "|---|---|---|---|---|---|---|" + ("---|" * residual)]
+
+    def optional(text: str) -> str:
+        """A residual cell where the study has the residual approach, else nothing."""
+        return f"{text} | " if residual else ""
+
     for name, label in (("table2", "diagonal, angle right from the start"), ("table3", "diagonal, opposite angle")):
         rows = read_csv(tables / f"{name}.csv")
         header, mean, every = rows[0], rows[-2], rows[-1]
@@ -123,7 +143,9 @@ def headline_rows(tables: Path, metrics: dict) -> list[str]:
         lines.append(f"| [{name.replace('table', 'Table ')}](results/tables/{name}.md), {label} | "
                      f"{metrics.get(f'{name}_bound_mean_ms')} | {cell('Without RL (ms)')} | "
                      f"{cell(_learned_title(header, 'With aid of control'))} | "
-                     f"{cell(_learned_title(header, 'Without aid of control'))} | {cell('Best known planner (ms)')} | "
+                     f"{cell(_learned_title(header, 'Without aid of control'))} | "
+                     f"{optional(cell(_learned_title(header, RESIDUAL)) if residual else '')}"
+                     f"{cell('Best known planner (ms)')} | "
                      f"{cell('Bang-bang (ms)')} |")
 
     def random(key: str) -> str:
@@ -134,6 +156,7 @@ def headline_rows(tables: Path, metrics: dict) -> list[str]:
 
     lines.append("| [ablation](results/tables/ablation.md), random targets at rest: success, time x bound | - | "
                  f"{random('no_rl_control_zero')} | {random('final_control_zero')} | {random('final_direct_zero')} | "
+                 f"{optional(random('final_residual_zero'))}"
                  f"{random('bestknown_direct_zero')} | {random('bangbang_direct_zero')} |")
 
     def moving(key: str) -> str:
@@ -141,8 +164,8 @@ def headline_rows(tables: Path, metrics: dict) -> list[str]:
         return "-" if success is None else f"{success:.2f}"
 
     lines.append("| [ablation](results/tables/ablation.md), random moving targets: success | - | - | "
-                 f"{moving('final_control_random')} | {moving('final_direct_random')} | - | "
-                 f"{moving('bangbang_direct_random')} |")
+                 f"{moving('final_control_random')} | {moving('final_direct_random')} | "
+                 f"{optional(moving('final_residual_random'))}- | {moving('bangbang_direct_random')} |")
     table4 = tables / "table4.csv"
     rows = read_csv(table4) if table4.is_file() else []
     if len(rows) > 1:
@@ -152,11 +175,24 @@ def headline_rows(tables: Path, metrics: dict) -> list[str]:
             title = next((t for t in header if t.startswith(prefix)), None)
             if title is None:
                 return "-"
-            complete, mean = every[header.index(title)].split(", ")[:2]
-            return f"{complete}, {mean.split('(')[1].rstrip(')')}"
+            complete, _, rest = every[header.index(title)].partition(", ")
+            if "(" not in rest:  # no pass-like run complete: no mean
+                return f"{complete}, -"
+            return f"{complete}, {rest.split('(')[1].split(')')[0]}"
 
         lines.append("| [Table 4](results/tables/table4.md), pass-like runs: complete, mean x bang-bang plan | - | - | "
-                     f"{passes('final control')} | {passes('final direct')} | - | {passes('bang-bang (ms')} |")
+                     f"{passes('final control')} | {passes('final direct')} | {optional(passes('final residual'))}"
+                     f"- | {passes('bang-bang (ms')} |")
+    if metrics.get("routes_compared"):
+        def route(key: str) -> str:
+            complete, ratio = metrics.get(f"routes_{key}_complete"), metrics.get(f"routes_{key}_mean_ratio_to_bound")
+            if complete is None:
+                return "-"
+            return f"{complete:.2f}" + ("" if ratio is None else f", {ratio:.2f}x")
+
+        lines.append(f"| [routes](results/tables/routes.md), {metrics['routes_compared']} held-out routes: complete, "
+                     f"mean time x bound | - | {route('no_rl')} | {route('control')} | {route('direct')} | "
+                     f"{optional(route('residual'))}{route('bestknown')} | {route('bangbang')} |")
     return lines
 
 

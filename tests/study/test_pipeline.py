@@ -31,6 +31,10 @@ def workdir(tmp_path_factory):
     run_dir = runs / "final-direct-random-0"
     assert main(["train", *moving, *params, "--out", str(run_dir), "--no-progress"]) == 0
     assert main(["evaluate", *moving, *params, "--run-dir", str(run_dir)]) == 0
+    residual = ["--variant", "final", "--approach", "residual", "--seed", "0"]
+    run_dir = runs / "final-residual-zero-0"
+    assert main(["train", *residual, *params, "--out", str(run_dir), "--no-progress"]) == 0
+    assert main(["evaluate", *residual, *params, "--run-dir", str(run_dir)]) == 0
     assert main(["baseline", *params, "--out", str(runs / "baseline")]) == 0
     for mode in ("zero", "random"):
         assert main(["bangbang", *params, "--target-velocity", mode, "--out", str(runs / f"bangbang-{mode}")]) == 0
@@ -186,15 +190,19 @@ def test_each_figure_draws_the_runs_it_was_given(workdir, tmp_path, monkeypatch)
     monkeypatch.setattr(plots, "_save", keep)
     plots.write_plots(workdir / "runs", tmp_path)
     planners = [plots.LABELS[c] for c in ("no_rl", "control", "direct", "bestknown", "bangbang")]
-    for name in ("routes_table1.png", "routes_table2.png", "routes_table3.png"):
-        assert drawn[name] == [planners]
-    assert drawn["learning_final.png"] == [["control (1 seeds)", "direct (1 seeds)"], ["control (1 seeds)", "direct (1 seeds)"]]
+    with_residual = [plots.LABELS[c] for c in ("no_rl", "control", "direct", "residual", "bestknown", "bangbang")]
+    assert drawn["routes_table1.png"] == [planners]  # angle_full_path: no residual stage
+    for name in ("routes_table2.png", "routes_table3.png"):
+        assert drawn[name] == [with_residual]
+    assert drawn["learning_final.png"] == [["control (1 seeds)", "direct (1 seeds)", "residual (1 seeds)"]] * 2
     assert drawn["heading_near_target.png"] == [["angle_full_path, control", "angle_full_path, direct", "final, control",
                                                  "final, direct"]]
-    for name in ("profile_table1.png", "profile_table2.png", "profile_table3.png"):  # every run of every planner
-        assert drawn[name] == [[f"{label} (2 runs)" for label in planners]]  # the smoke profile's 2 diagonal runs
+    assert drawn["profile_table1.png"] == [[f"{label} (2 runs)" for label in planners]]  # smoke: 2 diagonal runs
+    for name in ("profile_table2.png", "profile_table3.png"):  # every run of every planner
+        assert drawn[name] == [[f"{label} (2 runs)" for label in with_residual]]
     assert drawn["profile_ablation.png"] == [
-        ["angle_full_path (3 runs)", "final (3 runs)", f"{plots.LABELS['no_rl']} (3 runs)",
+        ["angle_full_path (3 runs)", "final (3 runs)", f"{plots.LABELS['residual']} (3 runs)",
+         f"{plots.LABELS['no_rl']} (3 runs)",
          f"{plots.LABELS['bestknown']} (3 runs)", f"{plots.LABELS['bangbang']} (3 runs)"]] * 2
     pass_labels = drawn["pass_run.png"][0]
     assert pass_labels[0] == "the target's line of motion" and len(pass_labels) == 4  # line, follower, learned, start
@@ -290,6 +298,41 @@ def test_moving_stages_get_table4s_pass_runs_with_their_bounds_and_the_figure(wo
     metrics = json.loads((workdir / "metrics.json").read_text())
     assert metrics["table4_bangbang_complete"] == 1.0 and "table4_final_direct_complete" in metrics
     assert (workdir / "plots" / "pass_run.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_the_residual_stage_trains_at_its_own_ticks_and_fills_its_columns_and_the_route_table(workdir):
+    run = workdir / "runs" / "final-residual-zero-0"
+    saved = yaml.safe_load((run / "config.yaml").read_text())
+    assert saved["stage"]["approach"] == "residual" and saved["config"]["residual"]["action_repeat"] == 4
+    from study.policy.algorithms import load_model
+    model = load_model(run / "model.zip")
+    assert model.action_space.shape == (3,) and model.observation_space.shape == (27,)  # the follower's command too
+    evaluated = json.loads((run / "eval.json").read_text())
+    assert evaluated["stage"]["approach"] == "residual" and evaluated["routes"]["n"] == 20
+    for name in ("table2", "table3"):
+        header = next(csv.reader((workdir / "tables" / f"{name}.csv").open()))
+        assert "Residual over the follower, DDPG (ms)" in header
+    routes = list(csv.reader((workdir / "tables" / "routes.csv").open()))
+    assert routes[0] == ["route", "Without RL", "Bang-bang", "Best known planner", "With aid of control",
+                         "Without aid of control", "Residual over the follower"]
+    assert routes[1][0] == "held_out/long/0" and [r[0] for r in routes].count("complete") == 1
+    metrics = json.loads((workdir / "metrics.json").read_text())
+    assert metrics["routes_compared"] == 20 and metrics["routes_bangbang_complete"] == 1.0
+    assert "routes_residual_faster_than_hand_made" in metrics
+    findings = (workdir / "tables" / "findings.md").read_text()
+    assert "a learned planner is faster than the best hand-made planner" in findings
+    assert "routes, over" in findings and "residual" in findings
+    assert (workdir / "plots" / "learning_final.png").is_file()
+
+
+def test_the_pages_summary_gains_the_residual_column_and_the_routes_row_where_the_study_has_them(workdir, capsys):
+    from study.tools import results_summary
+
+    assert results_summary.main(["--results", str(workdir)]) == 0
+    out = capsys.readouterr().out
+    assert "| single component (ms), ours / thesis | residual over the follower (ms) | best known planner" in out
+    assert "`final`, residual over the follower |" in out
+    assert "| [routes](results/tables/routes.md), 20 held-out routes: complete, mean time x bound | - |" in out
 
 
 @pytest.mark.parametrize(

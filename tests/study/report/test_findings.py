@@ -98,3 +98,23 @@ def test_the_interval_rule_and_its_estimators():
     ratio, low, high = mean_ratio_interval([[101.0, 101.0]] * 3, [[100.0]] * 3)
     assert ratio == pytest.approx(0.01) and low == pytest.approx(0.01) and high == pytest.approx(0.01)
     assert mean_ratio_interval([[None, 100.0]], [[100.0]])[2] == float("inf")
+
+
+def test_the_planner_verdict_compares_each_learned_approach_with_the_faster_hand_made_planner():
+    from study.report.findings import HAND_MADE_FINDING, hand_made_row
+
+    follower = [[4000.0], [4100.0], [4200.0], [4300.0]]
+    searched = [[3900.0], [4000.0], [4100.0], [4200.0]]  # faster than the follower: the one compared with
+    fast = [[3000.0, 3100.0], [3000.0, 3200.0], [3100.0, 3000.0], [3050.0, 3150.0]]
+    slow = [[5000.0, None], [5000.0, 5100.0], [5200.0, 5300.0], [5050.0, 5150.0]]
+    times = {"diagonal right_angle": {"bangbang": follower, "bestknown": searched, "residual": fast, "direct": slow},
+             "routes": {"bangbang": follower, "bestknown": searched, "residual": fast, "direct": slow}}
+    finding, ours, verdict = hand_made_row(times)
+    assert finding == HAND_MADE_FINDING
+    assert "diagonal right_angle, over bestknown: direct 0.00 (0.00 to 0.00), residual 1.00 (1.00 to 1.00)" in ours
+    assert verdict == "reproduced (residual)"
+    times["routes"]["residual"] = slow  # slower off the diagonal: no approach is faster everywhere
+    assert hand_made_row(times)[2] == "not reproduced"
+    times["routes"]["residual"] = searched  # level with the best known planner: P = 0.5, its interval straddles it
+    assert hand_made_row(times)[2] == "inconclusive"
+    assert hand_made_row({"routes": {"bangbang": follower}})[2] == "not measured"

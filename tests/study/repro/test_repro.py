@@ -37,7 +37,7 @@ def test_the_chains_of_the_real_study_cover_every_stage_but_the_tables_and_plots
     assert len(covered) == len(set(covered))
     assert set(plans) - set(covered) == {"tables", "plots"}
     groups = [chain[0].partition("@")[0] for chain in work]
-    assert groups == sorted(groups, key=["train_moving", "train", "baseline", "bangbang", "bestknown"].index)
+    assert groups == sorted(groups, key=["train_moving", "train_residual", "train", "baseline", "bangbang", "bestknown"].index)
 
 
 class _EndedStage:

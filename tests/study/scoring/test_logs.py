@@ -158,7 +158,11 @@ def test_a_param_the_stage_does_not_read_leaves_its_outputs_byte_identical(smoke
 def test_baseline_writes_every_run(smoke_log, config):
     log = logs.read_log(smoke_log)
     evaluate = config.evaluate
-    assert len(log.runs) == 2 * evaluate.diagonal_runs + evaluate.random_targets
+    from study.scoring.routes import KINDS, ROUTES_PER_KIND
+
+    routes = len(KINDS) * ROUTES_PER_KIND * evaluate.route_runs
+    assert len(log.runs) == 2 * evaluate.diagonal_runs + evaluate.random_targets + routes
+    assert sum(name.startswith("route/held_out/") for name in log.runs) == routes
     assert log.study["stage"] == "baseline" and log.study["policy"] == "no_rl"
     route = log.traces["diagonal/right_angle/0"]
     assert route.completed and math.hypot(route.x[-1] - 2.9, route.y[-1] - 1.9) <= 0.1

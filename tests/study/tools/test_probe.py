@@ -43,7 +43,9 @@ def test_report_tabulates_the_kept_policy_and_each_arms_means(tmp_path):
     path = tmp_path / "probe.json"
     path.write_text(json.dumps({"argv": [], "rows": rows}))
     text = report([path])
-    assert "| a | train.gamma=0.9 | final direct 0 | 1.00 (0.95) | 90000 | 0.90 | 10/10 / 9/10 | 4000 / 4100 | 100 |" in text
+    # rows from before the tuning routes were scored show "-" there
+    assert ("| a | train.gamma=0.9 | final direct 0 | 1.00 (0.95) | 90000 | 0.90 | 10/10 / 9/10 | 4000 / 4100 "
+            "| - | -, - | 100 |") in text
     assert "| a | direct | 2 | 1.00 / 1.00 | 0.90 / 0.90 | 38/40 | 4100 (2) / - |" in text  # opposite: none all complete
     assert "| 9000 / 9100 |" in report([path], "best") and "| 9000 / 9100 |" not in text
 
@@ -91,3 +93,34 @@ def test_a_deeper_key_replaces_one_value_inside_a_mapping():
                          ("x:train..gamma=1", "use section.key")):
         with pytest.raises(StudyError, match=message):
             arm_config(RAW, parse_arm(arm)[1])
+
+
+def test_report_shows_the_tuning_routes_and_random_targets_over_their_bounds(tmp_path):
+    import json
+
+    from study.tools.probe import report
+
+    def scored(routes_x):
+        return {"timestep": 90000, "eval_mean_ms": 2000.0, "random_success": 1.0, "random_own_success": 1.0,
+                "random_mean_ms": 1800.0, "random_mean_x_bound": 1.3, "right_angle_complete": "10/10",
+                "right_angle_mean_ms": 3800.0, "opposite_angle_complete": "10/10", "opposite_angle_mean_ms": 3900.0,
+                "tuning_routes_complete": "40/40", "tuning_routes_mean_x_bound": routes_x}
+
+    rows = [{"arm": "r", "overrides": {"residual.scale": 0.5}, "variant": "final", "approach": "residual",
+             "seed": seed, "wall_s": 1.0, "best_eval_success": 1.0, "last3_eval_success": 1.0, "best": scored(1.5),
+             "fastest": scored(1.25 + seed / 100), "last": scored(1.5)} for seed in (0, 1)]
+    path = tmp_path / "probe.json"
+    path.write_text(json.dumps({"argv": [], "rows": rows}))
+    text = report([path])
+    assert "| 1.300x | 40/40, 1.250x | 1 |" in text
+    assert "| 1.300x / 1.300x | 1.250x (40/40) / 1.260x (40/40) |" in text
+
+
+def test_the_follower_row_is_the_residual_approachs_action_0_on_every_tuning_route():
+    from study.config import load
+    from study.tools.probe import follower_row
+
+    row = follower_row(load(ROOT / "params.yaml", "smoke"))
+    assert row["tuning_routes_complete"] == "20/20"  # smoke: 1 run of each of the 20 tuning routes
+    assert 1.0 <= row["tuning_routes_mean_x_bound"] < 1.5 and row["random_success"] == 1.0
+    assert row["right_angle_complete"] == "2/2" and row["right_angle_mean_ms"] < 4200  # the follower's ~3790 ms
