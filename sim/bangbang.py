@@ -108,7 +108,7 @@ def _phases(
     if position_slack_m > 0.0 and abs(distance - ramp) <= position_slack_m:
         if v1 != v:
             phases.append((abs(v1 - v) / a, math.copysign(a, v1 - v)))
-        return phases, sum(t for t, _ in phases)
+        return phases, _total(phases)
     # Accelerate towards +x first when the target lies beyond where a single ramp to v1 ends.
     direction = 1.0 if distance >= ramp else -1.0
     d, u, w = direction * distance, direction * v, direction * v1  # mirrored: +a first
@@ -120,14 +120,70 @@ def _phases(
         cruise = (d - _ramp_distance(u, max_velocity, a) - _ramp_distance(max_velocity, w, a)) / max_velocity
         mirrored = [((max_velocity - u) / a, a), (max(0.0, cruise), 0.0), ((max_velocity - w) / a, -a)]
     phases += [(t, direction * acc) for t, acc in mirrored if t > 0.0]
-    return phases, sum(t for t, _ in phases)
+    return phases, _total(phases)
+
+
+def _total(phases: list[tuple[float, float]]) -> float:
+    """The durations added one by one in order from int 0, as ``_axis_time_s`` and ``_axis_times_s`` add them
+    (``sum`` on Python 3.12+ compensates its rounding, which they do not)."""
+    total = 0
+    for duration, _ in phases:
+        total = total + duration
+    return total
 
 
 def _axis_time_s(
     s0: float, v0: float, s1: float, v1: float, max_velocity: float, max_acceleration: float, position_slack_m: float
 ) -> float:
-    """``Profile1D.solve(...).total_time_s`` without building the profile (the same sum, so the same float)."""
-    return _phases(s0, v0, s1, v1, max_velocity, max_acceleration, position_slack_m)[1]
+    """``Profile1D.solve(...).total_time_s`` without building the profile: ``_phases``' branches and arithmetic,
+    operation for operation, summing the durations as they come (the same float; tests/sim/test_bangbang.py).
+
+    The plan's search on alpha calls it about 28 times per plan, and the residual approach plans every tick:
+    without the lists, tuples and calls of ``_phases`` it takes about half the time.
+    """
+    if max_acceleration <= 0.0 or max_velocity <= 0.0:
+        return 0.0 if s0 == s1 and v0 == 0.0 and v1 == 0.0 else math.inf
+    if abs(v1) > max_velocity:  # max(max_velocity, abs(v1))
+        max_velocity = abs(v1)
+    a = max_acceleration
+    total = 0  # sum()'s start: an axis with no phase takes int 0, as sum([]) gives
+    s, v = s0, v0
+    if abs(v) > max_velocity:
+        limit = math.copysign(max_velocity, v)
+        total = total + (abs(v) - max_velocity) / a
+        s += 0.5 * (v + limit) * abs(limit - v) / a
+        v = limit
+    distance = s1 - s
+    ramp = 0.5 * (v + v1) * abs(v1 - v) / a
+    if position_slack_m > 0.0 and abs(distance - ramp) <= position_slack_m:
+        if v1 != v:
+            total = total + abs(v1 - v) / a
+        return total
+    direction = 1.0 if distance >= ramp else -1.0
+    d, u, w = direction * distance, direction * v, direction * v1
+    square = a * d + 0.5 * (u * u + w * w)
+    peak = math.sqrt(square if square > 0.0 else 0.0)  # max(0.0, square)
+    if u > peak:  # max(peak, u, w)
+        peak = u
+    if w > peak:
+        peak = w
+    if peak <= max_velocity:
+        first, second = (peak - u) / a, (peak - w) / a
+        if first > 0.0:
+            total = total + first
+        if second > 0.0:
+            total = total + second
+        return total
+    cruise = (d - 0.5 * (u + max_velocity) * abs(max_velocity - u) / a
+              - 0.5 * (max_velocity + w) * abs(w - max_velocity) / a) / max_velocity
+    first, third = (max_velocity - u) / a, (max_velocity - w) / a
+    if first > 0.0:
+        total = total + first
+    if cruise > 0.0:  # max(0.0, cruise), kept when above 0
+        total = total + cruise
+    if third > 0.0:
+        total = total + third
+    return total
 
 
 @dataclass(frozen=True)

@@ -142,7 +142,7 @@ def test_the_searchs_axis_time_is_the_profiles_own_total_to_the_bit():
     from sim.bangbang import _axis_time_s
 
     rng = np.random.default_rng(7)
-    for _ in range(3000):
+    for _ in range(20000):  # every branch: brake first, slack, below the limit, cruise, an axis given nothing
         s0, s1 = rng.uniform(-3.0, 3.0, 2)
         v0, v1 = rng.uniform(-3.0, 3.0), rng.uniform(-1.7, 1.7)
         v_max, a_max = rng.choice([0.0, 0.7, 2.5]), rng.choice([0.0, 1.1, 2.35])
