@@ -316,6 +316,9 @@ class ResidualConfig:
     """The largest correction, as a fraction of the direct approach's command scales (``sim.action.ResidualAction``)."""
     action_repeat: Annotated[int, POSITIVE]
     """Control ticks each correction holds (``env.action_repeat`` for these stages only)."""
+    start_at_follower: bool
+    """Zero the actor's output layer before training, so the untrained policy's correction is 0: it starts as the
+    follower (Silver et al. 2018 start the residual at zero) instead of at a random network's offsets."""
     train: TrainOverrides
     """Overrides of ``train`` keys for these stages, applied after ``moving.train``'s (``StudyConfig.for_stage``)."""
 

@@ -134,7 +134,26 @@ def build_model(config: StudyConfig, env: gym.Env, seed: int,
         **extra,
     )
     model.set_logger(quiet_logger())
+    if getattr(env.unwrapped, "approach", None) == "residual" and config.residual.start_at_follower:
+        start_at_zero(model)
     return model
+
+
+def start_at_zero(model: OffPolicyAlgorithm) -> None:
+    """Zero the actor's output layer (weights and bias), and its target's: every action is 0 until it learns.
+
+    For the residual approach action 0 is the follower's own command, so training starts from the hand-made
+    planner; gradients still reach the zeroed layer (its inputs are the hidden activations), and through it the
+    rest once it moves. SAC's actor: its mean layer (the log-std layer keeps its exploration).
+    """
+    actor = model.policy.actor
+    output = actor.mu if isinstance(model, SAC) else [m for m in actor.mu if isinstance(m, torch.nn.Linear)][-1]
+    with torch.no_grad():
+        output.weight.zero_()
+        output.bias.zero_()
+    target = getattr(model.policy, "actor_target", None)
+    if target is not None:
+        target.load_state_dict(actor.state_dict())
 
 
 def quiet_logger() -> Logger:
