@@ -331,42 +331,49 @@ MATRIX_APPROACHES = ("control", "direct")
 """The approaches the study's stages, tables and plots know (``sim.env.APPROACHES`` also has ``residual``)."""
 
 
+def _check_named_entry(name: str, stage: Any, keys: tuple[str, ...], check_values, dvc_stage: str) -> None:
+    """One entry of a stage list: exactly ``keys`` (the last the seed), ``check_values(label, stage)`` on the
+    others, a seed >= 0, and named by its values joined with '-' (the name is the DVC stage's ``dvc_stage@name``)."""
+    label = f"{{where}}.{name}"
+    if not isinstance(stage, dict) or set(stage) != set(keys):
+        raise _invalid(f"{label} must be a mapping of exactly {', '.join(keys)}, got {stage!r}")
+    check_values(label, stage)
+    seed = stage[keys[-1]]
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise _invalid(f"{label}.seed must be an integer >= 0, got {seed!r}")
+    expected = "-".join(str(stage[key]) for key in keys)
+    if name != expected:
+        raise _invalid(f"{label} must be named {expected} (its {', '.join(k.replace('_', ' ') for k in keys[:-1])} "
+                       f"and seed): the name is the DVC stage's, {dvc_stage}@{expected}")
+
+
+def _check_moving_values(label: str, stage: dict[str, Any]) -> None:
+    variant, approach = stage["variant"], stage["approach"]
+    if variant not in rewards.names():
+        raise _invalid(f"unknown variant {variant!r} in {label}.variant{_suggest(str(variant), rewards.names())}")
+    if approach not in MATRIX_APPROACHES:
+        raise _invalid(f"unknown approach {approach!r} in {label}.approach (valid: {', '.join(MATRIX_APPROACHES)})")
+
+
+def _check_residual_values(label: str, stage: dict[str, Any]) -> None:
+    if stage["target_velocity"] not in TARGET_VELOCITY_MODES:
+        raise _invalid(f"unknown target velocity {stage['target_velocity']!r} in {label}.target_velocity "
+                       f"(valid: {', '.join(TARGET_VELOCITY_MODES)})")
+
+
 def _check_moving_stages(stages: dict[str, dict[str, Any]]) -> dict[str, dict[str, Any]]:
     """Each entry: variant, approach and seed, valid, and named ``<variant>-<approach>-<seed>`` (the stage's name)."""
     if not stages:
         raise _invalid("{where} must not be empty")
     for name, stage in stages.items():
-        label = f"{{where}}.{name}"
-        if set(stage) != set(MOVING_STAGE_KEYS):
-            raise _invalid(f"{label} must be a mapping of exactly {', '.join(MOVING_STAGE_KEYS)}, got {stage!r}")
-        variant, approach, seed = (stage[key] for key in MOVING_STAGE_KEYS)
-        if variant not in rewards.names():
-            raise _invalid(f"unknown variant {variant!r} in {label}.variant{_suggest(str(variant), rewards.names())}")
-        if approach not in MATRIX_APPROACHES:
-            raise _invalid(f"unknown approach {approach!r} in {label}.approach (valid: {', '.join(MATRIX_APPROACHES)})")
-        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-            raise _invalid(f"{label}.seed must be an integer >= 0, got {seed!r}")
-        if name != f"{variant}-{approach}-{seed}":
-            raise _invalid(f"{label} must be named {variant}-{approach}-{seed} (its variant, approach and seed): "
-                           f"the name is the DVC stage's, train_moving@{variant}-{approach}-{seed}")
+        _check_named_entry(name, stage, MOVING_STAGE_KEYS, _check_moving_values, "train_moving")
     return stages
 
 
 def _check_residual_stages(stages: dict[str, dict[str, Any]]) -> dict[str, dict[str, Any]]:
     """Each entry: target velocity and seed, valid, and named ``<target_velocity>-<seed>`` (the stage's name)."""
     for name, stage in stages.items():
-        label = f"{{where}}.{name}"
-        if not isinstance(stage, dict) or set(stage) != set(RESIDUAL_STAGE_KEYS):
-            raise _invalid(f"{label} must be a mapping of exactly {', '.join(RESIDUAL_STAGE_KEYS)}, got {stage!r}")
-        target_velocity, seed = (stage[key] for key in RESIDUAL_STAGE_KEYS)
-        if target_velocity not in TARGET_VELOCITY_MODES:
-            raise _invalid(f"unknown target velocity {target_velocity!r} in {label}.target_velocity "
-                           f"(valid: {', '.join(TARGET_VELOCITY_MODES)})")
-        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-            raise _invalid(f"{label}.seed must be an integer >= 0, got {seed!r}")
-        if name != f"{target_velocity}-{seed}":
-            raise _invalid(f"{label} must be named {target_velocity}-{seed} (its target velocity and seed): "
-                           f"the name is the DVC stage's, train_residual@{target_velocity}-{seed}")
+        _check_named_entry(name, stage, RESIDUAL_STAGE_KEYS, _check_residual_values, "train_residual")
     return stages
 
 
