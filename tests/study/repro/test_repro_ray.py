@@ -34,7 +34,8 @@ ROOT = Path(__file__).resolve().parents[3]
 TARGETS = ["evaluate@final-control-0", "evaluate_moving@final-direct-0", "bangbang@random"]
 """Two train-and-evaluate chains (zero and random target velocity) and a baseline stage."""
 MATRIX = {"variants": ["final"], "approaches": ["control", "direct"], "seeds": [0],
-          "moving_stages": {"final-direct-0": {"variant": "final", "approach": "direct", "seed": 0}}}
+          "moving_stages": {"final-direct-0": {"variant": "final", "approach": "direct", "seed": 0}},
+          "residual_stages": {}}
 OBJECT_STORE_BYTES = 100 * 1024**2
 
 
