@@ -27,7 +27,11 @@ def test_the_pages_quote_the_committed_tables_row_for_row(capsys):
     for title in ("Tables 1 to 3 (docs/results.md)", "The ablation's success (docs/results.md)"):
         for line in sections[title]:
             assert line in results, f"docs/results.md lacks the committed results' row: {line}"
-    assert len(sections["Headline results (README.md)"]) == 2 + 5  # header, rule, 5 rows (Table 4 included)
+    import json
+
+    routes = bool(json.loads((ROOT / "results" / "metrics.json").read_text()).get("routes_compared"))
+    # header, rule, 5 rows (Table 4 included), and the routes row once a study has timed them
+    assert len(sections["Headline results (README.md)"]) == 2 + 5 + routes
 
 
 def test_a_directory_without_a_study_is_refused(tmp_path, capsys):
