@@ -137,8 +137,8 @@ residual:                    # read by the residual approach's stages only (trai
   # Values from one-seed probes (../shared/probes.md, docs/defaults.md section 10), not yet an A/B.
   scale: 0.3                 # the largest correction, a fraction of the direct approach's command scales
   action_repeat: 4           # ticks per correction: the follower holds its times at 4 and loses them at 8
-  start_at_follower: true    # the actor's output layer zeroed: the untrained policy is the follower. A/B
-                             # (docs/defaults.md section 10): a random start kept policies that time out on the diagonal
+  start_at_follower: true    # the actor's output layer zeroed: the untrained policy is the follower. A probe, not
+                             # an A/B (docs/defaults.md section 10): a random start kept policies that time out on the diagonal
   train: {}                  # overrides of train's keys (after moving.train's for random target velocities)
 
 matrix:                      # dvc.yaml's stage matrices read these lists
