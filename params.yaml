@@ -84,6 +84,9 @@ train:                       # stable-baselines3 names; the whole default study:
   eval_targets: 20           # model.zip keeps the best evaluation's policy: success, then mean time
   stop_at_success: null      # never stop early: 95 % came at 50-90k steps in the A/B, speed kept improving after
   patience: 4                # with stop_at_success set: evaluations in a row without a better policy
+  evaluate_at_start: false   # the untrained policy a candidate too (residual.train sets it: the follower)
+  critic_burn_in: 0          # agent steps after learning_starts with the actor held (numpy update only)
+  bc_alpha: null             # TD3+BC's actor loss towards action 0 (numpy update only; null: DDPG's own)
 
 evaluate:
   max_episode_steps: 1200    # 30 s, the thesis's time limit
@@ -139,7 +142,9 @@ residual:                    # read by the residual approach's stages only (trai
   action_repeat: 4           # ticks per correction: the follower holds its times at 4 and loses them at 8
   start_at_follower: true    # the actor's output layer zeroed: the untrained policy is the follower. A probe, not
                              # an A/B (docs/defaults.md section 10): a random start kept policies that time out on the diagonal
-  train: {}                  # overrides of train's keys (after moving.train's for random target velocities)
+  train:                     # overrides of train's keys (after moving.train's for random target velocities)
+    evaluate_at_start: true  # the follower itself is a candidate for model.zip: a run that learns nothing
+                             # faster on the fixed evaluation targets keeps it
 
 matrix:                      # dvc.yaml's stage matrices read these lists
   variants: [initial, angle_adjust_radius, angle_none, angle_full_path,

@@ -163,13 +163,21 @@ class ResidualAction(ActionType):
     ``limits`` towards the episode's target, looking one tick ahead, turning no
     faster than ``max_angular_velocity_rad_s``) proposes a command in the
     direct approach's units, from the perceived robot's position and heading
-    and the velocity it last commanded (the perceived one on an episode's first
+    and the velocity it last proposed (the perceived one on an episode's first
     tick), as ``study``'s bang-bang baseline plans. The action, times ``scale``
     and held for the action's ticks, is added to that proposal; the sum is
     clipped to the box and driven as ``DirectAction`` drives it. Action 0 is
     the follower's own command at every tick, so an untrained residual policy
     starts as the hand-made planner, as the control approach's action 0 (with
     ``control_action_origin="target"``) is the no-RL control.
+
+    The follower plans on from its own proposal, not from the corrected
+    command: a correction is an offset on this tick's command and nothing more.
+    Planning from the corrected command made every correction part of the next
+    tick's starting velocity, so a held correction accumulated like an
+    acceleration: a constant 0.05 (1.5 % of the top speed) doubled the mean
+    time to 20 random targets (2124 to 4225 ms), and every residual training
+    collapsed in its first few hundred updates (docs/defaults.md section 10).
 
     The proposal passes through float32, as a direct-approach policy's action does, so action 0 gives the ticks
     of the follower acting as a direct policy at the control's 40 Hz exactly.
@@ -204,7 +212,7 @@ class ResidualAction(ActionType):
 
     def proposal(self, robot: Robot, target: Target) -> np.ndarray:
         """The follower's command for this tick in the direct approach's units (float32), before the correction;
-        remembers the velocity it plans with next tick."""
+        remembers its velocity, which the next tick plans from whatever the correction."""
         direct = self.direct
         planning = robot if self._last_velocity is None else robot._replace(
             v_x=self._last_velocity[0], v_y=self._last_velocity[1])
@@ -220,9 +228,6 @@ class ResidualAction(ActionType):
         proposal = self.proposal(robot, control_target).tolist()
         corrected = [p + self.scale * v for p, v in zip(proposal, values, strict=True)]  # action 0: p exactly
         clipped = [-ACTION_LIMIT if v < -ACTION_LIMIT else min(v, ACTION_LIMIT) for v in corrected]  # as validated
-        if any(values):  # the plan continues from what was commanded (action 0: the follower's own record)
-            motion = self.direct.motion(clipped)
-            self._last_velocity = (motion.v_x, motion.v_y)
         return self.direct.command(clipped, robot, None)
 
 

@@ -286,6 +286,15 @@ class TrainConfig:
     """Stop once the kept policy's success reaches this and ``patience`` evaluations did not beat it (null: never)."""
     patience: Annotated[int, AT_LEAST_ONE]
     """Evaluations in a row without a better policy (success, then mean time) before a solved stage stops."""
+    evaluate_at_start: bool
+    """Evaluate the untrained policy too, before the first step: a candidate for ``model.zip`` like every periodic
+    evaluation (for the residual approach started at the follower, the follower itself)."""
+    bc_alpha: Annotated[float, POSITIVE] | None
+    """null: DDPG's and TD3's actor loss; a number alpha: TD3+BC's ``-alpha Q / mean|Q| + mean(a^2)`` with action 0
+    as the behaviour (Fujimoto and Gu 2021; study/learn/numpy_update.py, the numpy update only)."""
+    critic_burn_in: Annotated[int, NON_NEGATIVE]
+    """Agent steps after ``learning_starts`` in which only the critic learns; the actor (and its target) update from
+    then on (residual policy learning's burn-in, Silver et al. 2018; the numpy update only, 0: none)."""
 
 
 TrainOverrides = TypedDict(  # noqa: UP013 - the keys are TrainConfig's, read at import
@@ -704,6 +713,12 @@ def _check_whole(config: StudyConfig) -> None:
         if train.gradient_update == "numpy" and train.algorithm not in NUMPY_UPDATE_ALGORITHMS:
             raise ConfigError(f"{label}train.gradient_update numpy implements {' and '.join(NUMPY_UPDATE_ALGORITHMS)}, "
                               f"not {train.algorithm}: set train.gradient_update: sb3 for {train.algorithm}")
+        if train.bc_alpha is not None and train.gradient_update != "numpy":
+            raise ConfigError(f"{label}train.bc_alpha {train.bc_alpha} needs train.gradient_update numpy (SB3's own "
+                              f"update has no such loss): set gradient_update: numpy or bc_alpha: null")
+        if train.critic_burn_in and train.gradient_update != "numpy":
+            raise ConfigError(f"{label}train.critic_burn_in {train.critic_burn_in} needs train.gradient_update numpy "
+                              f"(SB3's own update has no burn-in): set gradient_update: numpy or critic_burn_in: 0")
         if train.batch_size > train.buffer_size:
             raise ConfigError(f"{label}train.batch_size {train.batch_size} exceeds train.buffer_size "
                               f"{train.buffer_size}: a minibatch is drawn from the replay buffer; lower batch_size "

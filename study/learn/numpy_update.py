@@ -219,6 +219,13 @@ class NumpyUpdate:
     """Mixin for SB3's TD3 and DDPG (TD3 with one critic, no delay and no target noise): ``train`` in numpy."""
 
     _flat: dict[str, FlatNetwork] | None = None
+    critic_burn_in = 0
+    bc_alpha: float | None = None
+    """``train.bc_alpha``: None, DDPG's and TD3's actor loss ``-Q``; a number alpha, TD3+BC's loss (Fujimoto and Gu
+    2021) with action 0 as the behaviour: ``-alpha Q / mean|Q| + mean(a^2)``, so a correction grows only as far as
+    the critic's gain outweighs it (for the residual approach, action 0 is the follower's command)."""
+    """Agent steps after ``learning_starts`` in which only the critic (and its target) update (``train.critic_burn_in``;
+    an instance attribute where set, so a saved model keeps it)."""
 
     def _excluded_save_params(self) -> list[str]:
         return [*super()._excluded_save_params(), "_flat"]
@@ -248,6 +255,8 @@ class NumpyUpdate:
         actor_target = flat["actor_target"].layers(policy.actor_target.mu)
         critics = [flat["critic"].layers(q) for q in policy.critic.q_networks]
         critic_targets = [flat["critic_target"].layers(q) for q in policy.critic_target.q_networks]
+        # During the critic's burn-in (train.critic_burn_in) the actor and its target hold; the critic's target moves.
+        actor_starts = self.learning_starts + self.critic_burn_in
         for _ in range(gradient_steps):
             self._n_updates += 1
             observations, actions, next_observations, rewards, dones, discounts = sample(self.replay_buffer,
@@ -274,19 +283,25 @@ class NumpyUpdate:
                 _backward(q, inputs, value, param_grads=True)
             flat["critic"].adam(critic_group["lr"], critic_group["betas"], critic_group["eps"])
 
-            if self._n_updates % self.policy_delay == 0:
+            if self._n_updates % self.policy_delay == 0 and self.num_timesteps >= actor_starts:
                 policy_actions, actor_inputs = _forward(actor, observations, squash=True)
                 q1 = critics[0]
-                _, inputs = _forward(q1, np.concatenate([observations, policy_actions], axis=1), squash=False)
+                q_values, inputs = _forward(q1, np.concatenate([observations, policy_actions], axis=1), squash=False)
                 # actor loss -mean(Q1(s, actor(s))): d/dQ1 = -1 / batch, back through Q1 to its action inputs
-                grad_q = np.full((len(observations), 1), -1.0 / len(observations), dtype=np.float32)
+                weight = 1.0
+                if self.bc_alpha is not None:  # TD3+BC's -alpha Q / mean|Q|, mean|Q| held constant
+                    weight = self.bc_alpha / max(float(np.mean(np.abs(q_values))), 1e-6)
+                grad_q = np.full((len(observations), 1), -weight / len(observations), dtype=np.float32)
                 grad_actions = _backward(q1, inputs, grad_q, param_grads=False,
                                          input_columns=slice(observations.shape[1], None))
+                if self.bc_alpha is not None:  # + mean((actor(s) - 0)^2) over batch and action: 2 a / (B D)
+                    grad_actions += policy_actions * np.float32(2.0 / policy_actions.size)
                 grad_actions *= 1 - policy_actions * policy_actions  # tanh's derivative
                 _backward(actor, actor_inputs, grad_actions, param_grads=True)
                 flat["actor"].adam(actor_group["lr"], actor_group["betas"], actor_group["eps"])
-                flat["critic_target"].soft_update_from(flat["critic"], self.tau)
                 flat["actor_target"].soft_update_from(flat["actor"], self.tau)
+            if self._n_updates % self.policy_delay == 0:
+                flat["critic_target"].soft_update_from(flat["critic"], self.tau)
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
 
 

@@ -73,12 +73,16 @@ class PeriodicEvaluation(BaseCallback):
     ties): arriving at all is learned long before arriving fast, and keeping
     the first policy that arrives keeps a slow one. With ``stop_at_success``
     set, training stops once the kept policy's success is at least that and
-    ``patience`` evaluations in a row have not improved on it.
+    ``patience`` evaluations in a row have not improved on it. With ``at_start``
+    the untrained policy is evaluated too, before the first step, and is a
+    candidate like the others: a residual policy that learns nothing better
+    than its base keeps the base.
     """
 
     def __init__(self, env: gym.Env, every: int, n_targets: int, stop_at_success: float | None = None,
-                 patience: int = 1) -> None:
+                 patience: int = 1, at_start: bool = False) -> None:
         super().__init__()
+        self.at_start = at_start
         self.env = env
         self.every = every
         self.n_targets = n_targets
@@ -94,6 +98,8 @@ class PeriodicEvaluation(BaseCallback):
     def _on_training_start(self) -> None:
         self._start = time.perf_counter()
         self._evaluation_s = 0.0
+        if self.at_start and not self.records:  # the untrained policy (a resumed run has its records)
+            self.evaluate()
 
     def _on_step(self) -> bool:
         if self.num_timesteps % self.every:

@@ -47,6 +47,7 @@ from study.policy.algorithms import ALGORITHMS
 from study.config import StudyConfig
 from study.learn.hindsight import HINDSIGHT_STREAM, HindsightGoals
 from study.learn.solve import PeriodicEvaluation
+from study.learn.vec_env import training_env
 from study.stage import Stage, make_env
 
 OUTPUT_KIND = "train"
@@ -117,7 +118,7 @@ def build_model(config: StudyConfig, env: gym.Env, seed: int,
         extra["action_noise"] = NormalActionNoise(np.zeros(size), np.full(size, train.action_noise_sigma))
     model = cls(
         "MlpPolicy",
-        env,
+        training_env(env),  # SB3's wrapping, without its deep copy of every step's info
         learning_rate=train.learning_rate,
         buffer_size=train.buffer_size,
         learning_starts=train.learning_starts,
@@ -136,6 +137,10 @@ def build_model(config: StudyConfig, env: gym.Env, seed: int,
     model.set_logger(quiet_logger())
     if getattr(env.unwrapped, "approach", None) == "residual" and config.residual.start_at_follower:
         start_at_zero(model)
+    if train.critic_burn_in:  # set only where used: the zip of every other stage keeps SB3's keys
+        model.critic_burn_in = train.critic_burn_in
+    if train.bc_alpha is not None:
+        model.bc_alpha = train.bc_alpha
     return model
 
 
@@ -211,7 +216,7 @@ def _resume(out_dir: Path, digest: str, env: SSLPathPlanningEnv, curve: Learning
         checkpoint.remove_checkpoints(out_dir)
         return None
     try:
-        model = algorithm.load(directory / "model.zip", env=env, device="cpu")
+        model = algorithm.load(directory / "model.zip", env=training_env(env), device="cpu")
         model.load_replay_buffer(directory / "replay_buffer.pkl")
     except Exception as error:  # noqa: BLE001 - SB3 raises several kinds for a damaged file
         raise checkpoint.CheckpointError(
@@ -262,6 +267,7 @@ def train(config: StudyConfig, stage: Stage, out_dir: Path, progress_bar: bool =
         config.train.eval_targets,
         config.train.stop_at_success,
         config.train.patience,
+        at_start=config.train.evaluate_at_start,
     )
     hindsight = hindsight_goals(config, stage, env)
     model = _resume(out_dir, digest, env, curve, evaluations, algorithm_class(config), hindsight)

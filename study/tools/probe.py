@@ -185,7 +185,8 @@ def probe_run(job: tuple[str, dict[str, Any], dict[str, Any], str, str, int]) ->
     seed_everything(seed, config.train.torch_threads)
     env = make_env(config, stage)
     model = build_model(config, env, seed)
-    evaluations = EveryEvaluation(make_env(config, stage), config.train.eval_every, config.train.eval_targets)
+    evaluations = EveryEvaluation(make_env(config, stage), config.train.eval_every, config.train.eval_targets,
+                                  at_start=config.train.evaluate_at_start)
     hindsight = hindsight_goals(config, stage, env)
     began = time.perf_counter()
     model.learn(total_timesteps=config.train.total_timesteps,

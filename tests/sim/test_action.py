@@ -133,6 +133,17 @@ def test_residual_action_0_commands_the_follower_and_plans_from_its_own_last_com
     assert residual.command([0.0, 0.0, 0.0], robot, GOAL) == _residual().command([0.0, 0.0, 0.0], robot, GOAL)
 
 
+def test_a_correction_offsets_only_its_own_tick_the_follower_plans_on_from_its_proposal():
+    robot = Robot(0, False, -2.0, 0.5, 0.3, 0.4, -0.1, 0.2)
+    moved = robot._replace(x=robot.x + 0.01, y=robot.y - 0.02)
+    corrected, plain = _residual(), _residual()
+    corrected.command([0.8, -0.6, 0.4], robot, GOAL)
+    plain.command([0.0, 0.0, 0.0], robot, GOAL)
+    # the next tick's proposal, and its command under action 0, are the uncorrected follower's
+    np.testing.assert_array_equal(corrected.proposal(moved, GOAL), plain.proposal(moved, GOAL))
+    assert corrected.command([0.0, 0.0, 0.0], moved, GOAL) == plain.command([0.0, 0.0, 0.0], moved, GOAL)
+
+
 @pytest.mark.parametrize("scale", [0.1, 0.3, 1.0])
 def test_a_residual_correction_moves_the_command_by_at_most_its_scale(scale):
     rng = np.random.default_rng(7)
