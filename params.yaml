@@ -142,6 +142,7 @@ residual:                    # read by the residual approach's stages only (trai
   action_repeat: 4           # ticks per correction: the follower holds its times at 4 and loses them at 8
   start_at_follower: true    # the actor's output layer zeroed: the untrained policy is the follower. A probe, not
                              # an A/B (docs/defaults.md section 10): a random start kept policies that time out on the diagonal
+  potential_shaping: false   # progress terms as potential differences at the stage's gamma (as moving's)
   train:                     # overrides of train's keys (after moving.train's for random target velocities)
     evaluate_at_start: true  # the follower itself is a candidate for model.zip: a run that learns nothing
                              # faster on the fixed evaluation targets keeps it

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 from functools import lru_cache
+from collections.abc import Iterable
 from typing import NamedTuple
 
 from sim.bangbang import BangBangLimits
@@ -147,21 +148,34 @@ def measure_envelope(speed_cap_m_s: float = 2.5, robot_spec: RobotSpec | None = 
     """
     if not (speed_cap_m_s > 0.0 and math.isfinite(speed_cap_m_s)):
         raise ValueError(f"speed_cap_m_s must be positive and finite, got {speed_cap_m_s!r}")
-    spec = robot_spec or RobotSpec()
+    gains = envelope_gains(speed_cap_m_s, robot_spec or RobotSpec(), range(ENVELOPE_DIRECTIONS),
+                           ENVELOPE_SPIN_COMMANDS_RAD_S)
+    return Envelope(max(max(trial) for trial in gains), speed_cap_m_s, len(gains))
+
+
+def envelope_gains(speed_cap_m_s: float, spec: RobotSpec, directions: Iterable[int], spins: Iterable[float],
+                   rebuild: bool = False) -> list[tuple[float, ...]]:
+    """Every trial's velocity change per second over each of its ``ENVELOPE_SUBSTEPS`` steps (``measure_envelope``'s
+    trials for direction indices ``directions`` of ``ENVELOPE_DIRECTIONS``, spin commands ``spins``).
+
+    The trials share one space (``World.reset(rebuild=False)``): the robot starts 3 m or more from every wall and
+    touches nothing in 20 ms, so its motion is the rebuilt space's bit for bit (tests/sim/test_limits.py), and the
+    11,808 trials cost a fraction of rebuilding the space (the walls included) for each.
+    """
     world = _world(spec)
-    largest_acceleration, trials = 0.0, 0
-    for index in range(ENVELOPE_DIRECTIONS):
+    trials = []
+    for index in directions:
         direction = 2.0 * math.pi * index / ENVELOPE_DIRECTIONS
         c, s = math.cos(direction), math.sin(direction)
-        for spin in ENVELOPE_SPIN_COMMANDS_RAD_S:
+        for spin in spins:
             for start_speed in (0.0, -speed_cap_m_s):
                 command = Command(speed_cap_m_s * c, speed_cap_m_s * s, spin)
-                world.reset(_start_frame(direction, start_speed))
+                world.reset(_start_frame(direction, start_speed), rebuild=rebuild)
                 v_x, v_y = start_speed * c, start_speed * s
+                gains = []
                 for _ in range(ENVELOPE_SUBSTEPS):
                     robot = world.step((command,)).blue[0]
-                    gain = math.hypot(robot.v_x - v_x, robot.v_y - v_y) / MEASURE_STEP_S
-                    largest_acceleration = max(largest_acceleration, gain)
+                    gains.append(math.hypot(robot.v_x - v_x, robot.v_y - v_y) / MEASURE_STEP_S)
                     v_x, v_y = robot.v_x, robot.v_y
-                trials += 1
-    return Envelope(largest_acceleration, speed_cap_m_s, trials)
+                trials.append(tuple(gains))
+    return trials

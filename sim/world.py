@@ -124,8 +124,15 @@ class World:
             wall.friction = FRICTION
             space.add(wall)
 
-    def reset(self, frame: Frame) -> Frame:
-        """Start afresh from ``frame``: a new space, bodies placed, time set to the frame's."""
+    def reset(self, frame: Frame, rebuild: bool = True) -> Frame:
+        """Start afresh from ``frame``: a new space, bodies placed, time set to the frame's.
+
+        With ``rebuild=False`` the bodies are placed in the space as it is: the
+        same motion for bodies that touch nothing (a body's integration reads
+        only its own state), for callers that reset thousands of times
+        (``sim.limits.measure_envelope``'s trials); a contact in progress would
+        keep its cached impulses, so an episode always rebuilds.
+        """
         if len(frame.blue) != self.n_blue or len(frame.yellow) != self.n_yellow:
             raise ValueError(
                 f"frame has {len(frame.blue)} blue and {len(frame.yellow)} yellow robots; "
@@ -137,7 +144,8 @@ class World:
         for body in bodies:
             if not (abs(body.x) < limit_x and abs(body.y) < limit_y):
                 raise ValueError(f"{body!r} lies outside the field walls (|x| < {limit_x}, |y| < {limit_y})")
-        self._build_space()
+        if rebuild:
+            self._build_space()
         for body, robot in zip(self._robot_bodies, (*frame.blue, *frame.yellow)):
             body.position = (robot.x, robot.y)
             body.angle = robot.theta

@@ -328,6 +328,10 @@ class ResidualConfig:
     start_at_follower: bool
     """Zero the actor's output layer before training, so the untrained policy's correction is 0: it starts as the
     follower (Silver et al. 2018 start the residual at zero) instead of at a random network's offsets."""
+    potential_shaping: bool
+    """Progress terms as potential differences at these stages' discount (``RewardParams.progress_discount``), with
+    either target velocity: the shaped return's optimum is then the unshaped one's, arriving soonest, where plain
+    differences also pay for early progress whatever it costs later (Ng et al. 1999)."""
     train: TrainOverrides
     """Overrides of ``train`` keys for these stages, applied after ``moving.train``'s (``StudyConfig.for_stage``)."""
 
@@ -495,9 +499,14 @@ class StudyConfig:
 
     def progress_discount(self, target_velocity: str, approach: str | None = None) -> float:
         """``RewardParams.progress_discount`` of a stage: 1, or with ``moving.potential_shaping`` for random target
-        velocities the stage's ``train.gamma`` per 25 ms tick (gamma ** (1 / env.action_repeat))."""
+        velocities (``residual.potential_shaping`` for the residual approach, either target velocity) the stage's
+        ``train.gamma`` per 25 ms tick (gamma ** (1 / env.action_repeat))."""
         check_target_velocity(target_velocity)
-        if target_velocity != "random" or not self.moving.potential_shaping:
+        if approach is not None and check_approach(approach) == "residual":
+            shaped = self.residual.potential_shaping
+        else:
+            shaped = target_velocity == "random" and self.moving.potential_shaping
+        if not shaped:
             return 1.0
         stage = self.for_stage(target_velocity, approach)
         return stage.train.gamma ** (1.0 / stage.env.action_repeat)

@@ -215,6 +215,26 @@ def sample(buffer, batch_size: int) -> tuple[np.ndarray, np.ndarray, np.ndarray,
             data.dones.numpy(), None if discounts is None else discounts.numpy())
 
 
+def actor_loss_gradient(q1: list[_Layer], observations: np.ndarray, policy_actions: np.ndarray,
+                        bc_alpha: float | None) -> np.ndarray:
+    """The actor loss's gradient with respect to the actor's (squashed) actions.
+
+    DDPG's and TD3's loss ``-mean(Q1(s, a))``; with ``bc_alpha``, TD3+BC's ``-alpha mean(Q1) / mean|Q1| +
+    mean(a^2)`` (mean|Q1| held constant, as TD3+BC detaches it; the mean of ``a^2`` over batch and action
+    dimensions, as ``F.mse_loss`` takes it, with the behaviour action 0).
+    """
+    q_values, inputs = _forward(q1, np.concatenate([observations, policy_actions], axis=1), squash=False)
+    weight = 1.0
+    if bc_alpha is not None:
+        weight = bc_alpha / max(float(np.mean(np.abs(q_values))), 1e-6)
+    # d/dQ1 = -weight / batch, back through Q1 to its action inputs
+    grad_q = np.full((len(observations), 1), -weight / len(observations), dtype=np.float32)
+    grad_actions = _backward(q1, inputs, grad_q, param_grads=False, input_columns=slice(observations.shape[1], None))
+    if bc_alpha is not None:
+        grad_actions += policy_actions * np.float32(2.0 / policy_actions.size)
+    return grad_actions
+
+
 class NumpyUpdate:
     """Mixin for SB3's TD3 and DDPG (TD3 with one critic, no delay and no target noise): ``train`` in numpy."""
 
@@ -285,17 +305,7 @@ class NumpyUpdate:
 
             if self._n_updates % self.policy_delay == 0 and self.num_timesteps >= actor_starts:
                 policy_actions, actor_inputs = _forward(actor, observations, squash=True)
-                q1 = critics[0]
-                q_values, inputs = _forward(q1, np.concatenate([observations, policy_actions], axis=1), squash=False)
-                # actor loss -mean(Q1(s, actor(s))): d/dQ1 = -1 / batch, back through Q1 to its action inputs
-                weight = 1.0
-                if self.bc_alpha is not None:  # TD3+BC's -alpha Q / mean|Q|, mean|Q| held constant
-                    weight = self.bc_alpha / max(float(np.mean(np.abs(q_values))), 1e-6)
-                grad_q = np.full((len(observations), 1), -weight / len(observations), dtype=np.float32)
-                grad_actions = _backward(q1, inputs, grad_q, param_grads=False,
-                                         input_columns=slice(observations.shape[1], None))
-                if self.bc_alpha is not None:  # + mean((actor(s) - 0)^2) over batch and action: 2 a / (B D)
-                    grad_actions += policy_actions * np.float32(2.0 / policy_actions.size)
+                grad_actions = actor_loss_gradient(critics[0], observations, policy_actions, self.bc_alpha)
                 grad_actions *= 1 - policy_actions * policy_actions  # tanh's derivative
                 _backward(actor, actor_inputs, grad_actions, param_grads=True)
                 flat["actor"].adam(actor_group["lr"], actor_group["betas"], actor_group["eps"])

@@ -39,6 +39,7 @@ from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from stable_baselines3.common.logger import Logger
 from stable_baselines3.common.noise import NormalActionNoise
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
+from stable_baselines3.common.vec_env import VecEnv
 
 from sim.env import SSLPathPlanningEnv
 from study import atomic, dispatch
@@ -101,7 +102,7 @@ def algorithm_class(config: StudyConfig) -> type[OffPolicyAlgorithm]:
     return numpy_update.with_numpy_update(cls) if config.train.gradient_update == "numpy" else cls
 
 
-def build_model(config: StudyConfig, env: gym.Env, seed: int,
+def build_model(config: StudyConfig, env: gym.Env | VecEnv, seed: int,
                 algorithm: type[OffPolicyAlgorithm] | None = None) -> OffPolicyAlgorithm:
     """The stage's model, of ``train.algorithm``'s class unless ``algorithm`` names another.
 
@@ -135,7 +136,8 @@ def build_model(config: StudyConfig, env: gym.Env, seed: int,
         **extra,
     )
     model.set_logger(quiet_logger())
-    if getattr(env.unwrapped, "approach", None) == "residual" and config.residual.start_at_follower:
+    approach = env.get_attr("approach")[0] if isinstance(env, VecEnv) else getattr(env.unwrapped, "approach", None)
+    if approach == "residual" and config.residual.start_at_follower:
         start_at_zero(model)
     if train.critic_burn_in:  # set only where used: the zip of every other stage keeps SB3's keys
         model.critic_burn_in = train.critic_burn_in

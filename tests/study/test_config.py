@@ -191,6 +191,12 @@ def test_evaluation_tolerances_are_independent_of_the_training_rewards():
         ({"moving": {"train": {"buffer_size": 100}}}, "with moving.train's overrides: train.batch_size \\d+ exceeds"),
         ({"moving": {"hindsight_goals": -1}}, "moving.hindsight_goals must be >= 0"),
         ({"train": {"batch_size": "big"}}, "train.batch_size must be an integer"),
+        ({"train": {"evaluate_at_start": "yes"}}, "train.evaluate_at_start must be true or false"),
+        ({"train": {"critic_burn_in": -5}}, "train.critic_burn_in must be >= 0"),
+        ({"train": {"bc_alpha": 0.0}}, "train.bc_alpha must be > 0"),
+        ({"train": {"bc_alpha": 2.5, "gradient_update": "sb3"}}, "train.bc_alpha 2.5 needs train.gradient_update numpy"),
+        ({"residual": {"train": {"critic_burn_in": 1000, "gradient_update": "sb3"}}},
+         "with residual.train's overrides: train.critic_burn_in 1000 needs train.gradient_update numpy"),
         ({"train": {"learning_rate": "fast"}}, "train.learning_rate must be a number"),
         ({"env": {"ball_collides": "no"}}, "env.ball_collides must be true or false"),
         ({"train": {"net_arch": 64}}, "train.net_arch must be a list"),
@@ -280,6 +286,19 @@ def test_potential_shaping_discounts_the_moving_stages_progress_at_their_gamma_p
     plain = resolve(raw_params({"moving": {"potential_shaping": False}}))
     assert plain.reward_params("final", "random").progress_discount == 1.0
     assert load(PARAMS, "thesis").reward_params("final", "random").progress_discount == 1.0
+
+
+def test_residual_potential_shaping_discounts_the_residual_stages_progress_with_either_target_velocity():
+    config = resolve(raw_params({"residual": {"potential_shaping": True, "action_repeat": 4,
+                                              "train": {"gamma": 0.95}}}))
+    per_tick = 0.95 ** (1.0 / 4)
+    assert config.reward_params("final", "zero", "residual").progress_discount == pytest.approx(per_tick)
+    assert config.reward_params("final", "random", "residual").progress_discount == pytest.approx(per_tick)
+    assert config.reward_params("final", "zero", "direct").progress_discount == 1.0  # the thesis's approaches
+    assert config.reward_params("final", "random", "direct").progress_discount == 1.0
+    plain = resolve(raw_params({"residual": {"potential_shaping": False}, "moving": {"potential_shaping": True}}))
+    assert plain.reward_params("final", "random", "residual").progress_discount == 1.0  # residual's own switch
+    assert plain.reward_params("final", "random", "direct").progress_discount < 1.0
 
 
 def test_plan_observation_is_observed_by_the_moving_stages_and_their_evaluations_only():

@@ -183,3 +183,44 @@ def test_the_stage_model_takes_the_numpy_update_when_params_say_so():
     assert cls.algorithm_name == config.train.algorithm  # saved models load as the plain class
     model = build_model(numpy_config, make_env(numpy_config, Stage("final", "direct", "zero", 0)), 0)
     assert isinstance(model, numpy_update.NumpyUpdate)
+
+
+@pytest.mark.parametrize("bc_alpha", [None, 2.5])
+def test_the_actor_loss_gradient_is_torchs_for_ddpgs_loss_and_td3_bcs(bc_alpha):
+    reference, ours = _pair(DDPG, net=(16, 8))
+    flat = ours._bind_flat()
+    observations = np.random.default_rng(4).standard_normal((BATCH, 3)).astype(np.float32)
+    critic = flat["critic"].layers(ours.policy.critic.q_networks[0])
+    actor = flat["actor"].layers(ours.policy.actor.mu)
+    policy_actions, _ = numpy_update._forward(actor, observations, squash=True)
+    grad = numpy_update.actor_loss_gradient(critic, observations, policy_actions, bc_alpha)
+    obs = th.from_numpy(observations)
+    actions = th.from_numpy(policy_actions).requires_grad_(True)
+    q_values = reference.policy.critic.q1_forward(obs, actions)
+    loss = -q_values.mean()
+    if bc_alpha is not None:  # TD3+BC (Fujimoto and Gu 2021), the behaviour action 0
+        loss = -bc_alpha * q_values.mean() / q_values.abs().mean().detach() + th.nn.functional.mse_loss(
+            actions, th.zeros_like(actions))
+    loss.backward()
+    np.testing.assert_allclose(grad, actions.grad.numpy(), rtol=1e-4, atol=1e-7)
+    assert np.abs(grad).max() > 1e-4
+
+
+def test_during_the_critics_burn_in_the_actor_and_its_target_hold_and_the_critic_learns():
+    _, ours = _pair(DDPG)
+    ours.learning_starts, ours.critic_burn_in = 0, 100
+    actor = {k: v.clone() for k, v in ours.policy.actor.state_dict().items()}
+    actor_target = {k: v.clone() for k, v in ours.policy.actor_target.state_dict().items()}
+    critic = {k: v.clone() for k, v in ours.policy.critic.state_dict().items()}
+    critic_target = {k: v.clone() for k, v in ours.policy.critic_target.state_dict().items()}
+
+    def moved(module, before):
+        return max((v - before[k]).abs().max().item() for k, v in module.state_dict().items())
+
+    ours.num_timesteps = 99  # still burning in
+    _train(ours, 10)
+    assert moved(ours.policy.actor, actor) == 0.0 and moved(ours.policy.actor_target, actor_target) == 0.0
+    assert moved(ours.policy.critic, critic) > 1e-3 and moved(ours.policy.critic_target, critic_target) > 0.0
+    ours.num_timesteps = 100  # burnt in: the actor learns from here
+    _train(ours, 10)
+    assert moved(ours.policy.actor, actor) > 1e-4 and moved(ours.policy.actor_target, actor_target) > 0.0

@@ -78,3 +78,29 @@ def test_no_threshold_never_stops(monkeypatch):
 def test_the_last_three_evaluations_mean(monkeypatch, successes, expected):
     evaluation, _ = run_curve(monkeypatch, [(s, 2000.0) for s in successes])
     assert evaluation.last_mean_success(3) == pytest.approx(expected)
+
+
+def test_with_at_start_the_untrained_policy_is_evaluated_first_and_kept_unless_beaten(monkeypatch):
+    results = iter([(1.0, 2100.0), (0.95, 1900.0), (1.0, 2150.0)])
+    monkeypatch.setattr(solve, "success_on_targets", lambda act, env, n: next(results))
+    monkeypatch.setattr(solve.NumpyActor, "from_model", classmethod(lambda cls, model: None))
+    evaluation = PeriodicEvaluation(env=None, every=1000, n_targets=20, at_start=True)
+    model = ScriptedModel()
+    evaluation.model = model
+    evaluation.num_timesteps = 0
+    evaluation._on_training_start()  # the untrained policy, before the first step
+    for index in (1, 2):
+        model.step = index
+        evaluation.num_timesteps = 1000 * index
+        evaluation.evaluate()
+    assert [r.timestep for r in evaluation.records] == [0, 1000, 2000]
+    assert evaluation.best_timestep == 0 and int(evaluation.best_state["evaluation"]) == 0
+    evaluation._on_training_start()  # a second learn() call (a resumed run has its records): no new evaluation
+    assert len(evaluation.records) == 3
+
+
+def test_without_at_start_training_begins_without_an_evaluation(monkeypatch):
+    monkeypatch.setattr(solve, "success_on_targets", lambda act, env, n: pytest.fail("evaluated"))
+    evaluation = PeriodicEvaluation(env=None, every=1000, n_targets=20)
+    evaluation._on_training_start()
+    assert evaluation.records == []
