@@ -151,6 +151,12 @@ class OmniDrive:
         scale = limit / fastest
         return Command(cx * scale, cy * scale, cw * scale)
 
+    @property
+    def torque_rows(self) -> tuple[tuple[float, float, float], ...]:
+        """Each wheel's motor torque per unit of robot-frame body acceleration <a_x, a_y, alpha> (N m per m/s^2 and
+        per rad/s^2): ``acceleration`` caps the largest at the motor's limit (``sim.world`` inlines it)."""
+        return self._torque_rows
+
     def acceleration(
         self,
         v_x: float,

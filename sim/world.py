@@ -175,8 +175,14 @@ class World:
         commands += [STOP] * (self.n_blue - len(blue))
         commands += [limit(c) for c in yellow]
         commands += [STOP] * (self.n_yellow - len(yellow))
-        pairs = [(body._body, command) for body, command in zip(self._robot_bodies, commands)]
-        acceleration = self.drive.acceleration
+        pairs = [(body._body, *command) for body, command in zip(self._robot_bodies, commands)]
+        # OmniDrive.acceleration inlined, the same operations in the same order: it runs every substep. Up to four
+        # wheels (a missing wheel's row is 0: its torque never is the busiest); more go through the drive's own.
+        rows = self.drive.torque_rows
+        if len(rows) > 4:
+            return self._step_with_drive(pairs)
+        (t0x, t0y, t0w), (t1x, t1y, t1w), (t2x, t2y, t2w), (t3x, t3y, t3w) = (*rows, *[(0.0, 0.0, 0.0)] * (4 - len(rows)))
+        torque_limit = self.robot_spec.motor_torque_limit_n_m
         mass = self.robot_spec.mass_kg
         inertia = self.robot_spec.body_inertia_kg_m2
         dt = self.substep_s
@@ -195,24 +201,63 @@ class World:
         ball_rolls = ball_velocity.x != 0.0 or ball_velocity.y != 0.0
         cos, sin, hypot = math.cos, math.sin, math.hypot
         for _ in range(self.substeps_per_step):
-            for body, command in pairs:
+            for body, command_x, command_y, command_w in pairs:
                 velocity = get_velocity(body)
                 vx_field, vy_field = velocity.x, velocity.y
                 theta = get_angle(body)
                 c, s = cos(theta), sin(theta)
-                a_x, a_y, alpha = acceleration(
-                    c * vx_field + s * vy_field,
-                    c * vy_field - s * vx_field,
-                    get_angular_velocity(body),
-                    command,
-                    dt,
-                )
+                a_x = (command_x - (c * vx_field + s * vy_field)) / dt
+                a_y = (command_y - (c * vy_field - s * vx_field)) / dt
+                alpha = (command_w - get_angular_velocity(body)) / dt
+                busiest = abs(t0x * a_x + t0y * a_y + t0w * alpha)
+                torque = abs(t1x * a_x + t1y * a_y + t1w * alpha)
+                if torque > busiest:
+                    busiest = torque
+                torque = abs(t2x * a_x + t2y * a_y + t2w * alpha)
+                if torque > busiest:
+                    busiest = torque
+                torque = abs(t3x * a_x + t3y * a_y + t3w * alpha)
+                if torque > busiest:
+                    busiest = torque
+                if busiest > torque_limit:
+                    scale = torque_limit / busiest
+                    a_x, a_y, alpha = a_x * scale, a_y * scale, alpha * scale
                 set_force(body, (mass * (c * a_x - s * a_y), mass * (s * a_x + c * a_y)))
                 set_torque(body, inertia * alpha)
             space_step(space, dt)
             if ball_rolls:
                 ball_velocity = get_velocity(ball)
                 speed = hypot(ball_velocity.x, ball_velocity.y)
+                if speed > 0.0:
+                    keep = max(0.0, speed - ball_speed_loss) / speed
+                    _chipmunk.cpBodySetVelocity(ball, (ball_velocity.x * keep, ball_velocity.y * keep))
+        self.time_s += self.step_s
+        return self.frame()
+
+    def _step_with_drive(self, pairs: list[tuple]) -> Frame:
+        """``step``'s substeps through ``OmniDrive.acceleration`` (robots of more than four wheels)."""
+        mass = self.robot_spec.mass_kg
+        inertia = self.robot_spec.body_inertia_kg_m2
+        dt = self.substep_s
+        space = self._space._space
+        ball = self._ball_body._body
+        ball_speed_loss = BALL_ROLLING_DECELERATION_M_S2 * dt
+        ball_velocity = _chipmunk.cpBodyGetVelocity(ball)
+        ball_rolls = ball_velocity.x != 0.0 or ball_velocity.y != 0.0
+        for _ in range(self.substeps_per_step):
+            for body, *command in pairs:
+                velocity = _chipmunk.cpBodyGetVelocity(body)
+                theta = _chipmunk.cpBodyGetAngle(body)
+                c, s = math.cos(theta), math.sin(theta)
+                a_x, a_y, alpha = self.drive.acceleration(
+                    c * velocity.x + s * velocity.y, c * velocity.y - s * velocity.x,
+                    _chipmunk.cpBodyGetAngularVelocity(body), Command(*command), dt)
+                _chipmunk.cpBodySetForce(body, (mass * (c * a_x - s * a_y), mass * (s * a_x + c * a_y)))
+                _chipmunk.cpBodySetTorque(body, inertia * alpha)
+            _chipmunk.cpSpaceStep(space, dt)
+            if ball_rolls:
+                ball_velocity = _chipmunk.cpBodyGetVelocity(ball)
+                speed = math.hypot(ball_velocity.x, ball_velocity.y)
                 if speed > 0.0:
                     keep = max(0.0, speed - ball_speed_loss) / speed
                     _chipmunk.cpBodySetVelocity(ball, (ball_velocity.x * keep, ball_velocity.y * keep))

@@ -80,3 +80,26 @@ def test_reset_rejects_wrong_robot_count_and_bodies_outside_walls():
         world.reset(Frame(0.0, Ball(0, 0), (Robot(0, False, 0, 0, 0), Robot(1, False, 1, 0, 0))))
     with pytest.raises(ValueError, match="outside the field walls"):
         world.reset(one_robot_frame(x=5.0))
+
+
+@pytest.mark.parametrize("wheels_deg", [(60.0, 135.0, 225.0, 300.0), (90.0, 210.0, 330.0)])
+def test_the_inlined_drive_moves_the_robots_as_the_drives_own_acceleration(monkeypatch, wheels_deg):
+    from sim.robot import OmniDrive, RobotSpec
+
+    spec = RobotSpec(wheel_angles_rad=tuple(math.radians(a) for a in wheels_deg))
+    start = Frame(0.0, Ball(0.3, 0.2, 1.0, 0.5), (Robot(0, False, -1.0, 0.5, 0.3, 0.4, -0.2, 1.0),),
+                  (Robot(0, True, 1.5, -0.5, 2.0),))
+    commands = [((Command(2.5 * math.cos(k), 1.5, 8.0 * math.sin(k)),), (Command(-1.0, 0.5 * k, -3.0),))
+                for k in range(40)]
+
+    def run() -> list[Frame]:
+        world = World(get_field("hardware"), spec, n_yellow=1)
+        world.reset(start)
+        return [world.step(*pair) for pair in commands]
+
+    inlined = run()
+    rows = OmniDrive.torque_rows.fget
+    monkeypatch.setattr(OmniDrive, "torque_rows", property(lambda drive: (*rows(drive), (0.0, 0.0, 0.0)) * 2))
+    through_drive = run()  # more than four rows: World.step calls OmniDrive.acceleration
+    assert inlined == through_drive
+    assert any(abs(frame.blue[0].v_theta) > 1.0 for frame in inlined)  # the commands did turn and drive the robot
