@@ -276,7 +276,8 @@ class NumpyUpdate:
         critics = [flat["critic"].layers(q) for q in policy.critic.q_networks]
         critic_targets = [flat["critic_target"].layers(q) for q in policy.critic_target.q_networks]
         # During the critic's burn-in (train.critic_burn_in) the actor and its target hold; the critic's target moves.
-        actor_starts = self.learning_starts + self.critic_burn_in
+        # Without one, every call updates the actor as SB3's train does (whatever num_timesteps says).
+        actor_trains = self.critic_burn_in == 0 or self.num_timesteps >= self.learning_starts + self.critic_burn_in
         for _ in range(gradient_steps):
             self._n_updates += 1
             observations, actions, next_observations, rewards, dones, discounts = sample(self.replay_buffer,
@@ -303,7 +304,7 @@ class NumpyUpdate:
                 _backward(q, inputs, value, param_grads=True)
             flat["critic"].adam(critic_group["lr"], critic_group["betas"], critic_group["eps"])
 
-            if self._n_updates % self.policy_delay == 0 and self.num_timesteps >= actor_starts:
+            if self._n_updates % self.policy_delay == 0 and actor_trains:
                 policy_actions, actor_inputs = _forward(actor, observations, squash=True)
                 grad_actions = actor_loss_gradient(critics[0], observations, policy_actions, self.bc_alpha)
                 grad_actions *= 1 - policy_actions * policy_actions  # tanh's derivative
