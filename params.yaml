@@ -137,15 +137,17 @@ moving:                      # read by the stages with random target velocities 
 residual:                    # read by the residual approach's stages only (train_residual, evaluate_residual)
   # The learned action is a bounded correction to the bang-bang follower's command (sim.action.ResidualAction;
   # residual policy learning, Silver et al. 2018, Johannink et al. 2019): action 0 is the hand-made planner.
-  # Values from one-seed probes (../shared/probes.md, docs/defaults.md section 10), not yet an A/B.
-  scale: 0.3                 # the largest correction, a fraction of the direct approach's command scales
-  action_repeat: 4           # ticks per correction: the follower holds its times at 4 and loses them at 8
-  start_at_follower: true    # the actor's output layer zeroed: the untrained policy is the follower. A probe, not
-                             # an A/B (docs/defaults.md section 10): a random start kept policies that time out on the diagonal
+  # A/B on the route benchmark's tuning half: docs/defaults.md section 10 (results/bench/probe_residual*.json).
+  scale: 0.3                 # the largest correction, a fraction of the direct approach's command scales (0.15 lost)
+  action_repeat: 4           # ticks per correction: the follower holds its times at 4 and loses them at 8 (a probe)
+  start_at_follower: true    # the actor's output layer zeroed: the untrained policy is the follower. A/B: a random
+                             # start's kept policies 1.31-1.33x the bound on the tuning routes against 1.278x
   potential_shaping: false   # progress terms as potential differences at the stage's gamma (as moving's)
   train:                     # overrides of train's keys (after moving.train's for random target velocities)
     evaluate_at_start: true  # the follower itself is a candidate for model.zip: a run that learns nothing
-                             # faster on the fixed evaluation targets keeps it
+                             # faster on the fixed evaluation targets keeps it (no A/B arm learned faster)
+    bc_alpha: 2.5            # TD3+BC's loss towards action 0 (the follower): the only arm whose last policies
+                             # stayed level with the follower (tuning routes 1.305x / 1.272x; DDPG's 1.420x / 1.379x)
 
 matrix:                      # dvc.yaml's stage matrices read these lists
   variants: [initial, angle_adjust_radius, angle_none, angle_full_path,
