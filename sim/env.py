@@ -101,9 +101,10 @@ class SSLPathPlanningEnv(gym.Env):
       correction <dv_x, dv_y, domega> to the bang-bang follower's command, on the direct
       approach's scales times ``residual_scale``. Every tick the follower
       (``sim.follow.follow_bangbang`` with ``residual_limits``, from the perceived robot and the
-      velocity it last commanded) proposes the direct approach's action; the held correction is
+      velocity it last proposed) proposes the direct approach's action; the held correction is
       added, the sum clipped to the box and driven as the direct approach drives it. Action 0
-      is the follower at the control's 40 Hz, tick for tick.
+      is the follower at the control's 40 Hz, tick for tick; a correction offsets its own
+      tick's command only (the follower plans on from its own proposal).
 
     ## Observation Space
     ``Box(-1.2, 1.2, (17 + 7 * extra_robots,), float32)``, thesis chapter 4.1
