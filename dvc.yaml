@@ -107,7 +107,7 @@ stages:
         --seed ${item.seed} --out results/runs/final-residual-${item.target_velocity}-${item.seed}
       deps: *train_deps
       params: [profile, profiles, env, control, reward.distance_tolerance_m, reward.angle_tolerance_rad,
-               reward.velocity_tolerance_m_s, reward.success_bonus, reward.weights.final, train, moving, residual]
+               reward.velocity_tolerance_m_s, reward.success_bonus, reward.weights.final, train, residual]
       outs:
         - results/runs/final-residual-${item.target_velocity}-${item.seed}/model.zip
         - results/runs/final-residual-${item.target_velocity}-${item.seed}/config.yaml

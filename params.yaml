@@ -143,7 +143,8 @@ residual:                    # read by the residual approach's stages only (trai
   start_at_follower: true    # the actor's output layer zeroed: the untrained policy is the follower. A/B: a random
                              # start's kept policies 1.31-1.33x the bound on the tuning routes against 1.278x
   potential_shaping: false   # progress terms as potential differences at the stage's gamma (as moving's)
-  train:                     # overrides of train's keys (after moving.train's for random target velocities)
+  train:                     # overrides of train's keys for these stages, with either target velocity: train's
+                             # budget, not moving.train's (A/B: both kept the follower, at a third of the wall time)
     evaluate_at_start: true  # the follower itself is a candidate for model.zip: a run that learns nothing
                              # faster on the fixed evaluation targets keeps it (no A/B arm learned faster)
     bc_alpha: 2.5            # TD3+BC's loss towards action 0 (the follower): the only arm whose last policies

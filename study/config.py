@@ -333,7 +333,8 @@ class ResidualConfig:
     either target velocity: the shaped return's optimum is then the unshaped one's, arriving soonest, where plain
     differences also pay for early progress whatever it costs later (Ng et al. 1999)."""
     train: TrainOverrides
-    """Overrides of ``train`` keys for these stages, applied after ``moving.train``'s (``StudyConfig.for_stage``)."""
+    """Overrides of ``train`` keys for these stages, with either target velocity (``moving.train``'s are not applied
+    to them: ``StudyConfig.for_stage``)."""
 
 
 RESIDUAL_VARIANT = "final"
@@ -441,7 +442,7 @@ STAGE_PARAMS: dict[str, tuple[str, ...]] = {
     "train_moving": (*_TRAIN_PARAMS, "moving"),  # random target velocities: the train stage's keys and moving
     "evaluate": _EVALUATE_PARAMS,
     "evaluate_moving": (*_EVALUATE_PARAMS, "moving.plan_observation"),  # the observation its model was trained with
-    "train_residual": (*_TRAIN_PARAMS, "moving", "residual"),
+    "train_residual": (*_TRAIN_PARAMS, "residual"),
     "evaluate_residual": (*_EVALUATE_PARAMS, "residual.scale", "residual.action_repeat"),
     "baseline": _BASELINE_PARAMS,  # controllers at the control's own 40 Hz: no env.action_repeat
     "bangbang": _BASELINE_PARAMS,
@@ -478,17 +479,17 @@ class StudyConfig:
 
     def for_stage(self, target_velocity: str, approach: str | None = None) -> StudyConfig:
         """The config a stage trains and is evaluated with: ``train`` with ``moving.train``'s overrides for random
-        target velocities; for the residual approach then ``residual.train``'s, and ``env.action_repeat`` set to
-        ``residual.action_repeat``. Applying it twice gives the same config."""
+        target velocities; for the residual approach, with either target velocity, ``residual.train``'s instead
+        (the residual stages read nothing of ``moving``) and ``env.action_repeat`` set to ``residual.action_repeat``.
+        Applying it twice gives the same config."""
         check_target_velocity(target_velocity)
-        config = self
-        if target_velocity == "random" and self.moving.train:
-            config = dataclasses.replace(config, train=dataclasses.replace(config.train, **self.moving.train))
         if approach is not None and check_approach(approach) == "residual":
-            config = dataclasses.replace(
-                config, train=dataclasses.replace(config.train, **self.residual.train),
-                env=dataclasses.replace(config.env, action_repeat=self.residual.action_repeat))
-        return config
+            return dataclasses.replace(
+                self, train=dataclasses.replace(self.train, **self.residual.train),
+                env=dataclasses.replace(self.env, action_repeat=self.residual.action_repeat))
+        if target_velocity == "random" and self.moving.train:
+            return dataclasses.replace(self, train=dataclasses.replace(self.train, **self.moving.train))
+        return self
 
     def _weights(self, variant: str) -> dict[str, float]:
         check_variant(variant)
@@ -716,7 +717,7 @@ def _check_whole(config: StudyConfig) -> None:
     """Checks that relate keys to each other or to the simulator."""
     views = (("", config), ("with moving.train's overrides: ", config.for_stage("random")),
              ("with residual.train's overrides: ", config.for_stage("zero", "residual")),
-             ("with moving.train's and residual.train's overrides: ", config.for_stage("random", "residual")))
+             ("with residual.train's overrides, random target velocities: ", config.for_stage("random", "residual")))
     for label, view in views:
         train = view.train
         if train.gradient_update == "numpy" and train.algorithm not in NUMPY_UPDATE_ALGORITHMS:

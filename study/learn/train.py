@@ -256,7 +256,7 @@ def train(config: StudyConfig, stage: Stage, out_dir: Path, progress_bar: bool =
     # then change exactly when DVC reruns the stage.
     kind = stage.kind("train")
     resolved = {"stage": vars(stage) | {"name": stage.name}, "config": config.stage_params(kind, stage.variant)}
-    config = config.for_stage(stage.target_velocity, stage.approach)  # moving.train's and residual's overrides
+    config = config.for_stage(stage.target_velocity, stage.approach)  # moving.train's overrides, or residual.train's
     digest = checkpoint.config_digest(resolved)
     dispatch.check_torch()  # another CPU code path trains other bytes: refused before any step
     dispatch.check_numpy()

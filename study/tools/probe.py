@@ -178,7 +178,7 @@ def probe_run(job: tuple[str, dict[str, Any], dict[str, Any], str, str, int]) ->
     """One (arm, variant, approach, seed): train without stopping, then score best, fastest and last."""
     arm, raw, overrides, variant, approach, target_velocity, seed = job
     config, _ = arm_config(raw, dict(overrides))
-    config = config.for_stage(target_velocity, approach)  # moving.train's, and the residual approach's, overrides
+    config = config.for_stage(target_velocity, approach)  # moving.train's overrides, or the residual approach's
     algorithm = config.train.algorithm
     config = dataclasses.replace(config, train=dataclasses.replace(config.train, stop_at_success=None))
     stage = Stage(variant, approach, target_velocity, seed)

@@ -195,7 +195,7 @@ def test_evaluation_tolerances_are_independent_of_the_training_rewards():
         ({"train": {"critic_burn_in": -5}}, "train.critic_burn_in must be >= 0"),
         ({"train": {"bc_alpha": 0.0}}, "train.bc_alpha must be > 0"),
         ({"train": {"bc_alpha": 2.5, "gradient_update": "sb3"}}, "train.bc_alpha 2.5 needs train.gradient_update numpy"),
-        ({"residual": {"train": {"critic_burn_in": 1000, "gradient_update": "sb3"}}},
+        ({"residual": {"train": {"critic_burn_in": 1000, "gradient_update": "sb3", "bc_alpha": None}}},
          "with residual.train's overrides: train.critic_burn_in 1000 needs train.gradient_update numpy"),
         ({"train": {"learning_rate": "fast"}}, "train.learning_rate must be a number"),
         ({"env": {"ball_collides": "no"}}, "env.ball_collides must be true or false"),
