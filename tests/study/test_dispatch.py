@@ -32,7 +32,7 @@ if sys.argv[1] == "pinned":
 from stable_baselines3 import DDPG
 from study.config import load
 from study.learn.numpy_update import with_numpy_update
-from study.learn.train import seed_everything
+from study.learn.train import quiet_logger, seed_everything
 from study.stage import Stage, make_env
 config = load(sys.argv[2], "smoke")
 found = {"capability": torch.backends.cpu.get_cpu_capability(), "openblas": dispatch.openblas_core()}
@@ -41,6 +41,7 @@ for update, cls in (("sb3", DDPG), ("numpy", with_numpy_update(DDPG))):
     env = make_env(config, Stage("final", "direct", "zero", 0))
     model = cls("MlpPolicy", env, learning_starts=50, batch_size=64, buffer_size=1000, train_freq=(1, "step"),
                 policy_kwargs={"net_arch": [64, 64]}, seed=0, device="cpu", verbose=0)
+    model.set_logger(quiet_logger())  # SB3's default logger leaves an empty SB3-<date> folder in /tmp
     model.learn(total_timesteps=150)
     digest = hashlib.md5()
     for key, tensor in model.policy.state_dict().items():
