@@ -46,6 +46,7 @@ from tqdm import tqdm
 
 from study import atomic
 from study.errors import StudyError
+from study.repro import dvc_lock
 from study.repro import plan as planning
 from study.repro import worker
 from study.repro.local import LOGS, dvc_command, stage_env
@@ -283,6 +284,7 @@ def run(targets: list[str], address: str | None, jobs: int | None, root: Path = 
         print("study repro: every stage is up to date")
         return 0
     ray = _connect(address, jobs or os.cpu_count() or 1)
+    dvc_lock.install()  # the driver records each stage in-process (``dvc commit``): the same cheaper update
     return ClusterRun(root, stages, stale, ray, jobs, shut_down=not address).execute()
 
 

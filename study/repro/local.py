@@ -33,6 +33,7 @@ from pathlib import Path
 from tqdm import tqdm
 
 from study import atomic, dispatch
+from study.repro import dvc_lock
 from study.repro.plan import StagePlan
 from study.repro.processes import StageProcesses, StopSignals, stoppable_dvc_command
 
@@ -48,9 +49,10 @@ SIGNAL_POLL_S = 0.2
 
 
 def dvc_command() -> list[str]:
-    """DVC through this interpreter, waiting for the repository lock instead of failing on it (the Ray driver's
-    stages; the local backend's run as ``processes.stoppable_dvc_command``, which it can stop)."""
-    return [sys.executable, "-m", "dvc", "--wait-for-lock"]
+    """DVC through this interpreter with ``dvc.lock``'s cheaper update, waiting for the repository lock instead of
+    failing on it (the Ray driver's stages; the local backend's run as ``processes.stoppable_dvc_command``, which it
+    can stop)."""
+    return dvc_lock.command()
 
 
 CHAIN_ORDER = ("train_moving", "train_residual", "train")

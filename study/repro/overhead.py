@@ -11,7 +11,12 @@ the median of ``--repeats`` rounds, interleaved:
   with the C loader, in this process, and their ratio;
 * the wall time of ``dvc status STAGE`` as a subprocess (the index, the lock
   and the stage's hashes: the work around every stage's command) with the
-  loader this environment has.
+  loader this environment has;
+* the CPU time of recording STAGE in a copy of ``dvc.lock`` (its entry changed,
+  as after a rerun) the way DVC does it after every stage it runs
+  (``modify_yaml``: round-trip parse, whole dump) and the way the study's DVC
+  processes do it (``study.repro.dvc_lock``), and whether both wrote the same
+  bytes.
 
 Run it from the repository root; it reads and writes nothing of the study's.
 """
@@ -19,9 +24,11 @@ Run it from the repository root; it reads and writes nothing of the study's.
 from __future__ import annotations
 
 import argparse
+import copy
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -39,6 +46,30 @@ def _status_s(stage: str) -> float:
     subprocess.run([sys.executable, "-m", "dvc", "status", "-q", stage], check=False,
                    stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     return time.perf_counter() - began
+
+
+def _changed_entry(entry: dict) -> dict:
+    """``entry`` as after a rerun that changed its first output's hash (the work DVC's record does is the same)."""
+    changed = copy.deepcopy(entry)
+    for out in changed.get("outs", []):
+        for key in ("md5", "hash"):
+            if key in out:
+                out[key] = ("0" * 32) if out[key] != "0" * 32 else ("1" * 32)
+                return changed
+    changed["cmd"] = f"{changed.get('cmd', '')} "
+    return changed
+
+
+def _record_s(text: str, stage: str, entry: dict, modify) -> tuple[float, str]:
+    """CPU seconds to record ``entry`` for ``stage`` in a copy of the lock through ``modify``, and the file written."""
+    with tempfile.TemporaryDirectory() as folder:
+        path = Path(folder) / "dvc.lock"
+        path.write_text(text)
+        began = time.process_time()
+        with modify(path) as data:
+            data["stages"][stage] = entry
+        seconds = time.process_time() - began
+        return seconds, path.read_text()
 
 
 def _bad(message: str) -> int:
@@ -79,13 +110,23 @@ def main(argv: list[str] | None = None) -> int:
     if args.stage not in stages:  # dvc status would fail at once and time nothing
         return _bad(f"--stage {args.stage!r} is not a stage dvc.lock records; name one, e.g. "
                     f"{', '.join(stages[:3])}")
+    from dvc.utils.serialize._yaml import modify_yaml, parse_yaml
+
+    from study.repro.dvc_lock import modify_lock
+
     c_loader = has_c_loader()
-    pure, fast, status = [], [], []
+    entry = _changed_entry(parse_yaml(text, "dvc.lock")["stages"][args.stage])
+    pure, fast, status, by_dvc, by_study, same = [], [], [], [], [], []
     for _ in range(args.repeats):
         pure.append(_parse_s(text, pure=True))
         if c_loader:
             fast.append(_parse_s(text, pure=False))
         status.append(_status_s(args.stage))
+        dvc_s, dvc_text = _record_s(text, args.stage, entry, modify_yaml)
+        study_s, study_text = _record_s(text, args.stage, entry, modify_lock)
+        by_dvc.append(dvc_s)
+        by_study.append(study_s)
+        same.append(dvc_text == study_text)
     print(f"dvc.lock: {len(text) / 1000:.0f} kB, {text.count(chr(10))} lines; medians of {args.repeats} rounds")
     print(f"parse, pure-Python loader: {statistics.median(pure):.3f} s")
     if c_loader:
@@ -94,6 +135,10 @@ def main(argv: list[str] | None = None) -> int:
     else:
         print("parse, C loader: ruamel.yaml.clib is not installed here")
     print(f"`dvc status {args.stage}` ({'C' if c_loader else 'pure-Python'} loader): {statistics.median(status):.2f} s")
+    print(f"recording {args.stage} in dvc.lock, CPU: DVC's modify_yaml {statistics.median(by_dvc):.2f} s, "
+          f"study.repro.dvc_lock {statistics.median(by_study):.2f} s "
+          f"({statistics.median(by_dvc) / statistics.median(by_study):.1f}x less); "
+          f"the same bytes written: {'yes' if all(same) else 'NO'} in {sum(same)} of {len(same)} rounds")
     return 0
 
 

@@ -25,6 +25,8 @@ from collections.abc import Iterator
 from contextlib import ExitStack, contextmanager
 from pathlib import Path
 
+from study.repro import dvc_lock
+
 STOP_GRACE_S = 30.0
 """How long stopped stages get before SIGKILL. It is the time DVC may need to finish recording a stage whose command
 ended just before the signal (hashing the outputs, parsing and rewriting dvc.lock: seconds on the study's 2-core
@@ -38,14 +40,16 @@ STOP_POLL_S = 0.05
 DVC_SURVIVING_SIGTERM = "\n".join([
     "import signal, sys",
     "signal.signal(signal.SIGTERM, lambda *_: None)",
+    dvc_lock.PRELUDE,
     "from dvc.cli import main",
     "code = main(sys.argv[1:])",
     "signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGTERM})",
     "sys.exit(code)",
 ])
-"""``python -m dvc`` with SIGTERM caught and dropped, so that only the stage's command dies of it (see the module's
-docstring). A Python handler, not ``SIG_IGN``: ignored signals stay ignored across ``exec``, so the command would
-ignore SIGTERM too, while a handled one is reset to the default there. Once DVC is done, SIGTERM is blocked:
+"""``python -m dvc`` with ``dvc.lock``'s cheaper update (``study.repro.dvc_lock``) and SIGTERM caught and dropped,
+so that only the stage's command dies of it (see the module's docstring). A Python handler, not ``SIG_IGN``: ignored
+signals stay ignored across ``exec``, so the command would ignore SIGTERM too, while a handled one is reset to the
+default there. Once DVC is done, SIGTERM is blocked:
 Python's shutdown puts the default action back, and a SIGTERM then (``StageProcesses.stop`` sends it again while
 the process lives) would turn a stage recorded and exiting 0 into one killed; a blocked signal is dropped at exit."""
 
