@@ -49,7 +49,7 @@ from study.errors import StudyError
 from study.repro import dvc_lock
 from study.repro import plan as planning
 from study.repro import worker
-from study.repro.local import LOGS, dvc_command, stage_env
+from study.repro.local import LOGS, stage_env
 
 DRIVER_STAGES = frozenset({"tables", "plots"})
 """Stages that read every evaluated run: they run on the driver, where those runs are."""
@@ -271,7 +271,7 @@ def _driver_stage(root: Path, stage: planning.StagePlan) -> tuple[int, Path]:
     path = root / LOGS / f"{stage.log_name}.log"
     path.parent.mkdir(parents=True, exist_ok=True)
     with path.open("w") as log:
-        code = subprocess.run([*dvc_command(), "repro", "-s", stage.name], cwd=root, stdout=log,
+        code = subprocess.run([*dvc_lock.command(), "repro", "-s", stage.name], cwd=root, stdout=log,
                               stderr=subprocess.STDOUT, env=stage_env(), check=False).returncode
     return code, path
 

@@ -5,10 +5,10 @@ After every stage it runs, DVC records the stage in ``dvc.lock`` through
 round-trip loader (pure Python; it keeps comments and styles, which a lock file
 written by DVC does not have), updates the stage's entry and dumps the whole
 file again with ruamel's pure-Python emitter. For the default study's lock
-(about 1.2 MB) that is most of every ``dvc repro -s`` call: about 13 s of CPU
-for a stage whose command takes none, two thirds of it the round-trip parse,
-a third the dump (``python -m study.repro.overhead``); the study makes about
-200 such calls.
+(about 1.4 MB) that is most of every ``dvc repro -s`` call: 15-16 s of CPU
+for a stage whose command takes none, 12.6 s of it the record, two thirds of
+that the round-trip parse (``python -m study.repro.overhead``); the study
+makes 193 such calls.
 
 ``install()`` replaces ``modify_yaml`` in ``dvc.dvcfile`` (the lock file's
 writer) with ``modify_lock``, which for a file named ``dvc.lock``
@@ -83,9 +83,7 @@ def _find_entry(text: str, block: str) -> int | None:
     while start != -1:
         end = start + len(block)
         starts_line = start == 0 or text[start - 1] == "\n"
-        rest = text[end:end + len(ENTRY_INDENT) + 1]
-        ends_entry = rest == "" or not rest.startswith(ENTRY_INDENT) or (
-            len(rest) > len(ENTRY_INDENT) and rest[len(ENTRY_INDENT)] != " ")
+        ends_entry = not text.startswith(ENTRY_INDENT + " ", end)  # a deeper line would continue the entry
         if starts_line and ends_entry:
             if found is not None:
                 return None

@@ -33,7 +33,6 @@ from pathlib import Path
 from tqdm import tqdm
 
 from study import atomic, dispatch
-from study.repro import dvc_lock
 from study.repro.plan import StagePlan
 from study.repro.processes import StageProcesses, StopSignals, stoppable_dvc_command
 
@@ -46,13 +45,6 @@ INTERRUPTED_EXIT = 130
 """128 + SIGINT: what a shell reports for a command Ctrl-C stopped; the Ray backend exits so too."""
 SIGNAL_POLL_S = 0.2
 """How often the driver looks for a stop signal while it waits on the stages."""
-
-
-def dvc_command() -> list[str]:
-    """DVC through this interpreter with ``dvc.lock``'s cheaper update, waiting for the repository lock instead of
-    failing on it (the Ray driver's stages; the local backend's run as ``processes.stoppable_dvc_command``, which it
-    can stop)."""
-    return dvc_lock.command()
 
 
 CHAIN_ORDER = ("train_moving", "train_residual", "train")
