@@ -1,8 +1,8 @@
 """What DVC costs per stage call: ``python -m study.repro.overhead [--stage NAME] [--repeats N]``.
 
 Every stage of ``study repro --backend local`` is one ``dvc repro -s STAGE``
-call, and DVC reads ``dvc.lock`` (about 660 KB for the default study) several
-times in each with ruamel.yaml's ``safe`` loader. That loader is ruamel's
+call, and DVC reads ``dvc.lock`` (about 1.4 MB for the default study) in each
+with ruamel.yaml's ``safe`` loader and records the stage in it. That loader is ruamel's
 pure-Python parser unless its C extension, ``ruamel.yaml.clib``, is installed
 (ruamel.yaml 0.19 no longer requires it; this project does). Printed, each as
 the median of ``--repeats`` rounds, interleaved:
@@ -16,7 +16,10 @@ the median of ``--repeats`` rounds, interleaved:
   as after a rerun) the way DVC does it after every stage it runs
   (``modify_yaml``: round-trip parse, whole dump) and the way the study's DVC
   processes do it (``study.repro.dvc_lock``), and whether both wrote the same
-  bytes.
+  bytes;
+* the CPU time of DVC's read of the lock and of STAGE's entry (``Lockfile``'s
+  load: the whole parse and schema check) and the study's (``dvc_lock.load_lock``:
+  that entry alone), and whether both read the same entry.
 
 Run it from the repository root; it reads and writes nothing of the study's.
 """
@@ -66,10 +69,34 @@ def _record_s(text: str, stage: str, entry: dict, modify) -> tuple[float, str]:
         path = Path(folder) / "dvc.lock"
         path.write_text(text)
         began = time.process_time()
-        with modify(path) as data:
-            data["stages"][stage] = entry
+        with modify(path) as data:  # as DVC's Lockfile.dump_stages: the old entry read, then the new one set
+            data["stages"].get(stage, {})
+            data["stages"].update({stage: entry})
         seconds = time.process_time() - began
         return seconds, path.read_text()
+
+
+def _load_s(text: str, stage: str, lazy: bool) -> tuple[float, object]:
+    """CPU seconds for DVC's read of a copy of the lock and of ``stage``'s entry (``Lockfile._load_yaml``: the
+    whole parse and schema check, or ``study.repro.dvc_lock.load_lock``), and that entry."""
+    from types import SimpleNamespace
+
+    from dvc.schema import COMPILED_LOCKFILE_SCHEMA
+    from dvc.utils import strictyaml
+
+    from study.repro.dvc_lock import load_lock
+
+    def dvcs_own(lockfile, **kwargs):
+        return strictyaml.load(lockfile.path, COMPILED_LOCKFILE_SCHEMA, None, **kwargs)
+
+    with tempfile.TemporaryDirectory() as folder:
+        path = Path(folder) / "dvc.lock"
+        path.write_text(text)
+        lockfile = SimpleNamespace(path=str(path), repo=SimpleNamespace(fs=None))
+        began = time.process_time()
+        data, _ = load_lock(lockfile, dvcs_own) if lazy else dvcs_own(lockfile)
+        entry = data["stages"].get(stage)
+        return time.process_time() - began, entry
 
 
 def _bad(message: str) -> int:
@@ -117,6 +144,7 @@ def main(argv: list[str] | None = None) -> int:
     c_loader = has_c_loader()
     entry = _changed_entry(parse_yaml(text, "dvc.lock")["stages"][args.stage])
     pure, fast, status, by_dvc, by_study, same = [], [], [], [], [], []
+    load_dvc, load_study, same_entry = [], [], []
     for _ in range(args.repeats):
         pure.append(_parse_s(text, pure=True))
         if c_loader:
@@ -127,6 +155,11 @@ def main(argv: list[str] | None = None) -> int:
         by_dvc.append(dvc_s)
         by_study.append(study_s)
         same.append(dvc_text == study_text)
+        dvc_s, dvc_entry = _load_s(text, args.stage, lazy=False)
+        study_s, study_entry = _load_s(text, args.stage, lazy=True)
+        load_dvc.append(dvc_s)
+        load_study.append(study_s)
+        same_entry.append(dvc_entry == study_entry)
     print(f"dvc.lock: {len(text) / 1000:.0f} kB, {text.count(chr(10))} lines; medians of {args.repeats} rounds")
     print(f"parse, pure-Python loader: {statistics.median(pure):.3f} s")
     if c_loader:
@@ -139,6 +172,9 @@ def main(argv: list[str] | None = None) -> int:
           f"study.repro.dvc_lock {statistics.median(by_study):.2f} s "
           f"({statistics.median(by_dvc) / statistics.median(by_study):.1f}x less); "
           f"the same bytes written: {'yes' if all(same) else 'NO'} in {sum(same)} of {len(same)} rounds")
+    print(f"reading dvc.lock and {args.stage}'s entry, CPU: DVC's Lockfile load {statistics.median(load_dvc):.2f} s, "
+          f"study.repro.dvc_lock {statistics.median(load_study):.3f} s; the same entry: "
+          f"{'yes' if all(same_entry) else 'NO'} in {sum(same_entry)} of {len(same_entry)} rounds")
     return 0
 
 
