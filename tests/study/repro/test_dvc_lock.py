@@ -60,6 +60,19 @@ def test_the_index_finds_every_entry_of_the_committed_lock_as_the_whole_parse_re
         assert entries.parse(name) == entry, name
 
 
+def _written_by_both(folder: Path, text: str, update) -> dict[str, str]:
+    """The lock file ``text`` after ``update(data)`` through DVC's ``modify_yaml`` and through ``modify_lock``."""
+    written = {}
+    for label, modify in (("dvc", modify_yaml), ("study", dvc_lock.modify_lock)):
+        path = folder / label / "dvc.lock"
+        path.parent.mkdir()
+        path.write_text(text)
+        with modify(path) as lock:
+            update(lock)
+        written[label] = path.read_text()
+    return written
+
+
 def test_a_changed_stage_is_spliced_to_the_bytes_of_dvcs_whole_dump(small):
     text, before = small
     entries = dvc_lock.LockEntries.index(text)
@@ -136,15 +149,12 @@ def test_a_file_not_in_dvcs_layout_is_not_indexed_and_goes_to_dvc(tmp_path, smal
     name = next(iter(before["stages"]))
     foreign = change(text, name)
     assert dvc_lock.LockEntries.index(foreign) is None
-    written = {}
-    for label, modify in (("dvc", modify_yaml), ("study", dvc_lock.modify_lock)):
-        path = tmp_path / label / "dvc.lock"
-        path.parent.mkdir()
-        path.write_text(foreign)
-        with modify(path) as lock:
-            stage = next(iter(lock["stages"]))
-            lock["stages"][stage] = _changed(lock["stages"][stage])
-        written[label] = path.read_text()
+
+    def update(lock):
+        stage = next(iter(lock["stages"]))
+        lock["stages"][stage] = _changed(lock["stages"][stage])
+
+    written = _written_by_both(tmp_path, foreign, update)
     assert written["study"] == written["dvc"]
 
 
@@ -164,16 +174,14 @@ def test_modify_lock_writes_what_dvcs_modify_yaml_writes(tmp_path, small, commit
     _, data = committed
     new_name = next(name for name in data["stages"] if name not in before["stages"])
     changed_name = next(iter(before["stages"]))
-    written = {}
-    for label, modify in (("dvc", modify_yaml), ("study", dvc_lock.modify_lock)):
-        path = tmp_path / label / "dvc.lock"
-        path.parent.mkdir()
-        path.write_text(text)
-        with modify(path) as lock:
-            lock["stages"][changed_name] = _rerun(lock["stages"][changed_name])
-            lock["stages"][new_name] = data["stages"][new_name]
-        written[label] = path.read_text()
-        assert [p.name for p in path.parent.iterdir()] == ["dvc.lock"]  # no temporary file left
+
+    def update(lock):
+        lock["stages"][changed_name] = _rerun(lock["stages"][changed_name])
+        lock["stages"][new_name] = data["stages"][new_name]
+
+    written = _written_by_both(tmp_path, text, update)
+    for label in written:
+        assert [p.name for p in (tmp_path / label).iterdir()] == ["dvc.lock"]  # no temporary file left
     assert written["study"] == written["dvc"]
 
 
