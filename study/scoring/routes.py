@@ -16,7 +16,9 @@ evaluation times every planner on the held-out half. ``routes(half, field, reach
 its arguments: a draw outside the field (``INSET_M``) or, with a filter, unreachable in its time
 limit, is drawn again from the same generator, as ``study.scoring.passes`` does.
 
-Not yet read by any stage: the evaluate stages time it from the next study on ([planner] issue).
+Every evaluate stage times its planner on the held-out half (``study.scoring.evaluate.route_runs``,
+``results/tables/routes.md``); the A/B probes (``study.tools.probe``) and ``study.tools.strategy_oracle``
+read the tuning half.
 """
 
 from __future__ import annotations
