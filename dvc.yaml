@@ -18,7 +18,7 @@ stages:
       sim/env.py, sim/field.py, sim/follow.py, sim/geometry.py, sim/limits.py, sim/observation.py,
       sim/options.py, sim/reachable.py, sim/render.py, sim/reward.py, sim/robot.py, sim/world.py,
       study/__init__.py, study/atomic.py, study/cli.py, study/config.py, study/dispatch.py, study/errors.py, study/paths.py,
-      study/stage.py, study/learn, study/policy]
+      study/stage.py, study/learn, study/policy/__init__.py, study/policy/actor.py, study/policy/algorithms.py]
     params: [profile, profiles, env, control, reward.distance_tolerance_m, reward.angle_tolerance_rad,
              reward.velocity_tolerance_m_s, reward.success_bonus, "reward.weights.${item.variant}", train]
     outs:

@@ -18,6 +18,7 @@ from study import atomic
 from study.config import StudyConfig
 from study.errors import DamagedInputError, MissingInputError, StudyError
 from study.policy.actor import NumpyActor
+from study.policy.saved import UnreadableModel, read_actor
 from study.scoring.evaluate import Policy, evaluate_policy, evaluation_env
 from study.stage import Stage
 
@@ -39,22 +40,33 @@ def model_policy(model_path: Path, fits: SSLPathPlanningEnv | None = None,
     refused before any run (``ModelMismatchError``); ``flags`` are the command's
     flags that chose the environment, for the message.
     """
-    from study.policy.algorithms import load_model
-
     if not model_path.is_file():
         raise MissingInputError(f"{model_path} not found; run `study train` for this stage first")
+    try:  # the actor straight from the zip, without torch and SB3 (study/policy/saved.py)
+        saved = read_actor(model_path)
+    except UnreadableModel:
+        saved = None
+    if saved is not None:
+        if fits is not None:
+            check_fits(model_path, saved.observation_shape, saved.action_shape, fits, flags)
+        return _acting(saved.actor), saved.algorithm_name
+
+    from study.policy.algorithms import load_model
+
     try:
         model = load_model(model_path)
     except Exception as error:  # noqa: BLE001 - SB3 raises several kinds for a damaged zip
         raise DamagedInputError(f"{model_path} is not a loadable stable-baselines3 model: {error}") from None
     if fits is not None:
         check_fits(model_path, model.observation_space.shape, model.action_space.shape, fits, flags)
-    actor = NumpyActor.from_model(model)
+    return _acting(NumpyActor.from_model(model)), model.algorithm_name
 
+
+def _acting(actor: NumpyActor) -> Policy:
     def act(observation: np.ndarray, env: SSLPathPlanningEnv) -> np.ndarray:
         return actor(observation)
 
-    return act, model.algorithm_name
+    return act
 
 
 def trained_stage(model_path: Path) -> dict[str, Any] | None:
