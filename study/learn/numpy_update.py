@@ -250,6 +250,10 @@ class NumpyUpdate:
     def _excluded_save_params(self) -> list[str]:
         return [*super()._excluded_save_params(), "_flat"]
 
+    def _setup_model(self) -> None:
+        super()._setup_model()
+        pass_mode_changes_only(self.policy)
+
     def _bind_flat(self) -> dict[str, FlatNetwork]:
         flat = self._flat
         policy = self.policy
@@ -314,6 +318,25 @@ class NumpyUpdate:
             if self._n_updates % self.policy_delay == 0:
                 flat["critic_target"].soft_update_from(flat["critic"], self.tau)
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
+
+
+def pass_mode_changes_only(policy: nn.Module) -> None:
+    """Make the policy's ``set_training_mode`` a no-op where it would not change the mode.
+
+    SB3's ``collect_rollouts`` switches the policy to evaluation mode on every call (every ``train_freq`` agent
+    steps: 22,500 times in a zero stage), and SB3's ``train`` switches it back, but this module's ``train`` never
+    does: every call after the first walks all modules for nothing (about 74 us each, 1.7 s of a zero stage). The
+    actor, the critic and the policy (SB3's ``TD3Policy.set_training_mode`` sets these three; the targets stay
+    in evaluation mode from construction) already in the asked mode: nothing to do. MLP policies have no
+    dropout or batch norm, so the mode never changes a number either way.
+    """
+    switch = policy.set_training_mode
+
+    def set_training_mode(mode: bool) -> None:
+        if not (policy.training == mode and policy.actor.training == mode and policy.critic.training == mode):
+            switch(mode)
+
+    policy.set_training_mode = set_training_mode
 
 
 _CLASSES: dict[type, type] = {}

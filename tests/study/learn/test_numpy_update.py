@@ -224,3 +224,36 @@ def test_during_the_critics_burn_in_the_actor_and_its_target_hold_and_the_critic
     ours.num_timesteps = 100  # burnt in: the actor learns from here
     _train(ours, 10)
     assert moved(ours.policy.actor, actor) > 1e-4 and moved(ours.policy.actor_target, actor_target) > 0.0
+
+
+def test_the_policy_switches_mode_only_on_a_change_and_a_switch_still_reaches_every_module(tmp_path):
+    from study.stage import Stage, make_env
+
+    config = load(PARAMS, "smoke")
+    model = build_model(config, make_env(config, Stage("final", "direct", "zero", 0)), 0)
+    policy = model.policy
+    calls = []
+    original = th.nn.Module.train
+
+    def counting_train(self, mode=True):
+        calls.append(mode)
+        return original(self, mode)
+
+    th.nn.Module.train = counting_train
+    try:
+        model.learn(300)  # SB3's collection asks for evaluation mode every train_freq steps: 75 times
+        during_learning = list(calls)
+        calls.clear()
+        policy.set_training_mode(False)
+        assert calls == []
+        policy.set_training_mode(True)  # a real change is passed on, to every module
+        assert calls and all(calls) and all(module.training for module in policy.actor.modules())
+        assert len(during_learning) == len(calls) and not any(during_learning)  # one switch's module calls
+        policy.set_training_mode(False)
+        assert not any(module.training for module in [*policy.actor.modules(), *policy.critic.modules()])
+    finally:
+        th.nn.Module.train = original
+    saved = tmp_path / "model.zip"
+    model.save(saved)
+    loaded = type(model).load(saved, device="cpu")  # the guard comes back with a load
+    assert loaded.policy.set_training_mode.__qualname__.startswith("pass_mode_changes_only")
