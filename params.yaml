@@ -58,7 +58,7 @@ reward:                      # the training reward; MAX_POSITION, MAX_VELOCITY a
     velocity_terminal: {k_distance: 20.0, terminal_velocity_penalty: 8.0}
     final: {k_distance: 20.0, k_angle: 4.0, k_velocity: 4.0}
 
-train:                       # stable-baselines3 names; the whole default study: about 123 min here (docs/performance.md)
+train:                       # stable-baselines3 names; the whole default study: 92-123 min here (docs/performance.md)
   algorithm: ddpg            # ddpg (the thesis's), td3 or sac (study/policy/algorithms.py)
   total_timesteps: 90000     # agent steps (x action_repeat ticks: 9,000 s of simulated driving)
   learning_rate: 0.001
