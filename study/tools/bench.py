@@ -1,4 +1,4 @@
-"""Training speed and inference latency: ``python -m study.tools.bench train|algorithms|updates|drift|inference|relabel``.
+"""Training speed and inference latency: ``python -m study.tools.bench train|algorithms|updates|drift|inference|relabel|profile``.
 
 ``train`` trains two tasks with two configs in the same run, one after the
 other on one core each time, and prints, per run:
@@ -60,13 +60,26 @@ trained ``final`` planner of ``--approach``, or an untrained one): with
 ``retarget`` row by row, interleaved over ``--repeats`` rounds, one thread,
 medians; it stops with an error if the two ever store different bytes. A trained
 planner's short episodes are the small batches the moving stages relabel most.
+
+``profile`` runs cProfile over ``--steps`` agent steps of a stage as it trains
+(``zero`` or ``moving``, ``updates``' stages, after the untimed warm-up) and
+prints the cumulative seconds of the parts a step is made of (the gradient
+updates, the environment's ``step``, hindsight relabelling, the policy's
+``predict``) with their shares of the profiled wall time, then the ``--top``
+functions by cumulative time. The profiler inflates Python-heavy code (the
+environment, relabelling) against compiled code (the products of the update), so
+its shares say where to look, not what a cut would save: ``updates`` and
+``step_bench`` measure that.
 """
 
 from __future__ import annotations
 
 import argparse
+import cProfile
 import dataclasses
+import io
 import json
+import pstats
 import statistics
 import sys
 import time
@@ -485,6 +498,49 @@ class _RowByRow:
         return getattr(self._env, name)
 
 
+def _code_key(function: Any) -> tuple[str, int, str]:
+    """The key under which pstats files ``function`` (a function or bound method): its file, first line and name."""
+    code = function.__code__
+    return code.co_filename, code.co_firstlineno, code.co_name
+
+
+def profile_main(args: argparse.Namespace) -> int:
+    """cProfile of ``--steps`` agent steps of one stage as it trains: the parts' cumulative seconds and the top
+    functions."""
+    from study.learn.train import hindsight_goals
+
+    stage = UPDATE_STAGES[args.stage]
+    config = load(args.params, None).for_stage(stage.target_velocity)
+    config = dataclasses.replace(config, train=dataclasses.replace(
+        config.train, total_timesteps=config.train.learning_starts + args.steps, torch_threads=1))
+    seed_everything(stage.seed, config.train.torch_threads)
+    env = make_env(config, stage)
+    model = build_model(config, env, stage.seed)
+    callback = hindsight_goals(config, stage, env)
+    model.learn(total_timesteps=config.train.learning_starts, callback=callback)  # the warm-up, not profiled
+    parts = {"gradient_updates": model.train, "environment_step": env.unwrapped.step, "predict": model.predict}
+    if callback is not None:
+        parts["relabelling"] = type(callback)._on_step
+    profiler = cProfile.Profile()
+    began = time.perf_counter()
+    profiler.runcall(model.learn, total_timesteps=args.steps, reset_num_timesteps=False, callback=callback)
+    wall_s = time.perf_counter() - began
+    stats = pstats.Stats(profiler)
+    cumulative = {name: stats.stats.get(_code_key(function), (0, 0, 0.0, 0.0))[3] for name, function in parts.items()}
+    report = {"stage": stage.name, "steps": args.steps, "profiled_wall_s": round(wall_s, 3),
+              "parts": {name: {"cumulative_s": round(seconds, 3), "share": round(seconds / wall_s, 3)}
+                        for name, seconds in cumulative.items()}}
+    print(f"{stage.name}: {args.steps} agent steps under cProfile in {wall_s:.2f} s (the profiler inflates Python)")
+    for name, figures in report["parts"].items():
+        print(f"  {name:<17} {figures['cumulative_s']:7.2f} s  {figures['share']:6.1%}")
+    listing = io.StringIO()
+    pstats.Stats(profiler, stream=listing).sort_stats("cumulative").print_stats(args.top)
+    print(listing.getvalue())
+    if args.out is not None:
+        atomic.write_text(args.out, json.dumps(report, indent=1) + "\n")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n\n")[0])
     commands = parser.add_subparsers(dest="command", required=True)
@@ -529,6 +585,13 @@ def main(argv: list[str] | None = None) -> int:
     relabel.add_argument("--episodes", type=int, default=40)
     relabel.add_argument("--repeats", type=int, default=3)
     relabel.set_defaults(handler=relabel_main)
+    profile = commands.add_parser("profile", help="cProfile of a stage's agent steps: where a step's time goes")
+    profile.add_argument("--params", type=Path, default=Path("params.yaml"))
+    profile.add_argument("--stage", choices=list(UPDATE_STAGES), default="moving")
+    profile.add_argument("--steps", type=int, default=2000, help="profiled agent steps (default 2000)")
+    profile.add_argument("--top", type=int, default=30, help="functions listed by cumulative time (default 30)")
+    profile.add_argument("--out", type=Path, default=None, help="write the parts' figures as JSON here")
+    profile.set_defaults(handler=profile_main)
     args = parser.parse_args(argv)
     return inputs.run(PROG, lambda: _checked(args).handler(args))
 
@@ -536,7 +599,7 @@ def main(argv: list[str] | None = None) -> int:
 def _checked(args: argparse.Namespace) -> argparse.Namespace:
     """Every argument of the subcommand, before anything trains or is timed."""
     inputs.params(args.params)
-    for flag in ("steps", "repeats", "calls", "episodes", "warmup"):
+    for flag in ("steps", "repeats", "calls", "episodes", "warmup", "top"):
         if hasattr(args, flag):
             inputs.integer(f"--{flag}", getattr(args, flag), 1)
     if hasattr(args, "checkpoints"):

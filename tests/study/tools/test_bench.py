@@ -55,3 +55,25 @@ def test_the_drift_benchmark_starts_both_pairs_together(tmp_path):
     for rows in pairs.values():
         assert [row["updates"] for row in rows] == [1, 3]
         assert 0 < rows[0]["max_parameter_difference"] < 1e-5  # apart by rounding, not by another algorithm
+
+
+def test_the_profile_finds_each_part_of_a_moving_stage_step(tmp_path, capsys):
+    out = tmp_path / "profile.json"
+    assert main(["profile", "--params", str(ROOT / "params.yaml"), "--stage", "moving", "--steps", "60",
+                 "--top", "5", "--out", str(out)]) == 0
+    report = json.loads(out.read_text())
+    assert report["stage"] == "final-direct-random-0" and report["steps"] == 60
+    parts = report["parts"]
+    assert set(parts) == {"gradient_updates", "environment_step", "predict", "relabelling"}
+    for name, figures in parts.items():
+        # every part was found in the profile (a key that missed would read 0) and lies within the profiled wall
+        assert 0 < figures["cumulative_s"] <= report["profiled_wall_s"], name
+    # the parts do not nest, so together they fit in the wall time too
+    assert sum(figures["cumulative_s"] for figures in parts.values()) <= report["profiled_wall_s"]
+    printed = capsys.readouterr().out
+    assert "under cProfile" in printed and "cumulative" in printed
+
+
+def test_the_profile_refuses_a_bad_top(capsys):
+    assert main(["profile", "--params", str(ROOT / "params.yaml"), "--top", "0"]) == 2
+    assert "--top" in capsys.readouterr().err
