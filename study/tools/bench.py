@@ -77,7 +77,6 @@ from __future__ import annotations
 import argparse
 import cProfile
 import dataclasses
-import io
 import json
 import pstats
 import statistics
@@ -253,18 +252,26 @@ UPDATE_STAGES = {"zero": Stage("final", "direct", "zero", 0), "moving": Stage("f
 512, with its hindsight relabelling)."""
 
 
-def _update_round(config: StudyConfig, stage: Stage, update: str, steps: int) -> dict[str, float]:
-    """One timed training run of ``stage`` with ``train.gradient_update = update``: agent steps per second and
-    where they go, as the stage trains (its moving.train overrides and relabelling included)."""
+def _stage_training(config: StudyConfig, stage: Stage, steps: int, **train: Any):
+    """``stage`` set up as it trains (its moving.train overrides and relabelling) for ``steps`` agent steps after the
+    replay buffer's warm-up, with ``train`` overriding fields of ``config.train``: the stage's config, the model, its
+    environment and its relabelling callback (None where the stage relabels nothing)."""
     from study.learn.train import hindsight_goals
 
     config = config.for_stage(stage.target_velocity)
     config = dataclasses.replace(config, train=dataclasses.replace(
-        config.train, gradient_update=update, total_timesteps=config.train.learning_starts + steps))
+        config.train, total_timesteps=config.train.learning_starts + steps, **train))
     seed_everything(stage.seed, config.train.torch_threads)
     env = make_env(config, stage)
     model = build_model(config, env, stage.seed)
-    figures = _timed_training(model, env, config.train.learning_starts, steps, hindsight_goals(config, stage, env))
+    return config, model, env, hindsight_goals(config, stage, env)
+
+
+def _update_round(config: StudyConfig, stage: Stage, update: str, steps: int) -> dict[str, float]:
+    """One timed training run of ``stage`` with ``train.gradient_update = update``: agent steps per second and
+    where they go, as the stage trains (its moving.train overrides and relabelling included)."""
+    config, model, env, callback = _stage_training(config, stage, steps, gradient_update=update)
+    figures = _timed_training(model, env, config.train.learning_starts, steps, callback)
     return figures | {"updates": model._n_updates}  # the gradient updates of both parts, as before the shared helper
 
 
@@ -507,16 +514,8 @@ def _code_key(function: Any) -> tuple[str, int, str]:
 def profile_main(args: argparse.Namespace) -> int:
     """cProfile of ``--steps`` agent steps of one stage as it trains: the parts' cumulative seconds and the top
     functions."""
-    from study.learn.train import hindsight_goals
-
     stage = UPDATE_STAGES[args.stage]
-    config = load(args.params, None).for_stage(stage.target_velocity)
-    config = dataclasses.replace(config, train=dataclasses.replace(
-        config.train, total_timesteps=config.train.learning_starts + args.steps, torch_threads=1))
-    seed_everything(stage.seed, config.train.torch_threads)
-    env = make_env(config, stage)
-    model = build_model(config, env, stage.seed)
-    callback = hindsight_goals(config, stage, env)
+    config, model, env, callback = _stage_training(load(args.params, None), stage, args.steps, torch_threads=1)
     model.learn(total_timesteps=config.train.learning_starts, callback=callback)  # the warm-up, not profiled
     parts = {"gradient_updates": model.train, "environment_step": env.unwrapped.step, "predict": model.predict}
     if callback is not None:
@@ -525,7 +524,7 @@ def profile_main(args: argparse.Namespace) -> int:
     began = time.perf_counter()
     profiler.runcall(model.learn, total_timesteps=args.steps, reset_num_timesteps=False, callback=callback)
     wall_s = time.perf_counter() - began
-    stats = pstats.Stats(profiler)
+    stats = pstats.Stats(profiler, stream=sys.stdout)
     cumulative = {name: stats.stats.get(_code_key(function), (0, 0, 0.0, 0.0))[3] for name, function in parts.items()}
     report = {"stage": stage.name, "steps": args.steps, "profiled_wall_s": round(wall_s, 3),
               "parts": {name: {"cumulative_s": round(seconds, 3), "share": round(seconds / wall_s, 3)}
@@ -533,9 +532,7 @@ def profile_main(args: argparse.Namespace) -> int:
     print(f"{stage.name}: {args.steps} agent steps under cProfile in {wall_s:.2f} s (the profiler inflates Python)")
     for name, figures in report["parts"].items():
         print(f"  {name:<17} {figures['cumulative_s']:7.2f} s  {figures['share']:6.1%}")
-    listing = io.StringIO()
-    pstats.Stats(profiler, stream=listing).sort_stats("cumulative").print_stats(args.top)
-    print(listing.getvalue())
+    stats.sort_stats("cumulative").print_stats(args.top)
     if args.out is not None:
         atomic.write_text(args.out, json.dumps(report, indent=1) + "\n")
     return 0
