@@ -72,6 +72,7 @@ train:                       # stable-baselines3 names; the whole default study:
   gradient_steps: 1          # reached higher success sooner in wall time than 2 or 4. A/B at 8
                              # (results/bench/probe_update_ratio.json): 0.76x the wall time, best
                              # evaluation 0.60-0.90 on 3 of 4 runs against 1.00 on all 4
+  policy_delay: null         # gradient steps per actor and target update (TD3's delay); null: the algorithm's own
   gradient_update: numpy     # SB3's DDPG update in numpy (study/learn/numpy_update.py; sb3: SB3's own train()):
                              # A/B (results/bench/probe_numpy_update*.json): the same learning, 0.63x / 0.47x
                              # the wall time of a zero / moving stage under the pinned CPU code path

@@ -265,6 +265,9 @@ class TrainConfig:
     """Environment steps between update rounds."""
     gradient_steps: Annotated[int, POSITIVE]
     """Gradient steps per update round."""
+    policy_delay: Annotated[int, POSITIVE] | None
+    """Gradient steps per update of the actor and of both targets (TD3's delayed policy updates, Fujimoto et al.
+    2018); null: the algorithm's own (DDPG 1, TD3 2). Not for SAC, whose actor updates every step."""
     gradient_update: Annotated[str, one_of("gradient update", lambda: list(GRADIENT_UPDATES))]
     """Who computes a gradient step: ``sb3`` (stable-baselines3's own ``train``, in torch) or ``numpy``
     (study/learn/numpy_update.py: the same DDPG / TD3 update in numpy, to float32 rounding; not for sac)."""
@@ -729,6 +732,9 @@ def _check_whole(config: StudyConfig) -> None:
         if train.critic_burn_in and train.gradient_update != "numpy":
             raise ConfigError(f"{label}train.critic_burn_in {train.critic_burn_in} needs train.gradient_update numpy "
                               f"(SB3's own update has no burn-in): set gradient_update: numpy or critic_burn_in: 0")
+        if train.policy_delay is not None and train.algorithm == "sac":
+            raise ConfigError(f"{label}train.policy_delay {train.policy_delay} is DDPG's and TD3's (SAC updates its "
+                              f"actor every step): set policy_delay: null for sac")
         if train.batch_size > train.buffer_size:
             raise ConfigError(f"{label}train.batch_size {train.batch_size} exceeds train.buffer_size "
                               f"{train.buffer_size}: a minibatch is drawn from the replay buffer; lower batch_size "

@@ -139,6 +139,8 @@ def build_model(config: StudyConfig, env: gym.Env | VecEnv, seed: int,
     approach = env.get_attr("approach")[0] if isinstance(env, VecEnv) else getattr(env.unwrapped, "approach", None)
     if approach == "residual" and config.residual.start_at_follower:
         start_at_zero(model)
+    if train.policy_delay is not None:  # SB3's DDPG fixes 1 in its constructor; TD3 and DDPG's train read the attribute
+        model.policy_delay = train.policy_delay
     if train.critic_burn_in:  # set only where used: the zip of every other stage keeps SB3's keys
         model.critic_burn_in = train.critic_burn_in
     if train.bc_alpha is not None:
