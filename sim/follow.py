@@ -38,7 +38,7 @@ import numpy as np
 from sim.bangbang import BangBangLimits, Trajectory2D, plan, states_at_many
 from sim.control import Motion
 from sim.entities import Robot, Target
-from sim.geometry import smallest_angle_diff
+from sim.geometry import smallest_angle_diff, smallest_angle_diffs
 
 STEP_S = 0.025
 """The environment's step: the follower looks this far ahead."""
@@ -163,13 +163,16 @@ def follow_commands(
     ramps = robots_xy + 0.5 * (robots_v + planned_v) * lead
     commands_v = planned_v + gains.position_kp * (planned_xy - ramps)
     cap = gains.max_angular_velocity_rad_s
-    omegas = []
-    for (x, y), theta, (target_x, target_y), target_theta in zip(robots_xy.tolist(), robots_theta.tolist(),
-                                                                 targets_xy.tolist(), targets_theta.tolist()):
-        goal = target_theta if gains.heading == "target" else heading_goal(
-            Robot(0, False, x, y, theta), Target(target_x, target_y, target_theta), gains)
-        omegas.append(max(-cap, min(cap, gains.angle_kp * smallest_angle_diff(theta, goal))))
-    return np.column_stack([commands_v, np.array(omegas, dtype=float)])
+    if gains.heading == "target":
+        goals = np.asarray(targets_theta, dtype=float).reshape(-1)
+    else:
+        goals = np.array([heading_goal(Robot(0, False, x, y, theta), Target(target_x, target_y, target_theta), gains)
+                          for (x, y), theta, (target_x, target_y), target_theta in zip(
+                              robots_xy.tolist(), robots_theta.tolist(), targets_xy.tolist(), targets_theta.tolist())],
+                         dtype=float).reshape(-1)
+    # smallest_angle_diff and the cap element-wise: fmod is exact, and the rest is the same additions and products
+    omegas = np.maximum(-cap, np.minimum(cap, gains.angle_kp * smallest_angle_diffs(robots_theta, goals)))
+    return np.column_stack([commands_v, omegas])
 
 
 def _command(robot: Robot, target: Target, trajectory: Trajectory2D, gains: FollowGains) -> Motion:

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 TWO_PI = 2.0 * math.pi
 
 
@@ -18,6 +20,12 @@ def wrap_angle(angle_rad: float) -> float:
 def smallest_angle_diff(from_rad: float, to_rad: float) -> float:
     """Signed smallest rotation taking ``from_rad`` to ``to_rad``, in (-pi, pi]."""
     return wrap_angle(to_rad - from_rad)
+
+
+def smallest_angle_diffs(from_rad: np.ndarray, to_rad: np.ndarray) -> np.ndarray:
+    """``smallest_angle_diff`` element-wise, bit for bit (``np.fmod`` is exact, as ``math.fmod`` is)."""
+    wrapped = np.fmod((np.asarray(to_rad, dtype=float) - np.asarray(from_rad, dtype=float)) + math.pi, TWO_PI)
+    return np.where(wrapped <= 0.0, wrapped + TWO_PI, wrapped) - math.pi
 
 
 def field_to_robot(v_x: float, v_y: float, theta_rad: float) -> tuple[float, float]:

@@ -64,6 +64,19 @@ def relative_features(observation: np.ndarray) -> np.ndarray:
     )
 
 
+def relative_features_many(observations: np.ndarray) -> np.ndarray:
+    """``relative_features`` of each row of (n, the thesis's values), shape (n, 7), bit for bit.
+
+    The same float32 operations element-wise (the distance through ``math.hypot`` per row, as there).
+    """
+    o = np.asarray(observations, dtype=np.float32)
+    dx, dy = 0.5 * (o[:, 0] - o[:, 10]), 0.5 * (o[:, 1] - o[:, 11])
+    cos_t, sin_t, cos_r, sin_r = o[:, 4], o[:, 5], o[:, 15], o[:, 16]
+    distances = np.array([math.hypot(x, y) for x, y in zip(dx.tolist(), dy.tolist())], dtype=np.float32)
+    return np.column_stack([dx, dy, distances.reshape(-1), 0.5 * (o[:, 2] - o[:, 12]), 0.5 * (o[:, 3] - o[:, 13]),
+                            cos_t * cos_r + sin_t * sin_r, sin_t * cos_r - cos_t * sin_r]).astype(np.float32)
+
+
 def observed_state(observation: np.ndarray, max_position_m: float, max_velocity_m_s: float) -> tuple[Robot, Target]:
     """The controlled robot (position, heading, velocity) and the target as the thesis's observation values read."""
     o = observation
@@ -192,6 +205,15 @@ class ThesisObservation:
         np.clip(retargeted[:TARGET_SIZE], -OBSERVATION_CLIP, OBSERVATION_CLIP, out=retargeted[:TARGET_SIZE])
         return retargeted
 
+    def retarget_many(self, observations: Sequence[np.ndarray], targets: Sequence[Target]) -> np.ndarray:
+        """``retarget`` of each observation to its target, shape (n, size), bit for bit (the same float32 casts)."""
+        if not len(observations):
+            return np.empty((0, self.size), dtype=np.float32)
+        retargeted = np.stack([np.asarray(observation[:self.size], dtype=np.float32) for observation in observations])
+        values = np.array([self.target_values(target) for target in targets], dtype=np.float32).reshape(-1, TARGET_SIZE)
+        retargeted[:, :TARGET_SIZE] = np.clip(values, -OBSERVATION_CLIP, OBSERVATION_CLIP, out=values)
+        return retargeted
+
 
 class RelativeObservation:
     """``relative_features``: 7 values computed from the thesis's, appended with ``relative_observation``."""
@@ -209,7 +231,7 @@ class RelativeObservation:
         """``observe`` of each row of (n, thesis size), shape (n, 7)."""
         if not len(thesis_rows):
             return np.empty((0, self.size), dtype=np.float32)
-        return np.stack([relative_features(row) for row in thesis_rows])
+        return relative_features_many(thesis_rows)
 
 
 class PlanObservation:
@@ -279,8 +301,7 @@ class Observation:
         if len(observations) != len(targets):
             raise ValueError(f"retarget_many needs as many observations as targets, got {len(observations)} and "
                              f"{len(targets)}")
-        rows = [self.thesis.retarget(observation, target) for observation, target in zip(observations, targets)]
-        base = np.stack(rows) if rows else np.empty((0, self.thesis.size), dtype=np.float32)
+        base = self.thesis.retarget_many(observations, targets)
         if not self.features:
             return base
         return np.concatenate([base, *(feature.observe_many(base) for feature in self.features)], axis=1)

@@ -257,3 +257,28 @@ def test_the_policy_switches_mode_only_on_a_change_and_a_switch_still_reaches_ev
     model.save(saved)
     loaded = type(model).load(saved, device="cpu")  # the guard comes back with a load
     assert loaded.policy.set_training_mode.__qualname__.startswith("pass_mode_changes_only")
+
+
+def test_train_policy_delay_sets_ddpgs_delay_and_the_numpy_update_moves_the_actor_every_so_many_steps():
+    from study.stage import Stage, make_env
+
+    config = load(PARAMS, "smoke")
+    assert config.train.algorithm == "ddpg" and config.train.policy_delay is None
+    env = make_env(config, Stage("final", "direct", "zero", 0))
+    assert build_model(config, env, 0).policy_delay == 1  # null: DDPG's own
+    delayed = dataclasses.replace(config, train=dataclasses.replace(config.train, policy_delay=2))
+    assert build_model(delayed, env, 0).policy_delay == 2
+
+    _, ours = _pair(DDPG)
+    ours.policy_delay = 2
+    snapshot = {name: {k: v.clone() for k, v in getattr(ours.policy, name).state_dict().items()}
+                for name in ("actor", "actor_target", "critic_target")}
+
+    def moved(name):
+        before = snapshot[name]
+        return max((v - before[k]).abs().max().item() for k, v in getattr(ours.policy, name).state_dict().items())
+
+    _train(ours, 1)  # update 1: the critic only
+    assert moved("actor") == 0.0 and moved("actor_target") == 0.0 and moved("critic_target") == 0.0
+    _train(ours, 1)  # update 2: the actor and both targets
+    assert moved("actor") > 0.0 and moved("actor_target") > 0.0 and moved("critic_target") > 0.0
