@@ -387,10 +387,22 @@ def _finish_search(
         else:
             low = alpha
         alpha = 0.5 * (low + high)
+        if _settled(alpha, low, high):  # no later step would move it
+            break
         c, s = math.cos(alpha), math.sin(alpha)
         x_s = _axis_time_s(*x_axis, v_max * c, a_max * c, position_slack_m)
         y_s = _axis_time_s(*y_axis, v_max * s, a_max * s, position_slack_m)
     return alpha
+
+
+def _settled(alpha, low, high):
+    """Whether a bisection on alpha can move no more: the midpoint rounded to an end of its bracket.
+
+    From there every later step gives the same alpha whatever the axes' times say: the end the midpoint fell on
+    moves to it (no change) or the other end does (the bracket is one float, whose midpoint is itself). So the
+    search may stop with the alpha its remaining steps would end on. Works on floats and element-wise on arrays.
+    """
+    return (alpha == low) | (alpha == high)
 
 
 def _ramp_distances(v_from: np.ndarray, v_to: np.ndarray, acceleration: np.ndarray) -> np.ndarray:
@@ -528,10 +540,15 @@ def _search_alphas(
                     ALPHA_SEARCH_STEPS - step)
             break
         x_slower = x_s > y_s  # x is slower: give it a larger share
-        high[active] = np.where(x_slower, alpha[active], high[active])
-        low[active] = np.where(x_slower, low[active], alpha[active])
-        alpha[active] = 0.5 * (low[active] + high[active])
-        x_s, y_s = times(active, _cosines(alpha[active]), _sines(alpha[active]))
+        row_alpha = alpha[active]
+        row_high = np.where(x_slower, row_alpha, high[active])
+        row_low = np.where(x_slower, low[active], row_alpha)
+        high[active], low[active] = row_high, row_low
+        row_alpha = 0.5 * (row_low + row_high)
+        alpha[active] = row_alpha
+        moving = ~_settled(row_alpha, row_low, row_high)  # the settled rows keep this alpha to the end
+        active, row_alpha = active[moving], row_alpha[moving]
+        x_s, y_s = times(active, _cosines(row_alpha), _sines(row_alpha))
     return alpha
 
 

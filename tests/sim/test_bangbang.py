@@ -214,3 +214,53 @@ def test_the_batched_plans_check_their_input_as_plan_does():
     with pytest.raises(ValueError, match=r"shape \(n, 2\)"):
         plan_many(np.zeros((3, 2)), np.zeros((2, 2)), np.zeros((3, 2)), np.zeros((3, 2)), LIMITS)
     assert plan_many(*(np.zeros((0, 2)) for _ in range(4)), LIMITS) == []
+
+
+def _full_bisection_alpha(start_xy, start_v, target_xy, target_v, limits, slack):
+    """plan()'s search as it was before it stopped at a settled bracket: always ALPHA_SEARCH_STEPS steps."""
+    from sim.bangbang import ALPHA_SEARCH_STEPS, SYNC_TOLERANCE_S, _axis_time_s
+
+    v_max, a_max = limits.max_velocity_m_s, limits.max_acceleration_m_s2
+
+    def times(alpha):
+        c, s = math.cos(alpha), math.sin(alpha)
+        return (_axis_time_s(start_xy[0], start_v[0], target_xy[0], target_v[0], v_max * c, a_max * c, slack),
+                _axis_time_s(start_xy[1], start_v[1], target_xy[1], target_v[1], v_max * s, a_max * s, slack))
+
+    if times(0.0)[1] == 0.0:
+        return 0.0
+    if times(0.5 * math.pi)[0] == 0.0:
+        return 0.5 * math.pi
+    low, high, alpha = 0.0, 0.5 * math.pi, 0.25 * math.pi
+    x_s, y_s = times(alpha)
+    for _ in range(ALPHA_SEARCH_STEPS):
+        if abs(x_s - y_s) < SYNC_TOLERANCE_S:
+            break
+        if x_s > y_s:
+            high = alpha
+        else:
+            low = alpha
+        alpha = 0.5 * (low + high)
+        x_s, y_s = times(alpha)
+    return alpha
+
+
+def test_a_search_that_stops_at_a_settled_bracket_ends_where_all_its_steps_would():
+    """The search stops once the midpoint rounds to an end of its bracket; every alpha is the full bisection's,
+    on queries that sync, that converge on a jump of an axis's time and that run towards alpha 0 or pi/2."""
+    from sim.bangbang import _search_alphas
+
+    rng = np.random.default_rng(5)
+    n = 600
+    starts_xy, targets_xy = rng.uniform(-4, 4, (n, 2)), rng.uniform(-4, 4, (n, 2))
+    starts_v = rng.uniform(-2.5, 2.5, (n, 2)) * rng.uniform(0, 1, (n, 1))
+    targets_v = rng.uniform(-1.7, 1.7, (n, 2))
+    starts_v[:100, 1] = 1e-16  # nearly at rest across one axis: the search heads for a tiny alpha
+    targets_v[:100, 1] = 0.0
+    targets_xy[:100, 1] = starts_xy[:100, 1]
+    starts_v[100:200, 0], targets_v[100:200, 0], targets_xy[100:200, 0] = -1e-16, 0.0, starts_xy[100:200, 0]
+    limits = BangBangLimits(3.0, 2.5)
+    for slack in (0.0, 0.02):
+        expected = [_full_bisection_alpha(*rows, limits, slack) for rows in zip(
+            starts_xy.tolist(), starts_v.tolist(), targets_xy.tolist(), targets_v.tolist())]
+        assert _search_alphas(starts_xy, starts_v, targets_xy, targets_v, limits, slack).tolist() == expected

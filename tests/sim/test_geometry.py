@@ -26,3 +26,16 @@ def test_frame_rotations_are_inverse_and_correct():
     assert field_to_robot(1.0, 0.0, math.pi / 2) == pytest.approx((0.0, -1.0))
     x, y = robot_to_field(*field_to_robot(0.3, -1.7, 2.1), 2.1)
     assert (x, y) == pytest.approx((0.3, -1.7))
+
+
+def test_smallest_angle_diffs_is_smallest_angle_diff_to_the_bit():
+    import numpy as np
+
+    from sim.geometry import smallest_angle_diffs
+
+    rng = np.random.default_rng(7)
+    edges = [0.0, -0.0, math.pi, -math.pi, 2 * math.pi, -2 * math.pi, math.nextafter(math.pi, 0.0), 1e-300, 40.0]
+    starts = np.concatenate([rng.uniform(-4 * math.pi, 4 * math.pi, 500), np.repeat(edges, len(edges))])
+    ends = np.concatenate([rng.uniform(-4 * math.pi, 4 * math.pi, 500), np.tile(edges, len(edges))])
+    expected = np.array([smallest_angle_diff(a, b) for a, b in zip(starts.tolist(), ends.tolist())])
+    assert smallest_angle_diffs(starts, ends).tobytes() == expected.tobytes()

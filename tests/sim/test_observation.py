@@ -137,3 +137,13 @@ def test_the_environment_observes_through_its_observation_type():
     assert env.observation_space == env.observation_type.space
     observation, _ = env.reset(seed=3)
     np.testing.assert_array_equal(observation, env.observation_type.observe(env.perceived_frame, env.target))
+
+
+def test_relative_features_many_is_relative_features_row_by_row_to_the_bit():
+    from sim.observation import relative_features_many
+
+    rng = np.random.default_rng(3)
+    rows = rng.uniform(-1.2, 1.2, (300, THESIS.size)).astype(np.float32)
+    expected = np.stack([relative_features(row) for row in rows])
+    assert relative_features_many(rows).tobytes() == expected.tobytes()
+    assert RelativeObservation().observe_many(rows).tobytes() == expected.tobytes()
