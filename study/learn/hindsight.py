@@ -36,6 +36,7 @@ import itertools
 from typing import Any, NamedTuple
 
 import numpy as np
+from stable_baselines3.common.buffers import ReplayBuffer
 from stable_baselines3.common.callbacks import BaseCallback
 
 from sim.entities import Frame, Target
@@ -142,8 +143,42 @@ class HindsightGoals(BaseCallback):
                 for i, (_, _, _, goal_action, total, terminated) in enumerate(kept)]
 
     def _relabel(self, episode: list[Any]) -> None:
-        buffer = self.model.replay_buffer
-        for observation, next_observation, action, reward, done in self.relabelled(episode):
+        rows = self.relabelled(episode)
+        add_rows(self.model.replay_buffer, rows)
+        self.added += len(rows)
+
+
+def add_rows(buffer: Any, rows: list[tuple[np.ndarray, np.ndarray, np.ndarray, float, bool]]) -> None:
+    """Store ``rows`` (observation, next observation, action, reward, done) in ``buffer`` in order, with no time-outs.
+
+    The same bytes as one ``buffer.add`` per row: SB3's plain one-environment ``ReplayBuffer`` takes them as slices
+    (wrapping at its end as ``add`` does); any other buffer row by row through its own ``add``.
+    """
+    if type(buffer) is not ReplayBuffer or buffer.optimize_memory_usage or buffer.n_envs != 1:
+        for observation, next_observation, action, reward, done in rows:
             buffer.add(observation[None], next_observation[None], action[None], np.array([reward], dtype=np.float32),
                        np.array([done]), [{}])
-            self.added += 1
+        return
+    if not rows:
+        return
+    observations = np.stack([row[0] for row in rows])
+    next_observations = np.stack([row[1] for row in rows])
+    actions = np.stack([row[2] for row in rows]).reshape(len(rows), buffer.action_dim)
+    rewards = np.array([row[3] for row in rows], dtype=np.float32)
+    dones = np.array([row[4] for row in rows])
+    start = 0
+    while start < len(rows):
+        stop = start + min(buffer.buffer_size - buffer.pos, len(rows) - start)
+        where = slice(buffer.pos, buffer.pos + stop - start)
+        buffer.observations[where, 0] = observations[start:stop]
+        buffer.next_observations[where, 0] = next_observations[start:stop]
+        buffer.actions[where, 0] = actions[start:stop]
+        buffer.rewards[where, 0] = rewards[start:stop]
+        buffer.dones[where, 0] = dones[start:stop]
+        if buffer.handle_timeout_termination:
+            buffer.timeouts[where, 0] = False
+        buffer.pos += stop - start
+        if buffer.pos == buffer.buffer_size:
+            buffer.full = True
+            buffer.pos = 0
+        start = stop

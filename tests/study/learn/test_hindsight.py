@@ -159,3 +159,29 @@ def test_relabelling_refuses_the_residual_approach():
     env = SSLPathPlanningEnv(approach="residual", residual_limits=measure_limits(0.6, 2.5).bangbang())
     with pytest.raises(ValueError, match="cannot re-express a residual correction.*moving.hindsight_goals: 0"):
         HindsightGoals(env, 4, np.random.default_rng(0))
+
+
+@pytest.mark.parametrize("start", [0, 5])
+def test_rows_stored_at_once_are_the_bytes_of_one_add_per_row_wrapping_at_the_end(start):
+    from gymnasium import spaces
+    from stable_baselines3.common.buffers import ReplayBuffer
+
+    from study.learn.hindsight import add_rows
+
+    observation_space = spaces.Box(-1.2, 1.2, (4,), dtype=np.float32)
+    action_space = spaces.Box(-1.0, 1.0, (2,), dtype=np.float32)
+    rng = np.random.default_rng(2)
+    rows = [(rng.uniform(-1, 1, 4).astype(np.float32), rng.uniform(-1, 1, 4).astype(np.float32),
+             rng.uniform(-1, 1, 2).astype(np.float32), float(rng.normal()), bool(rng.random() < 0.3))
+            for _ in range(11)]
+    buffers = [ReplayBuffer(8, observation_space, action_space, device="cpu") for _ in range(2)]
+    for buffer in buffers:
+        buffer.pos = start
+    for observation, next_observation, action, reward, done in rows:
+        buffers[0].add(observation[None], next_observation[None], action[None], np.array([reward], dtype=np.float32),
+                       np.array([done]), [{}])
+    add_rows(buffers[1], rows)
+    one_by_one, at_once = buffers
+    assert (at_once.pos, at_once.full) == (one_by_one.pos, one_by_one.full) == ((start + 11) % 8, True)
+    for name in ("observations", "next_observations", "actions", "rewards", "dones", "timeouts"):
+        assert getattr(at_once, name).tobytes() == getattr(one_by_one, name).tobytes(), name
