@@ -123,6 +123,10 @@ moving:                      # read by the stages with random target velocities 
                              # of the plan 55 of 80 against 40 at 256; mean 1.76 / 1.61x control, 1.59 / 1.08x
                              # direct against 1.46 / 2.29x and 2.15 / 1.98x; 1024 (probe_moving_batch1024.json):
                              # 41 of 80, best evaluation 1.00 on all 4 runs but slower
+    policy_delay: 2          # the actor and the targets every 2nd update (TD3's delay; DDPG's own is 1). A/B
+                             # (results/bench/probe_moving_policy_delay.json): best evaluation 0.90-1.00, noisy
+                             # success 0.93-0.97, every diagonal and pass run complete (1: 0.90-1.00, 0.93-1.00);
+                             # passes 1.62x the plan against 1.80x, 0.8x the wall; with 2 goals not 4: 0.94 success
   potential_shaping: false   # progress terms as potential differences at train.gamma (rewards/params.py's
                              # progress_discount): the plain difference also pays for nearing a moving target
                              # sooner, which favours driving straight at it over the detour that meets it at speed.
