@@ -387,7 +387,7 @@ def _finish_search(
         else:
             low = alpha
         alpha = 0.5 * (low + high)
-        if _settled(alpha, low, high):  # no later step would move it
+        if alpha == low or alpha == high:  # settled (``_settled``): no later step would move it
             break
         c, s = math.cos(alpha), math.sin(alpha)
         x_s = _axis_time_s(*x_axis, v_max * c, a_max * c, position_slack_m)
