@@ -39,6 +39,12 @@ def errors(frame: Frame, target: Target) -> Errors:
     for kept_frame, kept_target, kept in _recent:
         if kept_frame is frame and kept_target is target:
             return kept
-    result = Errors(*arrival_errors(frame.blue[0], target))
+    result = measure(frame, target)
     _recent[:] = [*_recent[-1:], (frame, target, result)]
     return result
+
+
+def measure(frame: Frame, target: Target) -> Errors:
+    """The controlled robot's errors in ``frame``, measured now (``errors`` without its memory of the last two):
+    for a caller that walks the frames itself and measures each once (``rewards.registry.Reward.over_ticks``)."""
+    return Errors(*arrival_errors(frame.blue[0], target))

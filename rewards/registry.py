@@ -2,14 +2,15 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 from rewards import variants
+from rewards.measures import measure
 from rewards.params import RewardParams
 from sim.entities import Frame, Target
-from sim.reward import RewardResult
+from sim.reward import RewardResult, tick_by_tick
 
 RewardVariant = Callable[[Frame, Frame, Target, RewardParams], RewardResult]
 
@@ -50,6 +51,31 @@ class Reward:
             terms["terminal"] = terms.get("terminal", 0.0) + bonus
             return RewardResult(result.reward + bonus, True, terms)
         return result
+
+    def over_ticks(self, frames: Sequence[Frame], target: Target) -> tuple[float, bool]:
+        """The reward summed over the ticks from each frame to the next, up to the first that terminates, and
+        whether one did: the floats of calling this reward tick by tick and adding each ``reward`` in order from
+        0.0, as the environment's step sums them.
+
+        Hindsight relabelling sums each stored transition's ticks once per relabelled goal. A design written on
+        errors (``rewards.variants.on_errors``, every design of the thesis) is applied through its rule, each
+        frame measured once; any other through the frame-level call.
+        """
+        rule = getattr(self.variant, "by_errors", None)
+        if rule is None:
+            return tick_by_tick(self, frames, target)
+        total = 0.0
+        params, bonus = self.params, self.params.success_bonus
+        last = measure(frames[0], target)
+        for frame in frames[1:]:
+            now = measure(frame, target)
+            result = rule(last, now, params)
+            if result.terminated:
+                total += result.reward + bonus if bonus else result.reward
+                return total, True
+            total += result.reward
+            last = now
+        return total, False
 
 
 def names() -> list[str]:

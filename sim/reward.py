@@ -7,7 +7,7 @@ only this interface.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import NamedTuple, Protocol
 
@@ -28,6 +28,29 @@ class RewardFunction(Protocol):
     """Called once per step with the previous frame, the current frame and the target."""
 
     def __call__(self, previous: Frame, current: Frame, target: Target) -> RewardResult: ...
+
+
+def summed_over_ticks(reward: RewardFunction, frames: Sequence[Frame], target: Target) -> tuple[float, bool]:
+    """``reward`` summed over the ticks from each of ``frames`` to the next, up to the first that terminates, and
+    whether one did: each tick's ``reward`` added in order from 0.0, as the environment's step sums them.
+
+    A reward with an ``over_ticks(frames, target)`` method of its own (``rewards.registry.Reward``: the same
+    floats, faster) is asked through it, any other tick by tick. Hindsight relabelling sums stored transitions
+    this way.
+    """
+    own = getattr(reward, "over_ticks", None)
+    return own(frames, target) if own is not None else tick_by_tick(reward, frames, target)
+
+
+def tick_by_tick(reward: RewardFunction, frames: Sequence[Frame], target: Target) -> tuple[float, bool]:
+    """``summed_over_ticks`` by one ``reward`` call per tick, whatever methods the reward has."""
+    total = 0.0
+    for previous, current in zip(frames[:-1], frames[1:]):
+        result = reward(previous, current, target)
+        total += result.reward
+        if result.terminated:
+            return total, True
+    return total, False
 
 
 @dataclass(frozen=True)

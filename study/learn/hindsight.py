@@ -32,7 +32,6 @@ unchanged: the relabelled rewards are theirs.
 
 from __future__ import annotations
 
-import itertools
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -41,6 +40,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 from sim.entities import Frame, Target
 from sim.env import SSLPathPlanningEnv
+from sim.reward import summed_over_ticks
 
 HINDSIGHT_STREAM = 3
 """Second word of the goal sampler's seed: ``default_rng([stage seed, HINDSIGHT_STREAM])``."""
@@ -124,13 +124,7 @@ class HindsightGoals(BaseCallback):
                     if goal_action is None:
                         self.skipped += 1
                         continue
-                total, terminated = 0.0, False
-                for previous, current in itertools.pairwise(frames):
-                    result = reward(previous, current, goal)
-                    total += result.reward
-                    if result.terminated:
-                        terminated = True
-                        break
+                total, terminated = summed_over_ticks(reward, frames, goal)
                 kept.append((observation, next_observation, goal, goal_action, total, terminated))
         if not kept:
             return []

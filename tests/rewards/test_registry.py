@@ -8,7 +8,9 @@ from hypothesis import strategies as st
 import rewards
 from rewards.params import RewardParams, RewardParamsError
 from sim.entities import Ball, Frame, Robot, Target
+from sim import reward as sim_reward
 from sim.env import SSLPathPlanningEnv
+from sim.reward import RewardResult
 
 THESIS_NAMES = [
     "initial",
@@ -117,3 +119,72 @@ def test_success_bonus_is_added_to_the_terminal_term_of_the_ending_step_only():
 def test_success_bonus_must_not_be_negative():
     with pytest.raises(RewardParamsError, match="success_bonus"):
         rewards.get("final", {"success_bonus": -1.0})
+
+
+@st.composite
+def tick_sequences(draw):
+    """A start frame and up to 8 ticks, some drawn near the target so that designs terminate mid-way."""
+    target = Target(0.5, -0.5, 1.0, draw(st.floats(-0.5, 0.5)), 0.0)
+    near = st.floats(-0.08, 0.08)
+
+    def frame(close):
+        if close:
+            x, y, theta = 0.5 + draw(near), -0.5 + draw(near), 1.0 + draw(st.floats(-0.1, 0.1))
+            v_x, v_y = target.v_x + draw(st.floats(-0.25, 0.25)), draw(st.floats(-0.25, 0.25))
+        else:
+            x, y, theta, v_x, v_y = draw(finite), draw(finite), draw(st.floats(-math.pi, math.pi)), draw(finite), 0.0
+        return Frame(0.0, Ball(0.0, 0.0), (Robot(0, False, x, y, theta, v_x, v_y),))
+
+    closeness = draw(st.lists(st.booleans(), min_size=1, max_size=9))
+    return [frame(close) for close in closeness], target
+
+
+def _tick_by_tick_sum(reward, frames, target):
+    total = 0.0
+    for previous, current in zip(frames[:-1], frames[1:]):
+        result = reward(previous, current, target)
+        total += result.reward
+        if result.terminated:
+            return total, True
+    return total, False
+
+
+@settings(max_examples=300, deadline=None)
+@given(sequence=tick_sequences(), name=st.sampled_from(THESIS_NAMES), bonus=st.sampled_from([0.0, 5.0]))
+def test_over_ticks_gives_the_floats_of_the_tick_by_tick_sum(sequence, name, bonus):
+    frames, target = sequence
+    reward = rewards.get(name, {"success_bonus": bonus})
+    assert reward.over_ticks(frames, target) == _tick_by_tick_sum(reward, frames, target)
+    assert sim_reward.summed_over_ticks(reward, frames, target) == _tick_by_tick_sum(reward, frames, target)
+
+
+def test_over_ticks_stops_at_the_first_terminating_tick_and_says_so():
+    target = Target(1.0, 0.0, 0.0)
+    far, near, there = (Frame(0.0, Ball(0.0, 1.0), (Robot(0, False, x, 0.0, 0.0),)) for x in (0.0, 0.5, 0.95))
+    reward = rewards.get("initial")
+    total, terminated = reward.over_ticks([far, near, there, far], target)
+    assert terminated and total == reward(far, near, target).reward + reward(near, there, target).reward
+    assert reward.over_ticks([far, near], target) == (reward(far, near, target).reward, False)
+    assert reward.over_ticks([far], target) == (0.0, False)
+
+
+def test_a_design_written_on_frames_is_summed_through_its_frame_level_calls():
+    calls = []
+
+    def on_frames(previous, current, target, params):
+        calls.append(current)
+        return RewardResult(1.5, current is frames[-1], {"terminal": 1.5})
+
+    frames = [Frame(0.0, Ball(0.0, 0.0), (Robot(0, False, x, 0.0, 0.0),)) for x in (0.0, 0.1, 0.2)]
+    reward = rewards.Reward("custom", RewardParams(), on_frames)
+    assert reward.over_ticks(frames, Target(1.0, 0.0, 0.0)) == (3.0, True) and calls == frames[1:]
+    # A reward of the simulator's interface with no over_ticks is summed tick by tick too.
+    reach = sim_reward.ReachPosition(tolerance_m=0.15)
+    assert sim_reward.summed_over_ticks(reach, frames, Target(0.3, 0.0, 0.0)) == (1.0, True)
+
+
+def test_every_thesis_design_keeps_its_errors_rule_and_its_name_and_spec():
+    for name in THESIS_NAMES:
+        design = rewards.registry.VARIANTS[name]
+        assert design.__name__ == name and design.by_errors.__name__ == name
+        assert design.__doc__ and design.__doc__ == design.by_errors.__doc__
