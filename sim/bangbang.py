@@ -412,16 +412,16 @@ def _ramp_distances(v_from: np.ndarray, v_to: np.ndarray, acceleration: np.ndarr
 
 def _axis_slots(
     s0: np.ndarray, v0: np.ndarray, s1: np.ndarray, v1: np.ndarray, max_velocity: np.ndarray,
-    max_acceleration: np.ndarray, position_slack_m: float, accelerations: bool,
-) -> tuple[np.ndarray, list[tuple[np.ndarray, np.ndarray | None, np.ndarray]]]:
+    max_acceleration: np.ndarray, position_slack_m: float,
+) -> tuple[np.ndarray, list[tuple[np.ndarray, np.ndarray, np.ndarray]]]:
     """``_phases`` element-wise, bit for bit: each row's profile as four slots (duration, acceleration, present).
 
     The slots are the brake to the limit, then the single ramp within the
     slack or the mirrored phases (up to three); a slot is present where the
     row's own profile has that phase (``_phases`` drops phases of zero
     duration). Every branch is computed and each row keeps its own. Also the
-    rows given no share of the limits (``_phases``' first case). Accelerations
-    only when asked (the search needs the durations alone).
+    rows given no share of the limits (``_phases``' first case). The search needs
+    the durations alone: ``_axis_times_s``.
     """
     with np.errstate(all="ignore"):  # rows whose branch divides by zero are not the rows that keep it
         given_nothing = (max_acceleration <= 0.0) | (max_velocity <= 0.0)
@@ -447,9 +447,6 @@ def _axis_slots(
         kept = ~given_nothing
         presence = [brake & kept, kept & np.where(within_slack, v1 != v, first > 0.0),
                     kept & ~within_slack & (second > 0.0), kept & ~within_slack & (third > 0.0)]
-        if not accelerations:
-            return given_nothing, [(duration, None, present) for duration, present in
-                                   zip(((np.abs(v0) - limit_v) / a, first, second, third), presence)]
         first_acceleration = np.where(within_slack, np.copysign(a, v1 - v), direction * a)
         second_acceleration = np.where(below_limit, direction * -a, direction * 0.0)
         return given_nothing, [((np.abs(v0) - limit_v) / a, -np.copysign(a, v0), presence[0]),
@@ -461,17 +458,43 @@ def _axis_times_s(
     s0: np.ndarray, v0: np.ndarray, s1: np.ndarray, v1: np.ndarray, max_velocity: np.ndarray,
     max_acceleration: np.ndarray, position_slack_m: float,
 ) -> np.ndarray:
-    """``_axis_time_s`` element-wise, bit for bit.
+    """``_axis_time_s`` element-wise, bit for bit: the durations alone, summed as they come.
 
-    Each phase is non-negative, so the profile's sum is the slots' sum in
-    order with the slots a row lacks as 0.0 (adding 0.0 changes no float).
+    The search on alpha calls it once per step on every row still searching, so it computes only what a time
+    needs (``_axis_slots`` also builds each phase's acceleration and presence for the states). Each row adds its
+    present phases in ``_axis_time_s``'s order (brake, then first, cruise, last) from 0.0, an absent phase as
+    0.0: no phase is negative, so no sum is -0.0 and adding 0.0 changes no float. Every branch is computed and
+    each row keeps its own, as in ``_axis_slots``.
     """
-    given_nothing, slots = _axis_slots(s0, v0, s1, v1, max_velocity, max_acceleration, position_slack_m, False)
-    total = np.zeros(s0.shape)
-    for duration, _, present in slots:
-        total = total + np.where(present, duration, 0.0)
-    at_rest_there = (s0 == s1) & (v0 == 0.0) & (v1 == 0.0)
-    return np.where(given_nothing, np.where(at_rest_there, 0.0, math.inf), total)
+    with np.errstate(all="ignore"):  # rows whose branch divides by zero are not the rows that keep it
+        a = max_acceleration
+        limit_v = np.maximum(max_velocity, np.abs(v1))
+        speed = np.abs(v0)
+        brake = speed > limit_v
+        braked = np.where(brake, (speed - limit_v) / a, 0.0)
+        limit = np.copysign(limit_v, v0)
+        s = np.where(brake, s0 + _ramp_distances(v0, limit, a), s0)
+        v = np.where(brake, limit, v0)
+        distance = s1 - s
+        ramp = _ramp_distances(v, v1, a)
+        direction = np.where(distance >= ramp, 1.0, -1.0)
+        d, u, w = direction * distance, direction * v, direction * v1
+        peak = np.sqrt(np.maximum(0.0, a * d + 0.5 * (u * u + w * w)))
+        peak = np.maximum(np.maximum(peak, u), w)
+        below_limit = peak <= limit_v
+        top = np.where(below_limit, peak, limit_v)  # the speed the first phase reaches
+        first, last = (top - u) / a, (top - w) / a
+        cruise = (d - _ramp_distances(u, limit_v, a) - _ramp_distances(limit_v, w, a)) / limit_v
+        total = braked + np.where(first > 0.0, first, 0.0)
+        total = total + np.where(~below_limit & (cruise > 0.0), cruise, 0.0)
+        total = total + np.where(last > 0.0, last, 0.0)
+        if position_slack_m > 0.0:  # a single ramp to v1 ends within the slack: that ramp alone
+            within_slack = np.abs(distance - ramp) <= position_slack_m
+            single = braked + np.where(v1 != v, np.abs(v1 - v) / a, 0.0)
+            total = np.where(within_slack, single, total)
+        given_nothing = (max_acceleration <= 0.0) | (max_velocity <= 0.0)
+        at_rest_there = (s0 == s1) & (v0 == 0.0) & (v1 == 0.0)
+        return np.where(given_nothing, np.where(at_rest_there, 0.0, math.inf), total)
 
 
 def _cosines(alphas: np.ndarray) -> np.ndarray:
@@ -493,9 +516,26 @@ def _checked_rows(
     n = arrays[0].shape[0] if arrays[0].ndim == 2 else -1
     if any(values.shape != (n, 2) for values in arrays):
         raise ValueError(f"the start and target arrays must all have shape (n, 2), got {[v.shape for v in arrays]}")
-    for start_xy, start_v, target_xy, target_v in zip(*(values.tolist() for values in arrays), strict=True):
-        _check_query(start_xy, start_v, target_xy, target_v, limits)
+    if not _plainly_valid(arrays, limits):  # row by row: the first bad row gets plan()'s own message
+        for start_xy, start_v, target_xy, target_v in zip(*(values.tolist() for values in arrays), strict=True):
+            _check_query(start_xy, start_v, target_xy, target_v, limits)
     return arrays
+
+
+VALID_SPEED_MARGIN = 1e-12
+"""Relative margin below the speed check's threshold within which ``_plainly_valid`` leaves a row to ``_check_query``:
+numpy's hypot may round otherwise than ``math.hypot`` by an ulp or so, never by this much."""
+
+
+def _plainly_valid(arrays: list[np.ndarray], limits: BangBangLimits) -> bool:
+    """Whether every row passes ``_check_query`` for certain, by element-wise tests: everything finite and every
+    target speed below the check's threshold by more than rounding could hide. False sends the rows through
+    ``_check_query`` one by one (which raises for a bad row, or passes one that was only near the threshold)."""
+    if not all(bool(np.isfinite(values).all()) for values in arrays):
+        return False
+    speeds = np.hypot(arrays[3][:, 0], arrays[3][:, 1])
+    threshold = limits.max_velocity_m_s * (1.0 + LIMIT_SLACK) * (1.0 - VALID_SPEED_MARGIN)
+    return bool(np.all(speeds <= threshold))
 
 
 def _search_alphas(
@@ -613,7 +653,7 @@ def _axis_states_at(
     max_acceleration: np.ndarray, position_slack_m: float, t_s: float,
 ) -> tuple[np.ndarray, np.ndarray]:
     """``Profile1D.solve(...).state_at(t_s)`` element-wise, bit for bit: ``state_at``'s walk over the present slots."""
-    _, slots = _axis_slots(s0, v0, s1, v1, max_velocity, max_acceleration, position_slack_m, True)
+    _, slots = _axis_slots(s0, v0, s1, v1, max_velocity, max_acceleration, position_slack_m)
     n = s0.shape[0]
     position, velocity, elapsed = s0.copy(), v0.copy(), np.zeros(n)
     out_s, out_v = np.empty(n), np.empty(n)

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sim.bangbang import SYNC_TOLERANCE_S, BangBangLimits, Profile1D, minimum_time_s, plan
+from sim.bangbang import LIMIT_SLACK, SYNC_TOLERANCE_S, BangBangLimits, Profile1D, minimum_time_s, plan
 
 A_M_S2, V_M_S = 2.0, 2.5
 LIMITS = BangBangLimits(A_M_S2, V_M_S)
@@ -152,6 +152,24 @@ def test_the_searchs_axis_time_is_the_profiles_own_total_to_the_bit():
     assert repr(_axis_time_s(1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0)) == "0.0"  # the trivial axis: a float, as before
 
 
+def test_the_element_wise_axis_times_are_the_scalar_ones_to_the_bit():
+    # The search on many rows (plan_many, states_at_many) times axes with _axis_times_s; it must be _axis_time_s.
+    from sim.bangbang import _axis_time_s, _axis_times_s
+
+    rng = np.random.default_rng(8)
+    n = 20000  # every branch: brake first, slack, below the limit, cruise, an axis given nothing, already there
+    s0, s1 = rng.uniform(-3.0, 3.0, n), rng.uniform(-3.0, 3.0, n)
+    v0, v1 = rng.uniform(-3.0, 3.0, n), rng.uniform(-1.7, 1.7, n)
+    v_max, a_max = rng.choice([0.0, 0.7, 2.5], n), rng.choice([0.0, 1.1, 2.35], n)
+    s1[:500], v0[:500], v1[:500] = s0[:500], 0.0, 0.0
+    s1[500:1000] = s0[500:1000] + 0.5 * (v0[500:1000] + v1[500:1000]) * np.abs(v1[500:1000] - v0[500:1000]) / 2.35
+    a_max[500:1000], v_max[500:1000] = 2.35, 2.5  # a single ramp to v1 lands on the target: the slack's branch
+    for slack in (0.0, 0.02):
+        got = _axis_times_s(s0, v0, s1, v1, v_max, a_max, slack)
+        expected = np.array([_axis_time_s(*map(float, row), slack) for row in zip(s0, v0, s1, v1, v_max, a_max)])
+        assert got.tobytes() == expected.tobytes(), slack
+
+
 def test_the_benchs_baseline_search_gives_the_same_plans():
     # python -m study.tools.sim_bench times plan() against the search that built both profiles at every step
     from study.tools.sim_bench import PLAN_LIMITS, plan_building_every_profile
@@ -214,6 +232,25 @@ def test_the_batched_plans_check_their_input_as_plan_does():
     with pytest.raises(ValueError, match=r"shape \(n, 2\)"):
         plan_many(np.zeros((3, 2)), np.zeros((2, 2)), np.zeros((3, 2)), np.zeros((3, 2)), LIMITS)
     assert plan_many(*(np.zeros((0, 2)) for _ in range(4)), LIMITS) == []
+    # At the speed check's threshold, on either side, the batch decides as plan() does (the element-wise test
+    # leaves rows near it to plan()'s own check).
+    at_limit = LIMITS.max_velocity_m_s * (1.0 + LIMIT_SLACK)
+    for speed, valid in ((LIMITS.max_velocity_m_s, True), (at_limit, True), (at_limit * (1.0 + 1e-15), None),
+                         (LIMITS.max_velocity_m_s * (1.0 + 2.0 * LIMIT_SLACK), False)):
+        rows = [np.zeros((30, 2)) for _ in range(4)]
+        rows[3][-1] = (speed, 0.0)
+        try:
+            plan(*(tuple(values[-1]) for values in rows), LIMITS)
+            one_by_one = True
+        except ValueError:
+            one_by_one = False
+        if valid is not None:
+            assert one_by_one is valid
+        if one_by_one:
+            assert len(plan_many(*rows, LIMITS)) == 30 and states_at_many(*rows, LIMITS, 0.1)[0].shape == (30, 2)
+        else:
+            with pytest.raises(ValueError, match="exceeds max_velocity_m_s"):
+                states_at_many(*rows, LIMITS, 0.1)
 
 
 def _full_bisection_alpha(start_xy, start_v, target_xy, target_v, limits, slack):
