@@ -59,7 +59,7 @@ def on_errors(rule: ErrorsRule) -> Callable[[Frame, Frame, Target, RewardParams]
     environment calls it once per tick. ``Reward.over_ticks`` sums a design over
     a stored episode's ticks (hindsight relabelling, one sum per relabelled goal)
     through ``by_errors``, measuring each frame once without the frame-level calls:
-    the same floats, about half the time.
+    the same floats, in about 0.7x the time (docs/performance.md).
     """
     def design(previous: Frame, current: Frame, target: Target, params: RewardParams) -> RewardResult:
         return rule(errors(previous, target), errors(current, target), params)
