@@ -413,7 +413,7 @@ def _ramp_distances(v_from: np.ndarray, v_to: np.ndarray, acceleration: np.ndarr
 def _axis_slots(
     s0: np.ndarray, v0: np.ndarray, s1: np.ndarray, v1: np.ndarray, max_velocity: np.ndarray,
     max_acceleration: np.ndarray, position_slack_m: float,
-) -> tuple[np.ndarray, list[tuple[np.ndarray, np.ndarray, np.ndarray]]]:
+) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
     """``_phases`` element-wise, bit for bit: each row's profile as four slots (duration, acceleration, present).
 
     The slots are the brake to the limit, then the single ramp within the
@@ -449,9 +449,9 @@ def _axis_slots(
                     kept & ~within_slack & (second > 0.0), kept & ~within_slack & (third > 0.0)]
         first_acceleration = np.where(within_slack, np.copysign(a, v1 - v), direction * a)
         second_acceleration = np.where(below_limit, direction * -a, direction * 0.0)
-        return given_nothing, [((np.abs(v0) - limit_v) / a, -np.copysign(a, v0), presence[0]),
-                               (first, first_acceleration, presence[1]), (second, second_acceleration, presence[2]),
-                               (third, direction * -a, presence[3])]
+        return [((np.abs(v0) - limit_v) / a, -np.copysign(a, v0), presence[0]),
+                (first, first_acceleration, presence[1]), (second, second_acceleration, presence[2]),
+                (third, direction * -a, presence[3])]
 
 
 def _axis_times_s(
@@ -653,7 +653,7 @@ def _axis_states_at(
     max_acceleration: np.ndarray, position_slack_m: float, t_s: float,
 ) -> tuple[np.ndarray, np.ndarray]:
     """``Profile1D.solve(...).state_at(t_s)`` element-wise, bit for bit: ``state_at``'s walk over the present slots."""
-    _, slots = _axis_slots(s0, v0, s1, v1, max_velocity, max_acceleration, position_slack_m)
+    slots = _axis_slots(s0, v0, s1, v1, max_velocity, max_acceleration, position_slack_m)
     n = s0.shape[0]
     position, velocity, elapsed = s0.copy(), v0.copy(), np.zeros(n)
     out_s, out_v = np.empty(n), np.empty(n)
