@@ -15,6 +15,10 @@ class RewardParamsError(ValueError):
     """A reward parameter is unknown, of the wrong type or out of range."""
 
 
+NON_NEGATIVE = ("terminal_velocity_penalty", "success_bonus", "time_position_slack_m")
+"""Parameters that may be 0 besides the weights ``k_*`` (every other must be positive)."""
+
+
 @dataclass(frozen=True)
 class RewardParams:
     """Constants of the reward designs (thesis chapter 4.2.2 and Algorithm 3).
@@ -59,6 +63,17 @@ class RewardParams:
     makes arriving worth the trip."""
     angle_adjust_radius_m: float = 0.05
     """a_ar of the off-field control: ``angle_adjust_radius`` rewards the angle only inside it."""
+    k_time: float = 1.0
+    """K_TIME of ``time_to_go`` (not the thesis's): reward per second saved against the bang-bang plan."""
+    time_plan_acceleration_m_s2: float = 2.353
+    """``time_to_go``'s plan acceleration: the bang-bang follower's (measured along the diagonal, heading 0)."""
+    time_position_slack_m: float = 0.0
+    """``time_to_go``'s plan slack per axis (``sim.bangbang.plan``'s ``position_slack_m``; the follower plans with
+    0.02): 0 plans to the exact state. A/B at rest (docs/defaults.md section 12): 0 kept a learned policy faster than
+    the follower on 4 of 4 seeds, 0.02 on none. Towards a moving target the exact plan jumps by seconds where a
+    millimetre turns "ramp to the target velocity" into "go past, come back" (0.02 jumps less, not never)."""
+    time_max_angular_velocity_rad_s: float = 10.0
+    """``time_to_go``'s turning rate for the turn still to make (the robot's max_w)."""
     progress_discount: float = 1.0
     """Each progress term pays K * (last error - progress_discount * error), per 25 ms tick.
 
@@ -78,7 +93,7 @@ class RewardParams:
                 )
             if not math.isfinite(value):
                 raise RewardParamsError(f"reward parameter {spec.name!r} must be finite, got {value}")
-            if spec.name.startswith("k_") or spec.name in ("terminal_velocity_penalty", "success_bonus"):
+            if spec.name.startswith("k_") or spec.name in NON_NEGATIVE:
                 if value < 0:
                     raise RewardParamsError(f"reward parameter {spec.name!r} must be >= 0, got {value}")
             elif value <= 0:

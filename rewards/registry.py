@@ -7,6 +7,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from rewards import variants
+from rewards.time_to_go import time_to_go
 from rewards.measures import measure
 from rewards.params import RewardParams
 from sim.entities import Frame, Target
@@ -24,7 +25,13 @@ VARIANTS: dict[str, RewardVariant] = {
     "velocity_reward": variants.velocity_reward,
     "velocity_terminal": variants.velocity_terminal,
     "final": variants.final,
+    "time_to_go": time_to_go,  # not the thesis's: charges time (rewards/time_to_go.py)
 }
+
+
+THESIS_VARIANTS = ("initial", "angle_adjust_radius", "angle_none", "angle_full_path", "velocity_tolerance",
+                   "velocity_reward", "velocity_terminal", "final")
+"""The thesis's eight designs, in its order (the ablation's); ``VARIANTS`` has ours after them."""
 
 
 class UnknownVariantError(ValueError):
@@ -79,7 +86,7 @@ class Reward:
 
 
 def names() -> list[str]:
-    """The valid variant names, in the thesis's order."""
+    """The valid variant names: the thesis's eight in its order, then ours."""
     return list(VARIANTS)
 
 

@@ -24,8 +24,9 @@ THESIS_NAMES = [
 ]
 
 
-def test_registry_lists_the_eight_thesis_variants_in_order():
-    assert rewards.names() == THESIS_NAMES
+def test_registry_lists_the_eight_thesis_variants_in_order_then_ours():
+    assert list(rewards.THESIS_VARIANTS) == THESIS_NAMES
+    assert rewards.names() == [*THESIS_NAMES, "time_to_go"]
 
 
 def test_unknown_variant_lists_the_valid_names():

@@ -180,7 +180,7 @@ def test_final_moving_target_velocity():
     check(result, 0.0, True)
 
 
-@pytest.mark.parametrize("name", rewards.names())
+@pytest.mark.parametrize("name", rewards.THESIS_VARIANTS)
 def test_standing_still_far_away_pays_nothing_and_continues(name):
     check(reward(name, frame(2.0, 0.4, v_x=0.0), frame(2.0, 0.4, v_x=0.0)), 0.0, False)
 
