@@ -99,32 +99,32 @@ stages:
         - results/runs/${item.variant}-${item.approach}-random-${item.seed}/runs.mcap
         - results/runs/${item.variant}-${item.approach}-random-${item.seed}/evaluate.complete.json
 
-  train_residual:            # the residual approach over the follower, final reward: matrix.residual_stages
+  train_residual:            # the residual approach over the follower: matrix.residual_stages
     foreach: ${matrix.residual_stages}
     do:
       cmd: >-
-        study train --variant final --approach residual --target-velocity ${item.target_velocity}
-        --seed ${item.seed} --out results/runs/final-residual-${item.target_velocity}-${item.seed}
+        study train --variant ${item.variant} --approach residual --target-velocity ${item.target_velocity}
+        --seed ${item.seed} --out results/runs/${item.variant}-residual-${item.target_velocity}-${item.seed}
       deps: *train_deps
       params: [profile, profiles, env, control, reward.distance_tolerance_m, reward.angle_tolerance_rad,
-               reward.velocity_tolerance_m_s, reward.success_bonus, reward.weights.final, train, residual]
+               reward.velocity_tolerance_m_s, reward.success_bonus, "reward.weights.${item.variant}", train, residual]
       outs:
-        - results/runs/final-residual-${item.target_velocity}-${item.seed}/model.zip
-        - results/runs/final-residual-${item.target_velocity}-${item.seed}/config.yaml
-        - results/runs/final-residual-${item.target_velocity}-${item.seed}/curve.csv
-        - results/runs/final-residual-${item.target_velocity}-${item.seed}/evals.csv
-        - results/runs/final-residual-${item.target_velocity}-${item.seed}/checkpoints
-        - results/runs/final-residual-${item.target_velocity}-${item.seed}/train.complete.json
+        - results/runs/${item.variant}-residual-${item.target_velocity}-${item.seed}/model.zip
+        - results/runs/${item.variant}-residual-${item.target_velocity}-${item.seed}/config.yaml
+        - results/runs/${item.variant}-residual-${item.target_velocity}-${item.seed}/curve.csv
+        - results/runs/${item.variant}-residual-${item.target_velocity}-${item.seed}/evals.csv
+        - results/runs/${item.variant}-residual-${item.target_velocity}-${item.seed}/checkpoints
+        - results/runs/${item.variant}-residual-${item.target_velocity}-${item.seed}/train.complete.json
 
   evaluate_residual:
     foreach: ${matrix.residual_stages}
     do:
       cmd: >-
-        study evaluate --variant final --approach residual --target-velocity ${item.target_velocity}
-        --seed ${item.seed} --run-dir results/runs/final-residual-${item.target_velocity}-${item.seed}
+        study evaluate --variant ${item.variant} --approach residual --target-velocity ${item.target_velocity}
+        --seed ${item.seed} --run-dir results/runs/${item.variant}-residual-${item.target_velocity}-${item.seed}
       deps: [
-        "results/runs/final-residual-${item.target_velocity}-${item.seed}/model.zip",
-        "results/runs/final-residual-${item.target_velocity}-${item.seed}/train.complete.json",
+        "results/runs/${item.variant}-residual-${item.target_velocity}-${item.seed}/model.zip",
+        "results/runs/${item.variant}-residual-${item.target_velocity}-${item.seed}/train.complete.json",
         rewards,
         sim,
         study/__init__.py, study/atomic.py, study/cli.py, study/config.py, study/dispatch.py, study/errors.py, study/paths.py,
@@ -135,11 +135,11 @@ stages:
       params: [profile, profiles, env.field, env.min_separation_m, env.ball_collides, env.max_velocity_m_s,
                env.max_angular_velocity_rad_s, env.action_repeat, env.relative_observation,
                env.control_action_origin, env.reachable_targets, control, reward.success_bonus,
-               reward.weights.final, evaluate, residual.scale, residual.action_repeat]
+               "reward.weights.${item.variant}", evaluate, residual.scale, residual.action_repeat]
       outs:
-        - results/runs/final-residual-${item.target_velocity}-${item.seed}/eval.json
-        - results/runs/final-residual-${item.target_velocity}-${item.seed}/runs.mcap
-        - results/runs/final-residual-${item.target_velocity}-${item.seed}/evaluate.complete.json
+        - results/runs/${item.variant}-residual-${item.target_velocity}-${item.seed}/eval.json
+        - results/runs/${item.variant}-residual-${item.target_velocity}-${item.seed}/runs.mcap
+        - results/runs/${item.variant}-residual-${item.target_velocity}-${item.seed}/evaluate.complete.json
 
   baseline:                  # the off-field control handed the real target: the thesis's "no RL"
     cmd: study baseline --out results/runs/baseline

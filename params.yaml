@@ -57,6 +57,8 @@ reward:                      # the training reward; MAX_POSITION, MAX_VELOCITY a
     velocity_reward: {k_distance: 20.0, k_velocity: 4.0}
     velocity_terminal: {k_distance: 20.0, terminal_velocity_penalty: 8.0}
     final: {k_distance: 20.0, k_angle: 4.0, k_velocity: 4.0}
+    time_to_go: {k_time: 10.0}   # not the thesis's (rewards/time_to_go.py): 1 s saved against the plan pays
+                                 # 10, as much as the success bonus
 
 train:                       # stable-baselines3 names; the whole default study: 92-123 min here (docs/performance.md)
   algorithm: ddpg            # ddpg (the thesis's), td3 or sac (study/policy/algorithms.py)
@@ -154,6 +156,13 @@ residual:                    # read by the residual approach's stages only (trai
                              # faster on the fixed evaluation targets keeps it (no A/B arm learned faster)
     bc_alpha: 2.5            # TD3+BC's loss towards action 0 (the follower): the only arm whose last policies
                              # stayed level with the follower (tuning routes 1.305x / 1.272x; DDPG's 1.420x / 1.379x)
+  train_at_rest:             # on top of residual.train, for the stages with target velocity zero only
+    bc_alpha: 10.0           # a weaker pull to the follower, with time_to_go (docs/defaults.md section 12): tuning
+                             # routes 1.254x against 1.265x at 2.5 (seeds 0-1); 4 of 4 seeds kept a learned policy,
+                             # 1.249x (final at 2.5: 1.277x, the follower 1.278x). With final and random target
+                             # velocities 10 lost (last policies 0.10-0.20 success against 0.77): not in train
+    total_timesteps: 180000  # A/B: seed 0 kept a faster policy (at 135k: tuning routes 1.250x against 1.265x),
+                             # seed 1 the same (at 70k); about 6 min more of the study on 2 cores
 
 matrix:                      # dvc.yaml's stage matrices read these lists
   variants: [initial, angle_adjust_radius, angle_none, angle_full_path,
@@ -170,15 +179,15 @@ matrix:                      # dvc.yaml's stage matrices read these lists
     final-direct-0: {variant: final, approach: direct, seed: 0}
     final-direct-1: {variant: final, approach: direct, seed: 1}
     final-direct-2: {variant: final, approach: direct, seed: 2}
-  residual_stages:           # the residual approach with the final reward, on final's seeds (train_residual@<name>)
-    zero-0: {target_velocity: zero, seed: 0}
-    zero-1: {target_velocity: zero, seed: 1}
-    zero-2: {target_velocity: zero, seed: 2}
-    zero-3: {target_velocity: zero, seed: 3}
-    zero-4: {target_velocity: zero, seed: 4}
-    random-0: {target_velocity: random, seed: 0}
-    random-1: {target_velocity: random, seed: 1}
-    random-2: {target_velocity: random, seed: 2}
+  residual_stages:           # the residual approach on final's seeds (train_residual@<name>), each with its design
+    time_to_go-zero-0: {variant: time_to_go, target_velocity: zero, seed: 0}
+    time_to_go-zero-1: {variant: time_to_go, target_velocity: zero, seed: 1}
+    time_to_go-zero-2: {variant: time_to_go, target_velocity: zero, seed: 2}
+    time_to_go-zero-3: {variant: time_to_go, target_velocity: zero, seed: 3}
+    time_to_go-zero-4: {variant: time_to_go, target_velocity: zero, seed: 4}
+    final-random-0: {variant: final, target_velocity: random, seed: 0}
+    final-random-1: {variant: final, target_velocity: random, seed: 1}
+    final-random-2: {variant: final, target_velocity: random, seed: 2}
 
 profiles:
   thesis:
@@ -211,6 +220,9 @@ profiles:
         net_arch: [400, 300]
         total_timesteps: 2000000
         buffer_size: 1000000
+    residual:
+      train_at_rest:           # the residual stages at rest too (a profile replaces a subsection whole)
+        bc_alpha: 10.0
   smoke:
     env:
       max_episode_steps: 100
@@ -228,6 +240,9 @@ profiles:
         net_arch: [16, 16]
         total_timesteps: 300
         buffer_size: 1000
+    residual:
+      train_at_rest:
+        bc_alpha: 10.0
     evaluate:
       max_episode_steps: 400
       diagonal_runs: 2

@@ -163,7 +163,8 @@ class EnvConfig:
     """Draw only random targets whose time-optimal trajectory from the start stays on the field and in time (sim.reachable)."""
 
 
-WEIGHT_NAMES = ("k_distance", "k_angle", "k_velocity", "terminal_velocity_penalty")
+WEIGHT_NAMES = ("k_distance", "k_angle", "k_velocity", "terminal_velocity_penalty",
+                "k_time", "time_position_slack_m")  # the last two: time_to_go's
 
 
 def _check_weights(weights: dict[str, dict[str, float]]) -> dict[str, dict[str, float]]:
@@ -322,7 +323,8 @@ class MovingConfig:
 
 @section
 class ResidualConfig:
-    """What only the residual approach's stages read: the correction's size, its ticks, and ``train`` overrides."""
+    """What only the residual approach's stages read: the correction's size, its ticks, and ``train`` overrides
+    (each stage's reward design is its entry's in ``matrix.residual_stages``)."""
 
     scale: Annotated[float, UNIT_OPEN_CLOSED]
     """The largest correction, as a fraction of the direct approach's command scales (``sim.action.ResidualAction``)."""
@@ -338,11 +340,12 @@ class ResidualConfig:
     train: TrainOverrides
     """Overrides of ``train`` keys for these stages, with either target velocity (``moving.train``'s are not applied
     to them: ``StudyConfig.for_stage``)."""
+    train_at_rest: TrainOverrides
+    """Overrides of ``train`` keys on top of ``residual.train``'s for the residual stages with target velocity zero
+    only (``{}``: none)."""
 
 
-RESIDUAL_VARIANT = "final"
-"""The reward design the residual stages train with."""
-RESIDUAL_STAGE_KEYS = ("target_velocity", "seed")
+RESIDUAL_STAGE_KEYS = ("variant", "target_velocity", "seed")
 MOVING_STAGE_KEYS = ("variant", "approach", "seed")
 MATRIX_APPROACHES = ("control", "direct")
 """The approaches the study's stages, tables and plots know (``sim.env.APPROACHES`` also has ``residual``)."""
@@ -373,6 +376,9 @@ def _check_moving_values(label: str, stage: dict[str, Any]) -> None:
 
 
 def _check_residual_values(label: str, stage: dict[str, Any]) -> None:
+    variant = stage["variant"]
+    if variant not in rewards.names():
+        raise _invalid(f"unknown variant {variant!r} in {label}.variant{_suggest(str(variant), rewards.names())}")
     if stage["target_velocity"] not in TARGET_VELOCITY_MODES:
         raise _invalid(f"unknown target velocity {stage['target_velocity']!r} in {label}.target_velocity "
                        f"(valid: {', '.join(TARGET_VELOCITY_MODES)})")
@@ -388,7 +394,8 @@ def _check_moving_stages(stages: dict[str, dict[str, Any]]) -> dict[str, dict[st
 
 
 def _check_residual_stages(stages: dict[str, dict[str, Any]]) -> dict[str, dict[str, Any]]:
-    """Each entry: target velocity and seed, valid, and named ``<target_velocity>-<seed>`` (the stage's name)."""
+    """Each entry: variant, target velocity and seed, valid, and named ``<variant>-<target_velocity>-<seed>`` (the
+    stage's name)."""
     for name, stage in stages.items():
         _check_named_entry(name, stage, RESIDUAL_STAGE_KEYS, _check_residual_values, "train_residual")
     return stages
@@ -407,7 +414,8 @@ class MatrixConfig:
     moving_stages: Annotated[dict[str, dict[str, Any]], AfterValidator(_check_moving_stages)]
     """Stages with random target velocities, by name ``<variant>-<approach>-<seed>``: each its variant, approach, seed."""
     residual_stages: Annotated[dict[str, dict[str, Any]], AfterValidator(_check_residual_stages)]
-    """The residual approach's stages (``RESIDUAL_VARIANT``), by name ``<target_velocity>-<seed>``; ``{}``: none."""
+    """The residual approach's stages, by name ``<variant>-<target_velocity>-<seed>``: each its reward design, target
+    velocity and seed; ``{}``: none."""
 
     @property
     def moving_variants(self) -> list[str]:
@@ -483,12 +491,13 @@ class StudyConfig:
     def for_stage(self, target_velocity: str, approach: str | None = None) -> StudyConfig:
         """The config a stage trains and is evaluated with: ``train`` with ``moving.train``'s overrides for random
         target velocities; for the residual approach, with either target velocity, ``residual.train``'s instead
-        (the residual stages read nothing of ``moving``) and ``env.action_repeat`` set to ``residual.action_repeat``.
-        Applying it twice gives the same config."""
+        (the residual stages read nothing of ``moving``), then with target velocity zero ``residual.train_at_rest``'s,
+        and ``env.action_repeat`` set to ``residual.action_repeat``. Applying it twice gives the same config."""
         check_target_velocity(target_velocity)
         if approach is not None and check_approach(approach) == "residual":
+            at_rest = self.residual.train_at_rest if target_velocity == "zero" else {}
             return dataclasses.replace(
-                self, train=dataclasses.replace(self.train, **self.residual.train),
+                self, train=dataclasses.replace(self.train, **{**self.residual.train, **at_rest}),
                 env=dataclasses.replace(self.env, action_repeat=self.residual.action_repeat))
         if target_velocity == "random" and self.moving.train:
             return dataclasses.replace(self, train=dataclasses.replace(self.train, **self.moving.train))
@@ -719,7 +728,7 @@ def _build(profile: str, sections: Mapping[str, Any]) -> StudyConfig:
 def _check_whole(config: StudyConfig) -> None:
     """Checks that relate keys to each other or to the simulator."""
     views = (("", config), ("with moving.train's overrides: ", config.for_stage("random")),
-             ("with residual.train's overrides: ", config.for_stage("zero", "residual")),
+             ("with residual.train's and residual.train_at_rest's overrides: ", config.for_stage("zero", "residual")),
              ("with residual.train's overrides, random target velocities: ", config.for_stage("random", "residual")))
     for label, view in views:
         train = view.train
@@ -757,7 +766,7 @@ def _check_whole(config: StudyConfig) -> None:
     if config.residual.action_repeat > env.max_episode_steps:
         raise ConfigError(f"residual.action_repeat {config.residual.action_repeat} exceeds env.max_episode_steps "
                           f"{env.max_episode_steps}: a training episode must hold at least one action; lower it")
-    residual_variants = [RESIDUAL_VARIANT] if matrix.residual_stages else []
+    residual_variants = [stage["variant"] for stage in matrix.residual_stages.values()]
     missing = [v for v in dict.fromkeys([*matrix.variants, *matrix.moving_variants, *residual_variants])
                if v not in config.reward.weights]
     if missing:

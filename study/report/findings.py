@@ -216,7 +216,8 @@ NOTE = ("Each verdict is computed from this study's runs (study/report/findings.
         "interval of the mean-time ratio, reproduced when its upper end is within 1.5 %, not reproduced when its "
         "lower end is beyond. Converged (a periodic evaluation at 90 % or more): decided per seed, inconclusive "
         "when the seeds disagree. Diagonal times under the common criterion. The last row is ours, not the "
-        "thesis's: the learned final planners against the faster hand-made planner (the bang-bang follower or the "
+        "thesis's: the learned planners (control and direct with the final reward, residual with its stages' design, "
+        "named in the table titles) against the faster hand-made planner (the bang-bang follower or the "
         "best known planner) on the diagonal, the random targets at rest, the held-out routes and, with random "
         "target velocities, Table 4's pass-like runs against the follower; each setting by its probability of "
         "improvement, reproduced for an approach whose interval lies above 0.5 in every setting.")
@@ -235,7 +236,8 @@ def findings_rows(records: list[Record], diagonal: DiagonalTimes) -> list[list[s
 HAND_MADE_FINDING = "a learned planner is faster than the best hand-made planner (ours, not the thesis's)"
 PlannerTimes = dict[str, dict[str, list[list[float | None]]]]
 """``{setting: {planner: strata}}``: per setting (``diagonal right_angle``, ``random targets``, ``routes``,
-``passes``, ...) and planner (``control``, ``direct``, ``residual`` for the learned ``final`` planners;
+``passes``, ...) and planner (``control``, ``direct`` for the learned ``final`` planners, ``residual`` for the
+residual approach's, whatever its design;
 ``bangbang``, ``bestknown`` for the hand-made ones), one list per stratum (a run, target or route that every
 planner drove) of its times in ms over seeds and repeats (None for a timeout)."""
 HAND_MADE_PLANNERS = ("bangbang", "bestknown")
@@ -277,5 +279,5 @@ def hand_made_row(times: PlannerTimes) -> list[str]:
         verdict = NOT_REPRODUCED
     else:
         verdict = INCONCLUSIVE
-    return [HAND_MADE_FINDING, "P(learned final faster than the faster hand-made planner), 95 % interval: "
+    return [HAND_MADE_FINDING, "P(learned planner faster than the faster hand-made planner), 95 % interval: "
             + "; ".join(parts), verdict]

@@ -2,7 +2,8 @@
 
 * ``learning_<variant>.png``: the IQM over seeds of episode steps and total
   reward against timesteps, with its 95 % bootstrap band, one line per
-  approach (thesis figures 16 and 18);
+  approach (thesis figures 16 and 18; the residual approach's in its own
+  design's figure);
 * ``routes_table1.png`` to ``routes_table3.png``: the first diagonal run of each
   column over a drawing of the field, in the thesis's colours: direct control
   (no RL) red, the control approach magenta, single component yellow
@@ -165,7 +166,8 @@ def learning_curves(runs: list[dict[str, Any]], out_dir: Path) -> list[Path]:
     for variant in variants:
         figure, axes = plt.subplots(1, 2, figsize=(11, 4))
         for approach in LEARNED_APPROACHES:
-            members = [m for m in learned_runs(runs, variant, approach) if "curve" in m and m["curve"]["timestep"]]
+            members = [m for m in learned_runs(runs, variant, approach)  # the residual column's own design only
+                       if m["stage"]["variant"] == variant and "curve" in m and m["curve"]["timestep"]]
             if not members:
                 continue
             last = max(m["curve"]["timestep"][-1] for m in members)

@@ -130,13 +130,34 @@ def _times(run: dict[str, Any], situation: str) -> list[float | None]:
 
 
 def learned_runs(runs: list[dict[str, Any]], variant: str, approach: str, target_velocity: str = "zero") -> list[dict]:
-    """The learned planners of one design, approach and target-velocity mode, by seed."""
+    """The learned planners of one design, approach and target-velocity mode, by seed.
+
+    The residual approach's runs are taken whatever design trained them: a
+    study trains it with one per target velocity (``matrix.residual_stages``'
+    entries), and its column stands beside ``variant``'s in every table, its
+    title naming its design (``residual_design``). Residual runs of two designs
+    are an error.
+    """
     chosen = [
         r for r in runs
-        if r["stage"]["policy"] == "learned" and r["stage"]["variant"] == variant
+        if r["stage"]["policy"] == "learned" and (approach == "residual" or r["stage"]["variant"] == variant)
         and r["stage"]["approach"] == approach and r["stage"]["target_velocity"] == target_velocity
     ]
+    if approach == "residual":
+        residual_design(chosen)
     return sorted(chosen, key=lambda r: r["stage"]["seed"])
+
+
+def residual_design(runs: list[dict[str, Any]]) -> str | None:
+    """The reward design of the residual approach's runs among ``runs`` (None: there are none)."""
+    designs = sorted({r["stage"]["variant"] for r in runs
+                      if r["stage"]["policy"] == "learned" and r["stage"]["approach"] == "residual"})
+    if len(designs) > 1:
+        dirs = ", ".join(sorted(str(r.get("dir", "?")) for r in runs if r["stage"]["approach"] == "residual"))
+        raise DamagedInputError(f"the residual approach's runs were trained with {len(designs)} designs "
+                                f"({', '.join(designs)}; {dirs}); a study trains it with one per target velocity "
+                                f"(matrix.residual_stages): remove the runs of the other")
+    return designs[0] if designs else None
 
 
 def _baseline(runs: list[dict[str, Any]]) -> list[dict]:
@@ -227,6 +248,8 @@ def _column_title(column: str, runs: list[dict[str, Any]]) -> str:
     if column in PLANNERS:
         return title
     names = sorted({DISPLAY_NAMES.get(_algorithm(r), _algorithm(r)) for r in runs} - {""})
+    if column == "residual" and (design := residual_design(runs)):
+        title = title.replace(" (ms)", f" ({design}) (ms)")  # its stages' design, which may not be the table's
     return title.replace(" (ms)", f", {'/'.join(names)} (ms)") if names else title
 
 
@@ -586,9 +609,9 @@ ROUTE_VARIANT = "final"
 """The design whose learned planners routes.md times beside the planners without training."""
 ROUTE_COLUMNS = ("no_rl", "bangbang", "bestknown", "control", "direct", "residual")
 ROUTE_NOTE = ("The route benchmark's held-out routes (study/scoring/routes.py; no training, model selection or A/B "
-              "reads them), every planner with target velocity zero, learned planners with the final reward over "
-              "all their seeds. A cell: runs complete under the common criterion, and their mean time over each "
-              "run's lower bound. IQM: the interquartile mean of time / bound over every run (a timeout slower "
+              "reads them), every planner with target velocity zero, learned planners with the final reward (the "
+              "residual approach with its stages' design, named in its title) over all their seeds. A cell: runs "
+              "complete under the common criterion, and their mean time over each run's lower bound. IQM: the interquartile mean of time / bound over every run (a timeout slower "
               "than any) with its 95 % stratified bootstrap interval, each route a stratum. A route counts as "
               "faster when the planner's mean time / bound on it is lower, a route with a timeout counting as "
               "infinitely slow; the hand-made planners are the bang-bang follower and the best known planner.")
@@ -596,8 +619,13 @@ ROUTE_NOTE = ("The route benchmark's held-out routes (study/scoring/routes.py; n
 
 def route_columns(runs: list[dict[str, Any]]) -> list[route_table.Column]:
     """routes.md's columns: the planners without training, then the learned ``ROUTE_VARIANT`` of each approach."""
-    return [(column, COLUMN_TITLES[column].replace(" (ms)", ""), column_runs(runs, ROUTE_VARIANT, column))
-            for column in ROUTE_COLUMNS]
+    columns = []
+    for column in ROUTE_COLUMNS:
+        members = column_runs(runs, ROUTE_VARIANT, column)
+        design = residual_design(members) if column == "residual" else None
+        title = COLUMN_TITLES[column].replace(" (ms)", f" ({design})" if design else "")
+        columns.append((column, title, members))
+    return columns
 
 
 def _strata(members: list[dict[str, Any]], runs_of) -> list[list[float | None]] | None:

@@ -43,6 +43,14 @@ def _has_residual(tables: Path) -> bool:
     return any(title.startswith(RESIDUAL) for title in read_csv(tables / "table2.csv")[0])
 
 
+def _residual_design(metrics: dict, mode: str) -> str:
+    """The design the residual approach trained with (its matrix.residual_stages entries'), from the metrics' ``success_rate_`` keys;
+    ``final`` where the study has no residual run of ``mode``."""
+    suffix = f"_residual_{mode}"
+    return next((key.removeprefix("success_rate_").removesuffix(suffix) for key in metrics
+                 if key.startswith("success_rate_") and key.endswith(suffix)), "final")
+
+
 def _all_seeds(cell: str) -> tuple[str, str]:
     """'4318.8 (1.27x) [2 seeds]' -> ('4318.8 (1.27x)', '2 seeds'); a partial one keeps its '(k/n complete)'."""
     match = re.fullmatch(r"(.*?) \[(.*)\]", cell)
@@ -123,8 +131,9 @@ def ablation_rows(tables: Path) -> list[str]:
 def headline_rows(tables: Path, metrics: dict) -> list[str]:
     """The README's headline table: Tables 2-3, the random targets, and Table 4, for ``final``."""
     residual = _has_residual(tables)
+    design, moving_design = _residual_design(metrics, "zero"), _residual_design(metrics, "random")
     lines = ["| | lower bound | no RL | `final`, with control | `final`, single component | "
-             + ("`final`, residual over the follower | " if residual else "") + "best known planner | "
+             + (f"`{design}`, residual over the follower | " if residual else "") + "best known planner | "
              "bang-bang follower |", "|---|---|---|---|---|---|---|" + ("---|" * residual)]
 
     def optional(text: str) -> str:
@@ -156,7 +165,7 @@ def headline_rows(tables: Path, metrics: dict) -> list[str]:
 
     lines.append("| [ablation](results/tables/ablation.md), random targets at rest: success, time x bound | - | "
                  f"{random('no_rl_control_zero')} | {random('final_control_zero')} | {random('final_direct_zero')} | "
-                 f"{optional(random('final_residual_zero'))}"
+                 f"{optional(random(f'{design}_residual_zero'))}"
                  f"{random('bestknown_direct_zero')} | {random('bangbang_direct_zero')} |")
 
     def moving(key: str) -> str:
@@ -165,7 +174,7 @@ def headline_rows(tables: Path, metrics: dict) -> list[str]:
 
     lines.append("| [ablation](results/tables/ablation.md), random moving targets: success | - | - | "
                  f"{moving('final_control_random')} | {moving('final_direct_random')} | "
-                 f"{optional(moving('final_residual_random'))}- | {moving('bangbang_direct_random')} |")
+                 f"{optional(moving(f'{moving_design}_residual_random'))}- | {moving('bangbang_direct_random')} |")
     table4 = tables / "table4.csv"
     rows = read_csv(table4) if table4.is_file() else []
     if len(rows) > 1:
@@ -181,7 +190,7 @@ def headline_rows(tables: Path, metrics: dict) -> list[str]:
             return f"{complete}, {rest.split('(')[1].split(')')[0]}"
 
         lines.append("| [Table 4](results/tables/table4.md), pass-like runs: complete, mean x bang-bang plan | - | - | "
-                     f"{passes('final control')} | {passes('final direct')} | {optional(passes('final residual'))}"
+                     f"{passes('final control')} | {passes('final direct')} | {optional(passes(f'{moving_design} residual'))}"
                      f"- | {passes('bang-bang (ms')} |")
     if metrics.get("routes_compared"):
         def route(key: str) -> str:

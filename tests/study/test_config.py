@@ -177,15 +177,21 @@ def test_evaluation_tolerances_are_independent_of_the_training_rewards():
          "exactly variant, approach, seed"),
         ({"matrix": {"moving_stages": {"final-control--1": {"variant": "final", "approach": "control", "seed": -1}}}},
          r"seed must be an integer >= 0"),
-        ({"matrix": {"residual_stages": {"zero-3": {"target_velocity": "zero", "seed": 0}}}}, "must be named zero-0"),
-        ({"matrix": {"residual_stages": {"still-0": {"target_velocity": "still", "seed": 0}}}},
-         "unknown target velocity 'still' in matrix.residual_stages.still-0.target_velocity"),
-        ({"matrix": {"residual_stages": {"zero-9": {"seed": 9}}}}, "exactly target_velocity, seed"),
+        ({"matrix": {"residual_stages": {"final-zero-3": {"variant": "final", "target_velocity": "zero", "seed": 0}}}},
+         "must be named final-zero-0"),
+        ({"matrix": {"residual_stages": {"final-still-0": {"variant": "final", "target_velocity": "still", "seed": 0}}}},
+         "unknown target velocity 'still' in matrix.residual_stages.final-still-0.target_velocity"),
+        ({"matrix": {"residual_stages": {"time_to_goal-zero-0": {"variant": "time_to_goal", "target_velocity": "zero",
+                                                                  "seed": 0}}}},
+         "unknown variant 'time_to_goal' in matrix.residual_stages.time_to_goal-zero-0.variant.*did you mean 'time_to_go'"),
+        ({"matrix": {"residual_stages": {"zero-9": {"seed": 9}}}}, "exactly variant, target_velocity, seed"),
+        ({"reward": {"weights": {"time_to_go": {"k_tme": 1.0}}}}, "did you mean 'k_time'"),
         ({"residual": {"scale": 0.0}}, r"residual.scale must lie in \(0, 1\]"),
         ({"residual": {"action_repeat": 0}}, "residual.action_repeat must be"),
         ({"residual": {"start_at_follower": "yes please"}}, "residual.start_at_follower"),
         ({"residual": {"train": {"gama": 0.95}}}, r"unknown key residual.train.gama; did you mean 'gamma'"),
-        ({"residual": {"train": {"algorithm": "sac"}}}, "with residual.train's overrides: train.gradient_update numpy"),
+        ({"residual": {"train": {"algorithm": "sac"}}},
+         "with residual.train's and residual.train_at_rest's overrides: train.gradient_update numpy"),
         ({"moving": {"train": {"gama": 0.95}}}, r"unknown key moving.train.gama; did you mean 'gamma'"),
         ({"moving": {"train": {"gamma": 1.5}}}, r"moving.train.gamma must lie in \(0, 1\]"),
         ({"moving": {"train": {"buffer_size": 100}}}, "with moving.train's overrides: train.batch_size \\d+ exceeds"),
@@ -198,8 +204,14 @@ def test_evaluation_tolerances_are_independent_of_the_training_rewards():
         ({"train": {"policy_delay": 2, "algorithm": "sac", "gradient_update": "sb3"}},
          "train.policy_delay 2 is DDPG's and TD3's"),
         ({"train": {"bc_alpha": 2.5, "gradient_update": "sb3"}}, "train.bc_alpha 2.5 needs train.gradient_update numpy"),
-        ({"residual": {"train": {"critic_burn_in": 1000, "gradient_update": "sb3", "bc_alpha": None}}},
-         "with residual.train's overrides: train.critic_burn_in 1000 needs train.gradient_update numpy"),
+        ({"residual": {"train": {"critic_burn_in": 1000, "gradient_update": "sb3", "bc_alpha": None},
+                       "train_at_rest": {"bc_alpha": None}}},
+         "with residual.train's and residual.train_at_rest's overrides: train.critic_burn_in 1000 needs "
+         "train.gradient_update numpy"),
+        ({"residual": {"train_at_rest": {"bc_alfa": 5.0}}},
+         r"unknown key residual.train_at_rest.bc_alfa; did you mean 'bc_alpha'"),
+        ({"residual": {"train": {"gradient_update": "sb3", "bc_alpha": None}}},
+         "with residual.train's and residual.train_at_rest's overrides: train.bc_alpha 10.0 needs"),
         ({"train": {"learning_rate": "fast"}}, "train.learning_rate must be a number"),
         ({"env": {"ball_collides": "no"}}, "env.ball_collides must be true or false"),
         ({"train": {"net_arch": 64}}, "train.net_arch must be a list"),
@@ -271,6 +283,16 @@ def test_moving_train_overrides_train_for_stages_with_random_target_velocities_o
     assert dataclasses.replace(moving.train, **undone) == config.train  # nothing else moves
     assert load(PARAMS).for_stage("random").train == dataclasses.replace(load(PARAMS).train,
                                                                       **load(PARAMS).moving.train)
+
+
+def test_residual_train_at_rest_overrides_residual_train_for_the_residual_stages_at_rest_only():
+    config = resolve(raw_params({"residual": {"train": {"bc_alpha": 2.5, "gamma": 0.95},
+                                              "train_at_rest": {"bc_alpha": 10.0}}}))
+    at_rest, moving = config.for_stage("zero", "residual"), config.for_stage("random", "residual")
+    assert (at_rest.train.bc_alpha, at_rest.train.gamma) == (10.0, 0.95)
+    assert (moving.train.bc_alpha, moving.train.gamma) == (2.5, 0.95)
+    assert config.for_stage("zero", "direct").train.bc_alpha is None  # the thesis's approaches read neither
+    assert at_rest.for_stage("zero", "residual") == at_rest
 
 
 def test_the_thesis_profile_trains_its_moving_stages_as_the_others_without_relabelling():

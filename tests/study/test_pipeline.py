@@ -13,6 +13,8 @@ from study.cli import main
 
 ROOT = Path(__file__).resolve().parents[2]
 ACTION_REPEAT = yaml.safe_load((ROOT / "params.yaml").read_text())["env"]["action_repeat"]  # the smoke profile's too
+RESIDUAL_VARIANT = next(iter(yaml.safe_load((ROOT / "params.yaml").read_text())["matrix"]["residual_stages"].values()))[
+    "variant"]  # the design of the study's first residual stage
 TABLE_STAGES = [("angle_full_path", "control"), ("angle_full_path", "direct"), ("final", "control"), ("final", "direct")]
 
 
@@ -31,8 +33,8 @@ def workdir(tmp_path_factory):
     run_dir = runs / "final-direct-random-0"
     assert main(["train", *moving, *params, "--out", str(run_dir), "--no-progress"]) == 0
     assert main(["evaluate", *moving, *params, "--run-dir", str(run_dir)]) == 0
-    residual = ["--variant", "final", "--approach", "residual", "--seed", "0"]
-    run_dir = runs / "final-residual-zero-0"
+    residual = ["--variant", RESIDUAL_VARIANT, "--approach", "residual", "--seed", "0"]
+    run_dir = runs / f"{RESIDUAL_VARIANT}-residual-zero-0"
     assert main(["train", *residual, *params, "--out", str(run_dir), "--no-progress"]) == 0
     assert main(["evaluate", *residual, *params, "--run-dir", str(run_dir)]) == 0
     assert main(["baseline", *params, "--out", str(runs / "baseline")]) == 0
@@ -169,7 +171,8 @@ def test_bangbang_reaches_non_zero_target_velocities(workdir):
 
 def test_plots_are_png_files(workdir):
     names = sorted(p.name for p in (workdir / "plots").glob("*.png"))
-    assert names == ["heading_near_target.png", "learning_angle_full_path.png", "learning_final.png", "pass_run.png",
+    learning = sorted({"learning_angle_full_path.png", "learning_final.png", f"learning_{RESIDUAL_VARIANT}.png"})
+    assert names == ["heading_near_target.png", *learning, "pass_run.png",
                      "profile_ablation.png", "profile_table1.png", "profile_table2.png", "profile_table3.png",
                      "routes_table1.png", "routes_table2.png", "routes_table3.png"]
     for name in names:
@@ -194,7 +197,11 @@ def test_each_figure_draws_the_runs_it_was_given(workdir, tmp_path, monkeypatch)
     assert drawn["routes_table1.png"] == [planners]  # angle_full_path: no residual stage
     for name in ("routes_table2.png", "routes_table3.png"):
         assert drawn[name] == [with_residual]
-    assert drawn["learning_final.png"] == [["control (1 seeds)", "direct (1 seeds)", "residual (1 seeds)"]] * 2
+    residual_curve = ["residual (1 seeds)"]  # in its own design's figure
+    final_curves = ["control (1 seeds)", "direct (1 seeds)", *(residual_curve if RESIDUAL_VARIANT == "final" else [])]
+    assert drawn["learning_final.png"] == [final_curves] * 2
+    if RESIDUAL_VARIANT != "final":
+        assert drawn[f"learning_{RESIDUAL_VARIANT}.png"] == [residual_curve] * 2
     assert drawn["heading_near_target.png"] == [["angle_full_path, control", "angle_full_path, direct", "final, control",
                                                  "final, direct"]]
     assert drawn["profile_table1.png"] == [[f"{label} (2 runs)" for label in planners]]  # smoke: 2 diagonal runs
@@ -301,7 +308,7 @@ def test_moving_stages_get_table4s_pass_runs_with_their_bounds_and_the_figure(wo
 
 
 def test_the_residual_stage_trains_at_its_own_ticks_and_fills_its_columns_and_the_route_table(workdir):
-    run = workdir / "runs" / "final-residual-zero-0"
+    run = workdir / "runs" / f"{RESIDUAL_VARIANT}-residual-zero-0"
     saved = yaml.safe_load((run / "config.yaml").read_text())
     assert saved["stage"]["approach"] == "residual" and saved["config"]["residual"]["action_repeat"] == 4
     from study.policy.algorithms import load_model
@@ -311,10 +318,10 @@ def test_the_residual_stage_trains_at_its_own_ticks_and_fills_its_columns_and_th
     assert evaluated["stage"]["approach"] == "residual" and evaluated["routes"]["n"] == 20
     for name in ("table2", "table3"):
         header = next(csv.reader((workdir / "tables" / f"{name}.csv").open()))
-        assert "Residual over the follower, DDPG (ms)" in header
+        assert f"Residual over the follower ({RESIDUAL_VARIANT}), DDPG (ms)" in header
     routes = list(csv.reader((workdir / "tables" / "routes.csv").open()))
     assert routes[0] == ["route", "Without RL", "Bang-bang", "Best known planner", "With aid of control",
-                         "Without aid of control", "Residual over the follower"]
+                         "Without aid of control", f"Residual over the follower ({RESIDUAL_VARIANT})"]
     assert routes[1][0] == "held_out/long/0" and [r[0] for r in routes].count("complete") == 1
     metrics = json.loads((workdir / "metrics.json").read_text())
     assert metrics["routes_compared"] == 20 and metrics["routes_bangbang_complete"] == 1.0
@@ -331,7 +338,7 @@ def test_the_pages_summary_gains_the_residual_column_and_the_routes_row_where_th
     assert results_summary.main(["--results", str(workdir)]) == 0
     out = capsys.readouterr().out
     assert "| single component (ms), ours / thesis | residual over the follower (ms) | best known planner" in out
-    assert "`final`, residual over the follower |" in out
+    assert f"`{RESIDUAL_VARIANT}`, residual over the follower |" in out
     assert "| [routes](results/tables/routes.md), 20 held-out routes: complete, mean time x bound | - |" in out
 
 

@@ -6,7 +6,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from study.config import RESIDUAL_VARIANT, STAGE_PARAMS, load, resolve
+from study.config import STAGE_PARAMS, load, resolve
 
 ROOT = Path(__file__).resolve().parents[2]
 DVC = yaml.safe_load((ROOT / "dvc.yaml").read_text())
@@ -49,8 +49,7 @@ def test_every_dvc_stage_has_a_kind_and_every_kind_but_bestknown_a_stage():
 def test_the_dvc_params_list_is_profile_profiles_and_the_kinds_keys(stage):
     kind = STAGE_KINDS[stage]
     listed = DVC["stages"][stage].get("params")
-    placeholder = RESIDUAL_VARIANT if kind.endswith("_residual") else DVC_PLACEHOLDER  # one design: no item.variant
-    expected = [key.replace("{variant}", placeholder) for key in STAGE_PARAMS[kind]]
+    expected = [key.replace("{variant}", DVC_PLACEHOLDER) for key in STAGE_PARAMS[kind]]
     if not expected:  # reads no params (tables, plots): needs no list
         assert not listed
         return
