@@ -313,8 +313,8 @@ def filling_stages(variant: str, column: str, target_velocity: str = "zero") -> 
     """The DVC stages (as ``study repro`` takes them) that would fill a column: one per seed for a learned one."""
     if column in PLANNER_STAGES:
         return PLANNER_STAGES[column]
-    if column == "residual":
-        return f"evaluate_residual@{target_velocity}-<seed>"
+    if column == "residual":  # its design is its matrix.residual_stages entry's, not the table's
+        return f"evaluate_residual@<variant>-{target_velocity}-<seed>"
     verb = "evaluate" if target_velocity == "zero" else "evaluate_moving"
     return f"{verb}@{variant}-{column}-<seed>"
 

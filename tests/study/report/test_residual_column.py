@@ -28,3 +28,8 @@ def test_residual_runs_of_two_designs_are_an_error_that_names_them():
     with pytest.raises(DamagedInputError, match=r"2 designs \(final, time_to_go; .*final-residual-zero-0.*remove"):
         tables.column_runs(runs, "final", "residual")
     assert tables.residual_design([run("final", "direct", 0)]) is None
+
+
+def test_an_absent_residual_column_names_its_stages_by_their_own_design():
+    assert tables.filling_stages("final", "residual") == "evaluate_residual@<variant>-zero-<seed>"
+    assert tables.filling_stages("final", "direct") == "evaluate@final-direct-<seed>"
