@@ -70,7 +70,7 @@ class RewardParams:
     time_position_slack_m: float = 0.0
     """``time_to_go``'s plan slack per axis (``sim.bangbang.plan``'s ``position_slack_m``; the follower plans with
     0.02): 0 plans to the exact state. A/B at rest (docs/defaults.md section 12): 0 kept a learned policy faster than
-    the follower on 4 of 4 seeds, 0.02 on none. Towards a moving target the exact plan jumps by seconds where a
+    the follower on 4 of 4 seeds, 0.02 on 1 of 4. Towards a moving target the exact plan jumps by seconds where a
     millimetre turns "ramp to the target velocity" into "go past, come back" (0.02 jumps less, not never)."""
     time_max_angular_velocity_rad_s: float = 10.0
     """``time_to_go``'s turning rate for the turn still to make (the robot's max_w)."""

@@ -24,12 +24,11 @@ saves or loses against the plan.
 
 from __future__ import annotations
 
-import math
-
 from rewards.measures import errors
 from rewards.params import RewardParams
 from sim.bangbang import BangBangLimits, plan
 from sim.entities import Frame, Target
+from sim.follow import clamp_target_velocity
 from sim.reward import RewardResult
 
 TICK_S = 0.025
@@ -48,10 +47,8 @@ def planned_time_s(frame: Frame, target: Target, params: RewardParams) -> float:
             return kept
     robot = frame.blue[0]
     limits = BangBangLimits(params.time_plan_acceleration_m_s2, params.max_velocity_m_s)
-    speed = math.hypot(target.v_x, target.v_y)
-    goal_v = (target.v_x, target.v_y) if speed <= params.max_velocity_m_s else (
-        target.v_x * params.max_velocity_m_s / speed, target.v_y * params.max_velocity_m_s / speed)
-    travel = plan((robot.x, robot.y), (robot.v_x, robot.v_y), (target.x, target.y), goal_v, limits,
+    goal = clamp_target_velocity(target, limits)  # as the follower aims: a target speed over the limit scaled to it
+    travel = plan((robot.x, robot.y), (robot.v_x, robot.v_y), (goal.x, goal.y), (goal.v_x, goal.v_y), limits,
                   position_slack_m=params.time_position_slack_m).total_time_s
     turn = max(0.0, errors(frame, target).angle_rad - params.angle_tolerance_rad) / params.time_max_angular_velocity_rad_s
     result = max(travel, turn)
