@@ -147,6 +147,15 @@ def _mean_x_bound(runs: list[dict[str, Any]]) -> float | None:
     return round(float(np.mean(ratios)), 4) if ratios else None
 
 
+def _by_kind(runs: list[dict[str, Any]]) -> dict[str, float | None]:
+    """``_mean_x_bound`` per route kind (long, hop_half_turn, ...), in the benchmark's order: where a planner wins
+    and loses, since the hand-made planners lead on different kinds."""
+    kinds: dict[str, list[dict[str, Any]]] = {}
+    for run in runs:
+        kinds.setdefault(run["kind"], []).append(run)
+    return {kind: _mean_x_bound(members) for kind, members in kinds.items()}
+
+
 def _score(config, stage: Stage, actor) -> dict[str, Any]:
     """The study's evaluation of one policy (``actor(observation)``), plus the route benchmark's tuning half."""
     def policy(observation, env):
@@ -159,7 +168,8 @@ def _score(config, stage: Stage, actor) -> dict[str, Any]:
     row = {"random_success": random["success_rate"], "random_own_success": random["own_success_rate"],
            "random_mean_ms": random["mean_time_ms"], "random_mean_x_bound": _mean_x_bound(random["runs"]),
            "tuning_routes_complete": f"{round(tuning['success_rate'] * tuning['n'])}/{tuning['n']}",
-           "tuning_routes_mean_x_bound": _mean_x_bound(tuning["runs"])}
+           "tuning_routes_mean_x_bound": _mean_x_bound(tuning["runs"]),
+           "tuning_routes_x_bound_by_kind": _by_kind(tuning["runs"])}
     if stage.target_velocity == "random":
         n, ratios = pass_ratios(config, stage, policy, PROBE_PASS_SEED_OFFSET, PROBE_PASS_RUNS)
         row.update({"pass_complete": f"{len(ratios)}/{n}",
@@ -284,6 +294,17 @@ def report(paths: list[Path], rule: str = "fastest") -> str:
                               f"({m[rule].get('tuning_routes_complete', '-')})" for m in members)
         lines.append(f"| {arm} | {approach} | {len(members)} | {best} | {success} | {complete}/{total} "
                      f"| {means[0]} / {means[1]} | {random_x} | {routes_x} |")
+    by_kind = {key: members for key, members in groups.items()
+               if all("tuning_routes_x_bound_by_kind" in m[rule] for m in members)}  # older files lack it
+    if by_kind:
+        kinds = list(dict.fromkeys(kind for members in by_kind.values() for m in members
+                                   for kind in m[rule]["tuning_routes_x_bound_by_kind"]))
+        lines += ["", "Tuning routes by kind, mean time x bound, per seed:", "",
+                  "| arm | approach | " + " | ".join(kinds) + " |", "|---|---|" + "---|" * len(kinds)]
+        for (arm, approach), members in by_kind.items():
+            cells = [" / ".join(_ratio(m[rule]["tuning_routes_x_bound_by_kind"].get(kind)) for m in members)
+                     for kind in kinds]
+            lines.append(f"| {arm} | {approach} | " + " | ".join(cells) + " |")
     moving = {key: members for key, members in groups.items() if all("pass_complete" in m[rule] for m in members)}
     if moving:
         lines += ["", f"Pass-like runs apart from Table 4's (seed offset {PROBE_PASS_SEED_OFFSET}), time as a multiple "

@@ -114,6 +114,34 @@ def test_report_shows_the_tuning_routes_and_random_targets_over_their_bounds(tmp
     text = report([path])
     assert "| 1.300x | 40/40, 1.250x | 1 |" in text
     assert "| 1.300x / 1.300x | 1.250x (40/40) / 1.260x (40/40) |" in text
+    assert "by kind" not in text  # rows written before the kinds were scored: no such table
+
+
+def test_report_splits_the_tuning_routes_by_kind_where_the_rows_have_them(tmp_path):
+    import json
+
+    from study.tools.probe import _by_kind, report
+
+    runs = [{"kind": "long", "completed": True, "time_ms": 1200.0, "bound_ms": 1000.0},
+            {"kind": "near_wall", "completed": True, "time_ms": 1500.0, "bound_ms": 1000.0},
+            {"kind": "long", "completed": True, "time_ms": 1400.0, "bound_ms": 1000.0}]
+    assert _by_kind(runs) == {"long": 1.3, "near_wall": 1.5}
+
+    def scored(seed):
+        return {"timestep": 0, "eval_mean_ms": 2000.0, "random_success": 1.0, "random_own_success": 1.0,
+                "random_mean_ms": 1800.0, "random_mean_x_bound": 1.3, "right_angle_complete": "10/10",
+                "right_angle_mean_ms": 3800.0, "opposite_angle_complete": "10/10", "opposite_angle_mean_ms": 3900.0,
+                "tuning_routes_complete": "3/3", "tuning_routes_mean_x_bound": 1.3,
+                "tuning_routes_x_bound_by_kind": {"long": 1.3 + seed / 10, "near_wall": 1.5}}
+
+    rows = [{"arm": "k", "overrides": {}, "variant": "time_to_go", "approach": "residual", "seed": seed,
+             "wall_s": 1.0, "best_eval_success": 1.0, "last3_eval_success": 1.0, "best": scored(seed),
+             "fastest": scored(seed), "last": scored(seed)} for seed in (0, 1)]
+    path = tmp_path / "probe.json"
+    path.write_text(json.dumps({"argv": [], "rows": rows}))
+    text = report([path])
+    assert "| arm | approach | long | near_wall |" in text
+    assert "| k | residual | 1.300x / 1.400x | 1.500x / 1.500x |" in text
 
 
 def test_the_follower_row_is_the_residual_approachs_action_0_on_every_tuning_route():
@@ -123,4 +151,5 @@ def test_the_follower_row_is_the_residual_approachs_action_0_on_every_tuning_rou
     row = follower_row(load(ROOT / "params.yaml", "smoke"))
     assert row["tuning_routes_complete"] == "20/20"  # smoke: 1 run of each of the 20 tuning routes
     assert 1.0 <= row["tuning_routes_mean_x_bound"] < 1.5 and row["random_success"] == 1.0
+    assert list(row["tuning_routes_x_bound_by_kind"]) == ["long", "hop_half_turn", "sideways", "near_wall", "u_turn"]
     assert row["right_angle_complete"] == "2/2" and row["right_angle_mean_ms"] < 4200  # the follower's ~3790 ms
