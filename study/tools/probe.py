@@ -23,7 +23,10 @@ bound) scores three policies of the run:
 Prints one row per run and writes them with ``--out`` (JSON). ``--copy-plan``
 trains nothing: it scores, on the same runs, a direct planner that returns
 its observation's plan features (``moving.plan_observation``), the follower's
-command held for the action's ticks, to set the learned planners beside it. Runs go
+command held for the action's ticks, to set the learned planners beside it; ``--follower`` scores
+the residual approach's action 0 (the bang-bang follower) and ``--bestknown`` the best known
+planner (its strategy searched as ``study bestknown`` searches it), the two hand-made planners a
+learned one must beat, on the same runs and the same tuning routes. Runs go
 ``--jobs`` at a time, one torch thread each; wall times are shared-machine
 figures. TD3 and SAC use SB3's defaults for their own parameters (TD3: policy
 delay 2, target noise 0.2 clipped at 0.5; SAC: automatic entropy coefficient).
@@ -158,12 +161,17 @@ def _by_kind(runs: list[dict[str, Any]]) -> dict[str, float | None]:
 
 def _score(config, stage: Stage, actor) -> dict[str, Any]:
     """The study's evaluation of one policy (``actor(observation)``), plus the route benchmark's tuning half."""
-    def policy(observation, env):
-        return actor(observation)
+    return _score_policy(config, stage, lambda observation, env: actor(observation))
 
-    diagonal_env = evaluation_env(config, stage, stage.variant, "zero", None)
+
+def _score_policy(config, stage: Stage, policy, design: str | None = "stage", action_repeat: int | None = None
+                  ) -> dict[str, Any]:
+    """``_score`` of ``policy(observation, env)``; ``design`` None for a planner that reads the frame (a baseline)."""
+    design = stage.variant if design == "stage" else design
+    diagonal_env = evaluation_env(config, stage, design, "zero", action_repeat)
     diagonal = diagonal_runs(config, diagonal_env, policy)
-    random = random_target_runs(config, evaluation_env(config, stage, stage.variant, stage.target_velocity, None), policy)
+    random = random_target_runs(config, evaluation_env(config, stage, design, stage.target_velocity, action_repeat),
+                                policy)
     tuning = route_runs(config, diagonal_env, policy, half=TUNING_HALF)
     row = {"random_success": random["success_rate"], "random_own_success": random["own_success_rate"],
            "random_mean_ms": random["mean_time_ms"], "random_mean_x_bound": _mean_x_bound(random["runs"]),
@@ -246,6 +254,17 @@ def follower_row(config: StudyConfig, target_velocity: str = "zero") -> dict[str
     stage = Stage("final", "residual", target_velocity, 0)
     config = config.for_stage(target_velocity, "residual")
     return _score(config, stage, lambda observation: np.zeros(3, dtype=np.float32))
+
+
+def bestknown_row(config: StudyConfig) -> tuple[str, dict[str, Any]]:
+    """The best known planner's strategy (``study.scoring.bestknown``'s search, about 13 s) and ``_score``'s row for it,
+    at the control's 40 Hz as its stage drives it: the other hand-made planner a residual policy must beat."""
+    from study.scoring.bestknown import search
+    from study.scoring.evaluate import planner_stage
+
+    best, _ = search(config)
+    return best.name, _score_policy(config, planner_stage("direct"), best.policy(config.env.max_velocity_m_s),
+                                    design=None, action_repeat=1)
 
 
 def copy_plan_row(config: StudyConfig) -> dict[str, Any]:
@@ -388,8 +407,10 @@ def main(argv: list[str] | None = None) -> int:
                         help="score the direct planner that sends its observation's plan features (no training)")
     parser.add_argument("--follower", action="store_true",
                         help="score the residual approach's action 0, the bang-bang follower (no training)")
+    parser.add_argument("--bestknown", action="store_true",
+                        help="score the best known planner (its strategy searched as its stage searches; no training)")
     args = parser.parse_args(argv)
-    if args.report is None and not args.copy_plan and not args.follower and not args.arm:
+    if args.report is None and not (args.copy_plan or args.follower or args.bestknown) and not args.arm:
         parser.error("--arm is required (or --report FILE...)")
     return inputs.run(PROG, lambda: _main(args, argv))
 
@@ -405,6 +426,10 @@ def _main(args: argparse.Namespace, argv: list[str] | None) -> int:
         return 0
     if args.follower:
         print(json.dumps(follower_row(config, args.target_velocity), indent=1))
+        return 0
+    if args.bestknown:
+        strategy, row = bestknown_row(config)
+        print(json.dumps({"strategy": strategy, **row}, indent=1))
         return 0
     _check(args)  # fail on a bad variant, approach, seed, --jobs, --out or arm before anything trains
     arms = check_arms(raw, args.arm)

@@ -153,3 +153,14 @@ def test_the_follower_row_is_the_residual_approachs_action_0_on_every_tuning_rou
     assert 1.0 <= row["tuning_routes_mean_x_bound"] < 1.5 and row["random_success"] == 1.0
     assert list(row["tuning_routes_x_bound_by_kind"]) == ["long", "hop_half_turn", "sideways", "near_wall", "u_turn"]
     assert row["right_angle_complete"] == "2/2" and row["right_angle_mean_ms"] < 4200  # the follower's ~3790 ms
+
+
+def test_the_bestknown_row_is_the_searched_strategy_at_40_hz_on_every_tuning_route():
+    from study.config import load
+    from study.tools.probe import bestknown_row
+
+    strategy, row = bestknown_row(load(ROOT / "params.yaml", "smoke"))
+    assert strategy.startswith(("target", "travel_front", "travel_either"))  # study.scoring.bestknown.Strategy.name
+    assert row["tuning_routes_complete"] == "20/20" and row["random_success"] == 1.0
+    assert row["right_angle_complete"] == "2/2" and row["right_angle_mean_ms"] < 4000  # the planner's ~3700 ms
+    assert set(row["tuning_routes_x_bound_by_kind"]) == {"long", "hop_half_turn", "sideways", "near_wall", "u_turn"}
