@@ -51,6 +51,11 @@ def _residual_design(metrics: dict, mode: str) -> str:
                  if key.startswith("success_rate_") and key.endswith(suffix)), "final")
 
 
+def _designs(design: str, moving_design: str) -> str:
+    """The residual column's design: one, or the one at rest and the one with moving targets where they differ."""
+    return f"`{design}`" if design == moving_design else f"`{design}` (moving targets: `{moving_design}`)"
+
+
 def _all_seeds(cell: str) -> tuple[str, str]:
     """'4318.8 (1.27x) [2 seeds]' -> ('4318.8 (1.27x)', '2 seeds'); a partial one keeps its '(k/n complete)'."""
     match = re.fullmatch(r"(.*?) \[(.*)\]", cell)
@@ -133,7 +138,8 @@ def headline_rows(tables: Path, metrics: dict) -> list[str]:
     residual = _has_residual(tables)
     design, moving_design = _residual_design(metrics, "zero"), _residual_design(metrics, "random")
     lines = ["| | lower bound | no RL | `final`, with control | `final`, single component | "
-             + (f"`{design}`, residual over the follower | " if residual else "") + "best known planner | "
+             + (f"{_designs(design, moving_design)}, residual over the follower | " if residual else "")
+             + "best known planner | "
              "bang-bang follower |", "|---|---|---|---|---|---|---|" + ("---|" * residual)]
 
     def optional(text: str) -> str:
