@@ -51,8 +51,12 @@ def _residual_design(metrics: dict, mode: str) -> str:
                  if key.startswith("success_rate_") and key.endswith(suffix)), "final")
 
 
-def _designs(design: str, moving_design: str) -> str:
-    """The residual column's design: one, or the one at rest and the one with moving targets where they differ."""
+def _designs(metrics: dict) -> str:
+    """The residual column's design: one, or the one at rest and the one with moving targets where a study has
+    residual runs of both and they differ."""
+    design, moving_design = _residual_design(metrics, "zero"), _residual_design(metrics, "random")
+    if not any(key.startswith("success_rate_") and key.endswith("_residual_random") for key in metrics):
+        return f"`{design}`"  # no moving residual run: nothing else to name
     return f"`{design}`" if design == moving_design else f"`{design}` (moving targets: `{moving_design}`)"
 
 
@@ -138,7 +142,7 @@ def headline_rows(tables: Path, metrics: dict) -> list[str]:
     residual = _has_residual(tables)
     design, moving_design = _residual_design(metrics, "zero"), _residual_design(metrics, "random")
     lines = ["| | lower bound | no RL | `final`, with control | `final`, single component | "
-             + (f"{_designs(design, moving_design)}, residual over the follower | " if residual else "")
+             + (f"{_designs(metrics)}, residual over the follower | " if residual else "")
              + "best known planner | "
              "bang-bang follower |", "|---|---|---|---|---|---|---|" + ("---|" * residual)]
 

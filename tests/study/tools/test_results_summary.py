@@ -41,8 +41,10 @@ def test_a_directory_without_a_study_is_refused(tmp_path, capsys):
 
 
 def test_the_residual_column_names_both_designs_where_rest_and_moving_differ():
-    assert results_summary._designs("final", "final") == "`final`"
-    assert results_summary._designs("time_to_go", "final") == "`time_to_go` (moving targets: `final`)"
     metrics = {"success_rate_time_to_go_residual_zero": 1.0, "success_rate_final_residual_random": 1.0}
+    assert results_summary._designs(metrics) == "`time_to_go` (moving targets: `final`)"
+    assert results_summary._designs({"success_rate_final_residual_zero": 1.0,
+                                     "success_rate_final_residual_random": 1.0}) == "`final`"
+    assert results_summary._designs({"success_rate_time_to_go_residual_zero": 1.0}) == "`time_to_go`"  # none moving
     assert results_summary._residual_design(metrics, "zero") == "time_to_go"
     assert results_summary._residual_design(metrics, "random") == "final"
