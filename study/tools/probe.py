@@ -161,13 +161,12 @@ def _by_kind(runs: list[dict[str, Any]]) -> dict[str, float | None]:
 
 def _score(config, stage: Stage, actor) -> dict[str, Any]:
     """The study's evaluation of one policy (``actor(observation)``), plus the route benchmark's tuning half."""
-    return _score_policy(config, stage, lambda observation, env: actor(observation))
+    return _score_policy(config, stage, lambda observation, env: actor(observation), stage.variant)
 
 
-def _score_policy(config, stage: Stage, policy, design: str | None = "stage", action_repeat: int | None = None
+def _score_policy(config, stage: Stage, policy, design: str | None, action_repeat: int | None = None
                   ) -> dict[str, Any]:
     """``_score`` of ``policy(observation, env)``; ``design`` None for a planner that reads the frame (a baseline)."""
-    design = stage.variant if design == "stage" else design
     diagonal_env = evaluation_env(config, stage, design, "zero", action_repeat)
     diagonal = diagonal_runs(config, diagonal_env, policy)
     random = random_target_runs(config, evaluation_env(config, stage, design, stage.target_velocity, action_repeat),

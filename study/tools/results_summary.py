@@ -43,21 +43,24 @@ def _has_residual(tables: Path) -> bool:
     return any(title.startswith(RESIDUAL) for title in read_csv(tables / "table2.csv")[0])
 
 
-def _residual_design(metrics: dict, mode: str) -> str:
-    """The design the residual approach trained with (its matrix.residual_stages entries'), from the metrics' ``success_rate_`` keys;
-    ``final`` where the study has no residual run of ``mode``."""
+def _trained_design(metrics: dict, mode: str) -> str | None:
+    """The design the residual approach trained with for ``mode`` (its matrix.residual_stages entries'), from the
+    metrics' ``success_rate_`` keys; None where the study has no residual run of ``mode``."""
     suffix = f"_residual_{mode}"
     return next((key.removeprefix("success_rate_").removesuffix(suffix) for key in metrics
-                 if key.startswith("success_rate_") and key.endswith(suffix)), "final")
+                 if key.startswith("success_rate_") and key.endswith(suffix)), None)
+
+
+def _residual_design(metrics: dict, mode: str) -> str:
+    """``_trained_design``, ``final`` where the study has no residual run of ``mode``."""
+    return _trained_design(metrics, mode) or "final"
 
 
 def _designs(metrics: dict) -> str:
     """The residual column's design: one, or the one at rest and the one with moving targets where a study has
     residual runs of both and they differ."""
-    design, moving_design = _residual_design(metrics, "zero"), _residual_design(metrics, "random")
-    if not any(key.startswith("success_rate_") and key.endswith("_residual_random") for key in metrics):
-        return f"`{design}`"  # no moving residual run: nothing else to name
-    return f"`{design}`" if design == moving_design else f"`{design}` (moving targets: `{moving_design}`)"
+    design, moving_design = _residual_design(metrics, "zero"), _trained_design(metrics, "random")
+    return f"`{design}`" if moving_design in (None, design) else f"`{design}` (moving targets: `{moving_design}`)"
 
 
 def _all_seeds(cell: str) -> tuple[str, str]:
