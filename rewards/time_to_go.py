@@ -26,7 +26,7 @@ from __future__ import annotations
 
 from rewards.measures import errors
 from rewards.params import RewardParams
-from sim.bangbang import BangBangLimits, plan
+from sim.bangbang import BangBangLimits, plan_time_s
 from sim.entities import Frame, Target
 from sim.follow import clamp_target_velocity
 from sim.reward import RewardResult
@@ -35,8 +35,9 @@ TICK_S = 0.025
 """One environment tick: what each tick is charged."""
 
 _recent: list[tuple[Frame, Target, RewardParams, float]] = []
-"""The last two frames' times to go, with the target and params they were planned for (by identity: the previous
-frame is the one planned as current a tick before, so each frame is planned once)."""
+"""The last two frames' times to go, with the target and params they were planned for (by identity: a tick's
+previous frame is the one planned as current a tick before, so ``time_to_go`` looks it up first and each frame is
+planned once)."""
 
 
 def planned_time_s(frame: Frame, target: Target, params: RewardParams) -> float:
@@ -48,8 +49,8 @@ def planned_time_s(frame: Frame, target: Target, params: RewardParams) -> float:
     robot = frame.blue[0]
     limits = BangBangLimits(params.time_plan_acceleration_m_s2, params.max_velocity_m_s)
     goal = clamp_target_velocity(target, limits)  # as the follower aims: a target speed over the limit scaled to it
-    travel = plan((robot.x, robot.y), (robot.v_x, robot.v_y), (goal.x, goal.y), (goal.v_x, goal.v_y), limits,
-                  position_slack_m=params.time_position_slack_m).total_time_s
+    travel = plan_time_s((robot.x, robot.y), (robot.v_x, robot.v_y), (goal.x, goal.y), (goal.v_x, goal.v_y), limits,
+                         position_slack_m=params.time_position_slack_m)
     turn = max(0.0, errors(frame, target).angle_rad - params.angle_tolerance_rad) / params.time_max_angular_velocity_rad_s
     result = max(travel, turn)
     _recent[:] = [*_recent[-1:], (frame, target, params, result)]
@@ -65,6 +66,9 @@ def time_to_go(previous: Frame, current: Frame, target: Target, params: RewardPa
     now = errors(current, target)
     terminated = (now.distance_m <= params.distance_tolerance_m and now.velocity_m_s <= params.velocity_tolerance_m_s
                   and now.angle_rad <= params.angle_tolerance_rad)
+    # The previous frame first: it is the last tick's current one, still remembered (planned first, the current
+    # frame would push it out of ``_recent`` and every frame would be planned twice).
+    before = planned_time_s(previous, target, params)
     remaining = 0.0 if terminated else planned_time_s(current, target, params)
-    value = params.k_time * (planned_time_s(previous, target, params) - params.progress_discount * remaining - TICK_S)
+    value = params.k_time * (before - params.progress_discount * remaining - TICK_S)
     return RewardResult(value, terminated, {"time": value})

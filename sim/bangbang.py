@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from collections.abc import Callable
 from typing import NamedTuple
 
 import numpy as np
@@ -343,6 +344,36 @@ def plan(
 
     ``position_slack_m``: per axis, see ``Profile1D.solve``; 0 (the default) plans to the exact state.
     """
+    alpha, _, _ = _split(start_xy_m, start_v_m_s, target_xy_m, target_v_m_s, limits, position_slack_m)
+    return _trajectory(start_xy_m, start_v_m_s, target_xy_m, target_v_m_s, limits, position_slack_m, alpha)
+
+
+def plan_time_s(
+    start_xy_m: tuple[float, float],
+    start_v_m_s: tuple[float, float],
+    target_xy_m: tuple[float, float],
+    target_v_m_s: tuple[float, float],
+    limits: BangBangLimits,
+    position_slack_m: float = 0.0,
+) -> float:
+    """``plan(...).total_time_s``, the same float, without building the trajectory's profiles.
+
+    The slower axis's ``_axis_time_s`` at the split ``plan`` finds: each equals its ``Profile1D.solve`` total
+    (tests/sim/test_bangbang.py). The ``time_to_go`` reward needs the time alone, every tick.
+    """
+    alpha, x_time, y_time = _split(start_xy_m, start_v_m_s, target_xy_m, target_v_m_s, limits, position_slack_m)
+    return max(x_time(alpha), y_time(alpha))
+
+
+def _split(
+    start_xy_m: tuple[float, float],
+    start_v_m_s: tuple[float, float],
+    target_xy_m: tuple[float, float],
+    target_v_m_s: tuple[float, float],
+    limits: BangBangLimits,
+    position_slack_m: float,
+) -> tuple[float, Callable[[float], float], Callable[[float], float]]:
+    """The query checked, ``plan``'s split alpha of the limits, and each axis's time as a function of alpha."""
     _check_slack(position_slack_m)
     _check_query(start_xy_m, start_v_m_s, target_xy_m, target_v_m_s, limits)
     v_max, a_max = limits.max_velocity_m_s, limits.max_acceleration_m_s2
@@ -357,17 +388,14 @@ def plan(
         s = math.sin(alpha)
         return _axis_time_s(y0, vy0, y1, vy1, v_max * s, a_max * s, position_slack_m)
 
-    def trajectory(alpha: float) -> Trajectory2D:
-        return _trajectory(start_xy_m, start_v_m_s, target_xy_m, target_v_m_s, limits, position_slack_m, alpha)
-
     # An axis that needs nothing (a straight line along x or y) takes the whole budget.
     if y_time(0.0) == 0.0:
-        return trajectory(0.0)
+        return 0.0, x_time, y_time
     if x_time(0.5 * math.pi) == 0.0:
-        return trajectory(0.5 * math.pi)
+        return 0.5 * math.pi, x_time, y_time
     alpha = 0.25 * math.pi
-    return trajectory(_finish_search((x0, vx0, x1, vx1), (y0, vy0, y1, vy1), limits, position_slack_m, 0.0,
-                                     0.5 * math.pi, alpha, x_time(alpha), y_time(alpha), ALPHA_SEARCH_STEPS))
+    return (_finish_search((x0, vx0, x1, vx1), (y0, vy0, y1, vy1), limits, position_slack_m, 0.0, 0.5 * math.pi,
+                           alpha, x_time(alpha), y_time(alpha), ALPHA_SEARCH_STEPS), x_time, y_time)
 
 
 def _finish_search(
@@ -687,4 +715,4 @@ def minimum_time_s(
     limits: BangBangLimits,
 ) -> float:
     """The bang-bang minimum time between two states, s (``plan(...).total_time_s``)."""
-    return plan(start_xy_m, start_v_m_s, target_xy_m, target_v_m_s, limits).total_time_s
+    return plan_time_s(start_xy_m, start_v_m_s, target_xy_m, target_v_m_s, limits)

@@ -12,7 +12,11 @@ default before the pin (2026-12-17), as that revision ran:
 * ``zero``: ``final`` with the direct approach, target velocity zero, seed 0
   (the 64-64 network, batch 256, 8 ticks per action);
 * ``moving``: the same with random target velocities (``moving.train``'s
-  overrides, hindsight relabelling), as the moving stages train.
+  overrides, hindsight relabelling), as the moving stages train;
+* ``residual``: ``time_to_go`` with the residual approach, target velocity
+  zero, seed 0 (``residual.train`` and ``residual.train_at_rest``'s overrides,
+  4 ticks per correction, the follower and the reward planning every tick), as
+  the residual stages at rest train (a revision with that design).
 
 Each run trains ``train.learning_starts`` untimed steps (the replay buffer's
 warm-up), then ``--steps`` timed agent steps of SB3's ``learn`` (collection,
@@ -41,7 +45,7 @@ from study.errors import StudyError
 from study.tools import inputs
 
 PROG = "python -m study.tools.step_bench"
-STAGE_KINDS = ("zero", "moving")
+STAGE_KINDS = ("zero", "moving", "residual")
 
 CHILD = """
 import dataclasses, json, sys, time
@@ -57,8 +61,12 @@ else:  # the flat layout before it (everything in study.train)
     from study.train import Stage, build_model, hindsight_goals, make_env, seed_everything
 
 kind, steps, params = sys.argv[1], int(sys.argv[2]), Path(sys.argv[3])
-stage = Stage("final", "direct", "zero" if kind == "zero" else "random", 0)
-config = load(params, None).for_stage(stage.target_velocity)
+if kind == "residual":
+    stage = Stage("time_to_go", "residual", "zero", 0)
+    config = load(params, None).for_stage("zero", "residual")
+else:
+    stage = Stage("final", "direct", "zero" if kind == "zero" else "random", 0)
+    config = load(params, None).for_stage(stage.target_velocity)
 config = dataclasses.replace(config, train=dataclasses.replace(
     config.train, total_timesteps=config.train.learning_starts + steps, torch_threads=1))
 seed_everything(stage.seed, config.train.torch_threads)

@@ -102,3 +102,17 @@ def test_its_parameters_are_checked():
     with pytest.raises(rewards.RewardParamsError, match="time_position_slack_m"):
         design(time_position_slack_m=-0.01)
     assert design(time_position_slack_m=0.0).params.time_position_slack_m == 0.0
+
+
+def test_each_frame_of_an_episode_is_planned_once(monkeypatch):
+    # A tick's previous frame is the last tick's current one: looked up, not planned again.
+    import rewards.time_to_go as module
+
+    calls = []
+    original = module.plan_time_s
+    monkeypatch.setattr(module, "plan_time_s", lambda *args, **kwargs: calls.append(args) or original(*args, **kwargs))
+    reward = design()
+    frames = [frame(2.0 - 0.05 * i, v_x=-1.0) for i in range(11)]
+    for previous, current in zip(frames, frames[1:]):
+        reward(previous, current, AT_ORIGIN)
+    assert len(calls) == len(frames)

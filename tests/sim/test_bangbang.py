@@ -195,6 +195,21 @@ def _queries(n: int, seed: int) -> tuple[np.ndarray, ...]:
     return starts, starts_v, targets, targets_v
 
 
+def test_plan_time_is_the_plans_total_time_to_the_bit():
+    # The time_to_go reward plans every tick for the time alone (plan_time_s); it must be plan()'s own float.
+    from sim.bangbang import plan_time_s
+
+    starts, starts_v, targets, targets_v = _queries(3000, 11)
+    for slack in (0.0, 0.02):
+        for case in zip(*(values.tolist() for values in (starts, starts_v, targets, targets_v))):
+            case = tuple(tuple(pair) for pair in case)
+            assert repr(plan_time_s(*case, LIMITS, slack)) == repr(plan(*case, LIMITS, slack).total_time_s), case
+    with pytest.raises(ValueError, match="start position"):
+        plan_time_s((math.nan, 0.0), REST, REST, REST, LIMITS)
+    with pytest.raises(ValueError, match="position_slack_m"):
+        plan_time_s(REST, REST, (1.0, 0.0), REST, LIMITS, -0.1)
+
+
 def test_plan_many_gives_plans_trajectories_to_the_bit():
     from sim.bangbang import plan_many
 

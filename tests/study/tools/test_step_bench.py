@@ -39,14 +39,15 @@ def test_both_trees_train_in_interleaved_rounds_and_the_worktree_is_removed(tmp_
     out = tmp_path / "bench.json"
     monkeypatch.chdir(REPO)
     worktrees_before = subprocess.run(["git", "worktree", "list"], cwd=REPO, capture_output=True, text=True).stdout
-    assert step_bench.main(["--baseline", "HEAD", "--stages", "zero", "--steps", "20", "--repeats", "2",
+    assert step_bench.main(["--baseline", "HEAD", "--stages", "zero", "residual", "--steps", "20", "--repeats", "2",
                             "--params", str(params), "--out", str(out)]) == 0
     report = json.loads(out.read_text())
-    figures = report["stages"]["zero"]
-    assert [len(figures["rounds"][tree]) for tree in ("baseline", "current")] == [2, 2]
-    assert all(rate > 0 for rates in figures["rounds"].values() for rate in rates)
-    assert figures["wall_per_step_vs_baseline"] == pytest.approx(
-        figures["baseline_agent_steps_per_s"] / figures["current_agent_steps_per_s"], abs=1e-3)
+    assert list(report["stages"]) == ["zero", "residual"]
+    for figures in report["stages"].values():
+        assert [len(figures["rounds"][tree]) for tree in ("baseline", "current")] == [2, 2]
+        assert all(rate > 0 for rates in figures["rounds"].values() for rate in rates)
+        assert figures["wall_per_step_vs_baseline"] == pytest.approx(
+            figures["baseline_agent_steps_per_s"] / figures["current_agent_steps_per_s"], abs=1e-3)
     assert report["baseline_commit"] == subprocess.run(["git", "rev-parse", "HEAD"], cwd=REPO, capture_output=True,
                                                        text=True).stdout.strip()
     assert subprocess.run(["git", "worktree", "list"], cwd=REPO, capture_output=True,
