@@ -135,7 +135,8 @@ stages:
       params: [profile, profiles, env.field, env.min_separation_m, env.ball_collides, env.max_velocity_m_s,
                env.max_angular_velocity_rad_s, env.action_repeat, env.relative_observation,
                env.control_action_origin, env.reachable_targets, control, reward.success_bonus,
-               "reward.weights.${item.variant}", evaluate, residual.scale, residual.action_repeat]
+               "reward.weights.${item.variant}", evaluate, residual.scale, residual.action_repeat,
+               residual.turn, residual.heading_range_rad]
       outs:
         - results/runs/${item.variant}-residual-${item.target_velocity}-${item.seed}/eval.json
         - results/runs/${item.variant}-residual-${item.target_velocity}-${item.seed}/runs.mcap

@@ -147,6 +147,9 @@ residual:                    # read by the residual approach's stages only (trai
   # A/B on the route benchmark's tuning half: docs/defaults.md section 10 (results/bench/probe_residual*.json).
   scale: 0.3                 # the largest correction, a fraction of the direct approach's command scales (0.15 lost)
   action_repeat: 4           # ticks per correction: the follower holds its times at 4 and loses them at 8 (a probe)
+  turn: omega                # the third value corrects the follower's omega, or (heading) offsets the heading it
+                             # turns to by up to heading_range_rad: docs/defaults.md section 13
+  heading_range_rad: 1.5707963267948966  # pi/2, read with turn: heading
   start_at_follower: true    # the actor's output layer zeroed: the untrained policy is the follower. A/B: a random
                              # start's kept policies 1.31-1.33x the bound on the tuning routes against 1.278x
   potential_shaping: false   # progress terms as potential differences at the stage's gamma (as moving's)

@@ -28,7 +28,7 @@ from sim.entities import Command, Robot, Target
 from sim.field import Field
 from sim.follow import STEP_S, FollowGains, follow_bangbang
 from sim.geometry import wrap_angle
-from sim.options import APPROACHES, CONTROL_ACTION_ORIGINS, EnvOptions
+from sim.options import APPROACHES, CONTROL_ACTION_ORIGINS, RESIDUAL_HEADING_RANGE_RAD, RESIDUAL_TURNS, EnvOptions
 
 ACTION_LIMIT = 1.0  # the box's bound: values beyond it are clipped to it
 
@@ -179,6 +179,13 @@ class ResidualAction(ActionType):
     time to 20 random targets (2124 to 4225 ms), and every residual training
     collapsed in its first few hundred updates (docs/defaults.md section 10).
 
+    With ``turn="heading"`` the third value is not added to the follower's omega: times ``heading_range_rad``
+    it offsets the heading the follower turns to (the target angle, ``FollowGains.heading="target"``), and
+    the follower's heading loop turns there. An omega correction moves the heading by at most
+    ``scale * max_angular_velocity_rad_s / angle_kp`` (0.6 rad at 0.3, 10 rad/s and 5/s) before the loop
+    cancels it; a heading offset lets a policy face along its way and turn at the end, as the best known
+    planner does, or hold the target angle, whichever the situation favours.
+
     The proposal passes through float32, as a direct-approach policy's action does, so action 0 gives the ticks
     of the follower acting as a direct policy at the control's 40 Hz exactly.
     """
@@ -187,9 +194,13 @@ class ResidualAction(ActionType):
     size = 3
 
     def __init__(self, limits: BangBangLimits, max_velocity_m_s: float, max_angular_velocity_rad_s: float,
-                 scale: float) -> None:
+                 scale: float, turn: str = "omega", heading_range_rad: float = RESIDUAL_HEADING_RANGE_RAD) -> None:
+        if turn not in RESIDUAL_TURNS:
+            raise ValueError(f"unknown residual turn {turn!r}; valid residual turns: {', '.join(RESIDUAL_TURNS)}")
         self.limits = limits
         self.scale = scale
+        self.turn = turn
+        self.heading_range_rad = heading_range_rad
         self.direct = DirectAction(max_velocity_m_s, max_angular_velocity_rad_s)
         self.gains = FollowGains(lookahead_s=STEP_S, max_angular_velocity_rad_s=max_angular_velocity_rad_s)
         self._last_velocity: tuple[float, float] | None = None
@@ -225,8 +236,14 @@ class ResidualAction(ActionType):
 
     def command(self, values: list[float], robot: Robot, control_target: Target | None) -> Command:
         assert control_target is not None
-        proposal = self.proposal(robot, control_target).tolist()
-        corrected = [p + self.scale * v for p, v in zip(proposal, values, strict=True)]  # action 0: p exactly
+        if self.turn == "heading":
+            offset = values[2] * self.heading_range_rad
+            goal = control_target if offset == 0.0 else control_target._replace(theta=control_target.theta + offset)
+            v_x, v_y, omega = self.proposal(robot, goal).tolist()
+            corrected = [v_x + self.scale * values[0], v_y + self.scale * values[1], omega]  # action 0: the follower
+        else:
+            proposal = self.proposal(robot, control_target).tolist()
+            corrected = [p + self.scale * v for p, v in zip(proposal, values, strict=True)]  # action 0: p exactly
         clipped = [-ACTION_LIMIT if v < -ACTION_LIMIT else min(v, ACTION_LIMIT) for v in corrected]  # as validated
         return self.direct.command(clipped, robot, None)
 
@@ -243,5 +260,5 @@ def action_factory(options: EnvOptions) -> ControlAction | DirectAction | Residu
     if options.approach == "residual":
         assert options.residual_limits is not None  # EnvOptions requires them
         return ResidualAction(options.residual_limits, options.max_velocity_m_s, options.max_angular_velocity_rad_s,
-                              options.residual_scale)
+                              options.residual_scale, options.residual_turn, options.residual_heading_range_rad)
     raise ValueError(f"unknown approach {options.approach!r}; valid approaches: {', '.join(APPROACHES)}")

@@ -30,7 +30,9 @@ from sim.options import (  # re-exported likewise
     APPROACHES,
     CONTROL_ACTION_ORIGINS,
     RENDER_MODES,
+    RESIDUAL_HEADING_RANGE_RAD,
     RESIDUAL_SCALE,
+    RESIDUAL_TURNS,
     START_INSET_M,
     TARGET_VELOCITY_MODES,
     EnvOptions,
@@ -47,7 +49,9 @@ __all__ = [
     "OBSERVATION_CLIP",
     "PLAN_SIZE",
     "RELATIVE_SIZE",
+    "RESIDUAL_HEADING_RANGE_RAD",
     "RESIDUAL_SCALE",
+    "RESIDUAL_TURNS",
     "START_INSET_M",
     "TARGET_VELOCITY_MODES",
     "EnvOptions",
@@ -104,7 +108,11 @@ class SSLPathPlanningEnv(gym.Env):
       velocity it last proposed) proposes the direct approach's action; the held correction is
       added, the sum clipped to the box and driven as the direct approach drives it. Action 0
       is the follower at the control's 40 Hz, tick for tick; a correction offsets its own
-      tick's command only (the follower plans on from its own proposal).
+      tick's command only (the follower plans on from its own proposal). With
+      ``residual_turn="heading"`` the third value is not added to omega: times
+      ``residual_heading_range_rad`` it offsets the heading the follower turns to from the target
+      angle, so a policy may face another way on the road and turn at the end (the follower's
+      heading loop would cancel an omega correction at the next tick).
 
     ## Observation Space
     ``Box(-1.2, 1.2, (17 + 7 * extra_robots,), float32)``, thesis chapter 4.1
@@ -221,7 +229,9 @@ class SSLPathPlanningEnv(gym.Env):
       whose command the observation appends.
     * ``residual_limits``: the ``BangBangLimits`` the residual approach's follower plans with
       (required for it, ignored otherwise); ``residual_scale`` (0.3): the largest correction,
-      as a fraction of each maximum, in (0, 2].
+      as a fraction of each maximum, in (0, 2]; ``residual_turn``: ``"omega"`` (the third value
+      corrects the angular velocity, on the same scale) or ``"heading"`` (it offsets the follower's
+      heading goal by up to ``residual_heading_range_rad``, pi/2, in (0, pi]).
     * ``render_mode``: None or ``"rgb_array"``.
     """
 
@@ -251,6 +261,8 @@ class SSLPathPlanningEnv(gym.Env):
         plan_observation: BangBangLimits | None = None,
         residual_limits: BangBangLimits | None = None,
         residual_scale: float = RESIDUAL_SCALE,
+        residual_turn: Literal["omega", "heading"] = "omega",
+        residual_heading_range_rad: float = RESIDUAL_HEADING_RANGE_RAD,
     ) -> None:
         self.options = EnvOptions(
             approach=approach, field=field, reward=reward, target_velocity=target_velocity, n_blue=n_blue,
@@ -260,6 +272,7 @@ class SSLPathPlanningEnv(gym.Env):
             action_repeat=action_repeat, relative_observation=relative_observation, perception=perception,
             control_action_origin=control_action_origin, target_filter=target_filter,
             plan_observation=plan_observation, residual_limits=residual_limits, residual_scale=residual_scale,
+            residual_turn=residual_turn, residual_heading_range_rad=residual_heading_range_rad,
         )
         options = self.options
         self.targets_drawn = 0
@@ -299,6 +312,8 @@ class SSLPathPlanningEnv(gym.Env):
     plan_observation = _option("plan_observation")
     residual_limits = _option("residual_limits")
     residual_scale = _option("residual_scale")
+    residual_turn = _option("residual_turn")
+    residual_heading_range_rad = _option("residual_heading_range_rad")
 
     @property
     def perception(self) -> Callable[[Frame], Frame] | None:

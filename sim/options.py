@@ -24,6 +24,11 @@ from sim.robot import RobotSpec
 APPROACHES = ("control", "direct", "residual")  # sim.action's action types
 RESIDUAL_SCALE = 0.3
 """The residual approach's default correction: at most 0.3 of each maximum on top of the follower's command."""
+RESIDUAL_TURNS = ("omega", "heading")
+"""What the residual approach's third value corrects (``sim.action.ResidualAction``): the follower's angular
+velocity, or the heading it turns to."""
+RESIDUAL_HEADING_RANGE_RAD = 0.5 * math.pi
+"""With ``residual_turn="heading"``: the largest offset of the follower's heading goal from the target angle."""
 CONTROL_ACTION_ORIGINS = ("field", "target")  # what the control approach's action is relative to
 TARGET_VELOCITY_MODES = ("zero", "random")
 RENDER_MODES = ("rgb_array",)
@@ -75,6 +80,8 @@ class EnvOptions:
     plan_observation: BangBangLimits | None = None
     residual_limits: BangBangLimits | None = None
     residual_scale: float = RESIDUAL_SCALE
+    residual_turn: Literal["omega", "heading"] = "omega"
+    residual_heading_range_rad: float = RESIDUAL_HEADING_RANGE_RAD
 
     def __post_init__(self) -> None:
         # The first checks and their messages are the environment's from before it had EnvOptions, in that order.
@@ -110,6 +117,11 @@ class EnvOptions:
         scale = self.residual_scale
         if isinstance(scale, bool) or not isinstance(scale, numbers.Real) or not (0.0 < scale <= 2.0):
             raise ValueError(f"residual_scale must be a number in (0, 2], got {scale!r}")
+        _choice("residual_turn", self.residual_turn, RESIDUAL_TURNS, "residual turns")
+        heading_range = self.residual_heading_range_rad
+        if (isinstance(heading_range, bool) or not isinstance(heading_range, numbers.Real)
+                or not (0.0 < heading_range <= math.pi)):
+            raise ValueError(f"residual_heading_range_rad must be a number in (0, pi], got {heading_range!r}")
         if self.robot_spec is not None and not isinstance(self.robot_spec, RobotSpec):
             raise ValueError(f"robot_spec must be None or a sim.robot.RobotSpec, got {type(self.robot_spec).__name__}")
         if self.control_params is not None and not isinstance(self.control_params, ControlParams):
@@ -131,6 +143,7 @@ class EnvOptions:
             "n_yellow": int(self.n_yellow),
             "relative_observation": bool(self.relative_observation),
             "residual_scale": float(self.residual_scale),
+            "residual_heading_range_rad": float(self.residual_heading_range_rad),
         }
         for name, value in resolved.items():
             object.__setattr__(self, name, value)  # frozen: the one place the stored values are set

@@ -49,7 +49,7 @@ import rewards
 from rewards.params import RewardParams, RewardParamsError
 from sim.arrival import Tolerances
 from sim.control import ControlParams
-from sim.env import APPROACHES, CONTROL_ACTION_ORIGINS, START_INSET_M, TARGET_VELOCITY_MODES
+from sim.env import APPROACHES, CONTROL_ACTION_ORIGINS, RESIDUAL_TURNS, START_INSET_M, TARGET_VELOCITY_MODES
 from sim.field import FIELDS
 from sim.world import SUBSTEP_S, SUBSTEPS_PER_STEP
 from study.errors import StudyError
@@ -330,6 +330,11 @@ class ResidualConfig:
     """The largest correction, as a fraction of the direct approach's command scales (``sim.action.ResidualAction``)."""
     action_repeat: Annotated[int, POSITIVE]
     """Control ticks each correction holds (``env.action_repeat`` for these stages only)."""
+    turn: Annotated[str, one_of("residual turn", lambda: list(RESIDUAL_TURNS))]
+    """What the third value corrects: ``omega``, the follower's angular velocity (at ``scale``), or ``heading``, the
+    heading it turns to (offset from the target angle by up to ``heading_range_rad``)."""
+    heading_range_rad: Annotated[float, POSITIVE, AT_MOST_PI]
+    """With ``turn: heading``, the largest offset of the follower's heading goal (rad)."""
     start_at_follower: bool
     """Zero the actor's output layer before training, so the untrained policy's correction is 0: it starts as the
     follower (Silver et al. 2018 start the residual at zero) instead of at a random network's offsets."""
@@ -454,7 +459,8 @@ STAGE_PARAMS: dict[str, tuple[str, ...]] = {
     "evaluate": _EVALUATE_PARAMS,
     "evaluate_moving": (*_EVALUATE_PARAMS, "moving.plan_observation"),  # the observation its model was trained with
     "train_residual": (*_TRAIN_PARAMS, "residual"),
-    "evaluate_residual": (*_EVALUATE_PARAMS, "residual.scale", "residual.action_repeat"),
+    "evaluate_residual": (*_EVALUATE_PARAMS, "residual.scale", "residual.action_repeat", "residual.turn",
+                          "residual.heading_range_rad"),
     "baseline": _BASELINE_PARAMS,  # controllers at the control's own 40 Hz: no env.action_repeat
     "bangbang": _BASELINE_PARAMS,
     "bestknown": _BASELINE_PARAMS,

@@ -75,7 +75,7 @@ def make_env(
     velocity (the evaluation passes the trained stage's: it also drives a
     model trained on moving targets to standing ones). The residual approach's
     follower plans with ``follower_limits``, as ``study bangbang``'s does, and its
-    corrections are at most ``residual.scale``; its ticks per action are
+    corrections are at most ``residual.scale`` (its third value as ``residual.turn`` says); its ticks per action are
     ``residual.action_repeat`` in a config from ``StudyConfig.for_stage``.
     """
     env_config = config.env
@@ -102,6 +102,8 @@ def make_env(
         plan_observation=follower_limits(config) if plan_observation else None,
         residual_limits=follower_limits(config) if stage.approach == "residual" else None,
         residual_scale=config.residual.scale,
+        residual_turn=config.residual.turn,
+        residual_heading_range_rad=config.residual.heading_range_rad,
     )
 
 

@@ -196,3 +196,49 @@ def test_the_environment_resets_the_residual_followers_memory_each_episode():
     for _ in range(5):
         again.append(env.step(np.zeros(3, dtype=np.float32))[0])
     np.testing.assert_array_equal(np.array(first), np.array(again))
+
+
+def _heading_residual(heading_range_rad=0.5 * math.pi):
+    return ResidualAction(LIMITS, 2.5, 10.0, 0.3, turn="heading", heading_range_rad=heading_range_rad)
+
+
+def test_a_heading_turn_at_action_0_is_the_follower_tick_for_tick():
+    robot = Robot(0, False, -2.0, 0.5, 0.3, 0.4, -0.1, 0.2)
+    moved = robot._replace(x=robot.x + 0.01, y=robot.y - 0.02, theta=0.35)
+    heading, omega = _heading_residual(), _residual()
+    for state in (robot, moved):
+        assert heading.command([0.0, 0.0, 0.0], state, GOAL) == omega.command([0.0, 0.0, 0.0], state, GOAL)
+
+
+def test_a_heading_turn_moves_the_followers_heading_goal_not_its_omega():
+    robot = Robot(0, False, -2.0, 0.5, 0.3, 0.4, -0.1, 0.2)
+    gains = FollowGains(lookahead_s=0.025, max_angular_velocity_rad_s=10.0)
+    direct = DirectAction(2.5, 10.0)
+    for value, heading_range in ((0.5, 0.5 * math.pi), (-1.0, 0.5 * math.pi), (1.0, math.pi)):
+        turned = GOAL._replace(theta=GOAL.theta + value * heading_range)
+        motion = follow_bangbang(robot, turned, LIMITS, gains)  # the follower turning to the offset heading
+        as_direct = np.array([motion.v_x / 2.5, motion.v_y / 2.5, motion.omega / 10.0], dtype=np.float32)
+        expected = np.clip(as_direct.astype(np.float64) + [0.3 * 0.4, 0.3 * -0.2, 0.0], -1.0, 1.0).tolist()
+        command = _heading_residual(heading_range).command([0.4, -0.2, value], robot, GOAL)
+        assert command == direct.command(expected, robot, None)
+    # the heading loop holds an offset goal where an omega correction is cancelled: at the target angle already,
+    # half the range asks the loop to turn at its cap towards target + pi/4 (5 /s x 0.785 rad = 3.9 rad/s)
+    at_angle = robot._replace(theta=GOAL.theta)
+    turning = _heading_residual().command([0.0, 0.0, 0.5], at_angle, GOAL)
+    held = _residual().command([0.0, 0.0, 0.0], at_angle, GOAL)
+    assert turning.omega == pytest.approx(5.0 * 0.25 * math.pi, rel=1e-6) and held.omega == pytest.approx(0.0, abs=1e-9)
+
+
+def test_a_bad_turn_or_heading_range_is_refused_by_name():
+    with pytest.raises(ValueError, match="unknown residual_turn 'yaw'; valid residual turns: omega, heading"):
+        EnvOptions(approach="residual", residual_limits=LIMITS, residual_turn="yaw")
+    for heading_range in (0.0, -1.0, 3.5, math.nan, True):
+        with pytest.raises(ValueError, match=r"residual_heading_range_rad must be a number in \(0, pi\]"):
+            EnvOptions(approach="residual", residual_limits=LIMITS, residual_turn="heading",
+                       residual_heading_range_rad=heading_range)
+    with pytest.raises(ValueError, match="unknown residual turn 'yaw'"):
+        ResidualAction(LIMITS, 2.5, 10.0, 0.3, turn="yaw")
+    env = SSLPathPlanningEnv(approach="residual", residual_limits=LIMITS, residual_turn="heading",
+                             residual_heading_range_rad=1.0)
+    assert env.action_type.turn == "heading" and env.action_type.heading_range_rad == 1.0
+    assert env.residual_turn == "heading" and env.residual_heading_range_rad == 1.0

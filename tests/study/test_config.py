@@ -295,6 +295,23 @@ def test_residual_train_at_rest_overrides_residual_train_for_the_residual_stages
     assert at_rest.for_stage("zero", "residual") == at_rest
 
 
+def test_residual_turn_reaches_the_residual_stages_environment_and_a_bad_one_is_named():
+    from study.stage import Stage, make_env
+
+    config = resolve(raw_params({"residual": {"turn": "heading", "heading_range_rad": 1.0}}))
+    env = make_env(config.for_stage("zero", "residual"), Stage("time_to_go", "residual", "zero", 0))
+    assert (env.action_type.turn, env.action_type.heading_range_rad) == ("heading", 1.0)
+    assert config.stage_params("evaluate_residual", "time_to_go")["residual"] == {
+        "scale": config.residual.scale, "action_repeat": config.residual.action_repeat, "turn": "heading",
+        "heading_range_rad": 1.0}
+    assert load(PARAMS).residual.turn == "omega"  # the default: the omega correction
+    with pytest.raises(ConfigError, match=r"unknown residual turn 'yaw' in residual\.turn "
+                                          r"\(valid residual turns: omega, heading\)"):
+        resolve(raw_params({"residual": {"turn": "yaw"}}))
+    with pytest.raises(ConfigError, match=r"residual\.heading_range_rad must be <= pi, got 4"):
+        resolve(raw_params({"residual": {"heading_range_rad": 4}}))
+
+
 def test_the_thesis_profile_trains_its_moving_stages_as_the_others_without_relabelling():
     thesis = load(PARAMS, "thesis")
     assert thesis.moving.hindsight_goals == 0
