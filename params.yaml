@@ -147,8 +147,10 @@ residual:                    # read by the residual approach's stages only (trai
   # A/B on the route benchmark's tuning half: docs/defaults.md section 10 (results/bench/probe_residual*.json).
   scale: 0.3                 # the largest correction, a fraction of the direct approach's command scales (0.15 lost)
   action_repeat: 4           # ticks per correction: the follower holds its times at 4 and loses them at 8 (a probe)
-  turn: omega                # the third value corrects the follower's omega, or (heading) offsets the heading it
-                             # turns to by up to heading_range_rad: docs/defaults.md section 13
+  turn: omega                # the third value corrects the follower's omega; `heading`: it offsets the heading the
+                             # follower turns to, by up to heading_range_rad. A/B (docs/defaults.md section 13): at
+                             # pi/2 on 4 seeds the tuning routes 1.234x against 1.242x, the diagonal 3807 / 3836 ms
+                             # against 3753 / 3814; pi/4 and pi lost too: not adopted
   heading_range_rad: 1.5707963267948966  # pi/2, read with turn: heading
   start_at_follower: true    # the actor's output layer zeroed: the untrained policy is the follower. A/B: a random
                              # start's kept policies 1.31-1.33x the bound on the tuning routes against 1.278x
