@@ -242,3 +242,29 @@ def test_a_bad_turn_or_heading_range_is_refused_by_name():
                              residual_heading_range_rad=1.0)
     assert env.action_type.turn == "heading" and env.action_type.heading_range_rad == 1.0
     assert env.residual_turn == "heading" and env.residual_heading_range_rad == 1.0
+
+
+def test_a_heading_turns_velocity_correction_keeps_its_bound_and_its_offset_stays_within_the_range():
+    rng = np.random.default_rng(11)
+    direct = DirectAction(2.5, 10.0)
+    gains = FollowGains(lookahead_s=0.025, max_angular_velocity_rad_s=10.0)
+    for _ in range(100):
+        robot = Robot(0, False, *rng.uniform(-1.5, 1.5, 2), rng.uniform(-3, 3), *rng.uniform(-2, 2, 2),
+                      rng.uniform(-5, 5))
+        values = rng.uniform(-1, 1, 3).tolist()
+        command = _heading_residual().command(values, robot, GOAL)
+        base = direct.motion(np.clip(_heading_residual().proposal(robot, GOAL).astype(np.float64), -1, 1).tolist())
+        moved = direct.motion(_field_values(command, robot))
+        assert math.hypot(moved.v_x - base.v_x, moved.v_y - base.v_y) <= 0.3 * 2.5 * math.sqrt(2) + 1e-6
+        # the omega is the follower's heading loop towards a goal at most the range from the target angle
+        offsets = np.linspace(-0.5 * math.pi, 0.5 * math.pi, 181)
+        loops = [follow_bangbang(robot, GOAL._replace(theta=GOAL.theta + o), LIMITS, gains).omega for o in offsets]
+        assert min(loops) - 1e-3 <= moved.omega <= max(loops) + 1e-3
+
+
+def _field_values(command, robot):
+    """A command's field-frame velocity and omega, in the direct approach's units."""
+    from sim.geometry import robot_to_field
+
+    v_x, v_y = robot_to_field(command.v_x, command.v_y, robot.theta)
+    return [v_x / 2.5, v_y / 2.5, command.omega / 10.0]
