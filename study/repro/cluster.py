@@ -48,7 +48,7 @@ from study import atomic
 from study.errors import StudyError
 from study.repro import dvc_lock
 from study.repro import plan as planning
-from study.repro import worker
+from study.repro import resumes, worker
 from study.repro.local import LOGS, stage_env
 
 DRIVER_STAGES = frozenset({"tables", "plots"})
@@ -174,9 +174,11 @@ def failure_report(states: dict[str, str]) -> str | None:
             f"{len(stages_in(states, SKIPPED))} downstream of them skipped; logs in {LOGS}")
 
 
-def summary_text(states: dict[str, str], timings: dict[str, dict], wall_s: float) -> str:
-    """``repro-ray.json``'s text (``study.repro.timings`` reads it)."""
-    summary = {"wall_s": wall_s, "states": states, "timings": timings}
+def summary_text(states: dict[str, str], timings: dict[str, dict], wall_s: float,
+                 resumed: dict[str, int] | None = None) -> str:
+    """``repro-ray.json``'s text (``study.repro.timings`` reads it); ``resumed``: the stages that resumed from a
+    checkpoint (a task retried on the node that kept its copy) and the step."""
+    summary = {"wall_s": wall_s, "states": states, "timings": timings, "resumed": dict(resumed or {})}
     return json.dumps(summary, indent=1, sort_keys=True) + "\n"
 
 
@@ -311,6 +313,7 @@ class ClusterRun:
         self.revision = _revision(root)
         self.states: dict[str, str] = {}  # resolved stages in the order they were resolved: the summary's "states"
         self.timings: dict[str, dict] = {}
+        self.resumed: dict[str, int] = {}  # the stages that resumed from a checkpoint: the step (study.repro.resumes)
         self.waiting = dict(stages)  # DAG order, so a pass over it meets a stage after its upstream stages
         self.running: dict[object, _Sent] = {}  # by Ray's object ref
         self.recording = _DeferredInterrupt()
@@ -334,6 +337,9 @@ class ClusterRun:
             if self.shut_down:
                 self.ray.shutdown()
         self._write_summary()
+        line = resumes.report(self.resumed)
+        if line:
+            print(line, file=sys.stderr)
         report = failure_report(self.states)
         if report:
             print(report, file=sys.stderr)
@@ -405,6 +411,9 @@ class ClusterRun:
         log = self.root / LOGS / f"{stage.log_name}.log"
         atomic.write_text(log, log_text(log_header(stage.name, self.revision, result), result["log"]))
         timing = self.timings[stage.name] = stage_timing(result, time.time() - sent.sent)
+        step = resumes.resumed_step(result["log"])
+        if step is not None:
+            self.resumed[stage.name] = step
         failure = worker_failure(result, sent.planned_digest, self.driver_environment)
         if failure is None:
             failure = workspace_failure(sent.planned_digest, worker.digest(self.root, stage.deps))
@@ -441,7 +450,8 @@ class ClusterRun:
         return 130
 
     def _write_summary(self) -> None:
-        atomic.write_text(self.root / SUMMARY, summary_text(self.states, self.timings, time.time() - self.started))
+        text = summary_text(self.states, self.timings, time.time() - self.started, self.resumed)
+        atomic.write_text(self.root / SUMMARY, text)
 
 
 def _revision(root: Path) -> str:

@@ -12,8 +12,9 @@ other chain holds the lock fails at once (a default study run lost two
 evaluations so). Torch uses
 ``train.torch_threads`` per stage, so N chains do not oversubscribe N cores.
 Each stage's output goes to ``results/logs/<stage>.log``; ``results/logs/repro-local.json`` keeps each stage's
-wall seconds, the chains in the order they were queued, and the run's wall time, which
-``python -m study.repro.timings results/logs/repro-local.json --jobs 2 4 8`` reads.
+wall seconds, the chains in the order they were queued, the run's wall time, which
+``python -m study.repro.timings results/logs/repro-local.json --jobs 2 4 8`` reads, and the training stages
+that resumed from a checkpoint (``study.repro.resumes``), which the run's last line names.
 SIGINT or SIGTERM to the driver (a terminal's Ctrl-C among them) stops the running stages, starts no queued chain,
 leaves dvc.lock holding whole stages only (``study/repro/processes.py`` says how), writes the summary with what was
 interrupted, prints one line naming it and exits 130.
@@ -33,6 +34,7 @@ from pathlib import Path
 from tqdm import tqdm
 
 from study import atomic, dispatch
+from study.repro import resumes
 from study.repro.plan import StagePlan
 from study.repro.processes import StageProcesses, StopSignals, stoppable_dvc_command
 
@@ -72,20 +74,26 @@ def chains(plans: dict[str, StagePlan]) -> list[list[str]]:
 
 
 def run_chain(chain: list[str], env: dict[str, str], seconds: dict[str, float] | None = None,
-              processes: StageProcesses | None = None) -> tuple[list[str], int | None]:
+              processes: StageProcesses | None = None,
+              resumed: dict[str, int] | None = None) -> tuple[list[str], int | None]:
     """Run ``chain``'s stages in order, each through ``dvc repro -s`` into its log, up to the first failure;
-    each stage's wall seconds go into ``seconds`` (when given). The code is None when ``processes`` was stopped:
-    the stage it was running was stopped (and has no seconds), or the next one was not started."""
+    each stage's wall seconds go into ``seconds`` and each stage that resumed from a checkpoint, with the step,
+    into ``resumed`` (when given). The code is None when ``processes`` was stopped: the stage it was running was
+    stopped (and has no seconds), or the next one was not started."""
     processes = processes if processes is not None else StageProcesses()
     LOGS.mkdir(parents=True, exist_ok=True)
     for stage in chain:
         started = time.monotonic()
-        code = processes.run(stage, [*stoppable_dvc_command(), "repro", "-s", stage], env,
-                             LOGS / f"{stage.replace('@', '_')}.log")
+        log = LOGS / f"{stage.replace('@', '_')}.log"
+        code = processes.run(stage, [*stoppable_dvc_command(), "repro", "-s", stage], env, log)
         if code is None:
             return chain, None
         if seconds is not None:
             seconds[stage] = time.monotonic() - started
+        if resumed is not None and log.exists():
+            step = resumes.resumed_step(log.read_text(errors="replace"))
+            if step is not None:
+                resumed[stage] = step
         if code != 0:
             return chain, code
     return chain, 0
@@ -110,12 +118,15 @@ def stage_env() -> dict[str, str]:
 
 
 def write_summary(path: Path, *, jobs: int, work: list[list[str]], seconds: dict[str, float],
-                  failed: list[str], wall_s: float, interrupted: dict | None = None) -> None:
+                  failed: list[str], wall_s: float, interrupted: dict | None = None,
+                  resumed: dict[str, int] | None = None) -> None:
     """``repro-local.json``: the wall time, each stage's command seconds (``timings``, as the Ray backend's summary
-    names them), the chains in queue order, the failed chains' first stages and, for a run a signal stopped,
-    ``interrupted`` (``interruption``'s dict; null otherwise); written whole or not at all."""
+    names them), the chains in queue order, the failed chains' first stages, the stages that resumed from a
+    checkpoint and the step (``resumed``) and, for a run a signal stopped, ``interrupted`` (``interruption``'s
+    dict; null otherwise); written whole or not at all."""
     summary = {"backend": "local", "jobs": jobs, "wall_s": wall_s, "chains": work, "failed": failed,
-               "timings": {stage: {"command_s": s} for stage, s in seconds.items()}, "interrupted": interrupted}
+               "timings": {stage: {"command_s": s} for stage, s in seconds.items()}, "interrupted": interrupted,
+               "resumed": dict(resumed or {})}
     atomic.write_text(path, json.dumps(summary, indent=1, sort_keys=True) + "\n")
 
 
@@ -156,6 +167,7 @@ def run(targets: list[str], jobs: int) -> int:
         work = chains(plan.closure(plan.load_stages(), targets))
         started = time.monotonic()
         seconds: dict[str, float] = {}  # each thread writes its own stages' keys
+        resumed: dict[str, int] = {}  # the same
         failed = []
         processes = StageProcesses()
         interrupted = None
@@ -163,7 +175,7 @@ def run(targets: list[str], jobs: int) -> int:
             with ThreadPoolExecutor(max_workers=jobs) as pool:
                 if signals.received:  # it came while DVC listed the stages: let no chain start a stage
                     processes.stop()
-                futures = [pool.submit(run_chain, chain, env, seconds, processes) for chain in work]
+                futures = [pool.submit(run_chain, chain, env, seconds, processes, resumed) for chain in work]
                 with tqdm(total=len(work), desc="stage chains", unit="chain") as bar:
                     for future in finished(futures, signals):
                         chain, code = future.result()
@@ -190,7 +202,10 @@ def run(targets: list[str], jobs: int) -> int:
             return code
         finally:
             write_summary(SUMMARY, jobs=jobs, work=work, seconds=seconds, failed=failed,
-                          wall_s=time.monotonic() - started, interrupted=interrupted)
+                          wall_s=time.monotonic() - started, interrupted=interrupted, resumed=resumed)
+            line = resumes.report(resumed)
+            if line:
+                print(line, file=sys.stderr)
 
 
 def _final_repro(targets: list[str], env: dict[str, str], seconds: dict[str, float],

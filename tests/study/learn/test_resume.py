@@ -26,6 +26,7 @@ from study.learn import checkpoint
 from study.learn.checkpoint import RESUME_DIR
 from study.cli import main
 from study.learn.solve import PeriodicEvaluation
+from study.repro import resumes
 
 ROOT = Path(__file__).resolve().parents[3]
 STEPS = 2400
@@ -133,7 +134,9 @@ def test_sigkilled_stage_resumes_from_its_checkpoint_to_the_same_step_count(tmp_
     monkeypatch.setattr(study.learn.train, "_resume", spy)
     assert main(["train", *STAGE, "--params", str(params), "--profile", "smoke", "--out", str(out),
                  "--no-progress"]) == 0
-    assert f"resuming {out} from step {saved.timesteps}" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert f"resuming {out} from step {saved.timesteps}" in err
+    assert resumes.resumed_step(err) == saved.timesteps  # study repro finds this line in the stage's log
 
     # The resumed model starts at the checkpoint's step with its transitions, not with an empty buffer.
     model = seen["model"]

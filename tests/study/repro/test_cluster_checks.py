@@ -131,7 +131,10 @@ def test_the_summary_keeps_its_format():
     timings = {"fine": {"command_s": 1.5, "task_s": 1.6, "record_s": 0.5}}
     text = summary_text({"fine": RAN, "broken": FAILED}, timings, wall_s=9.0)
     assert text.endswith("}\n")
-    assert json.loads(text) == {"wall_s": 9.0, "states": {"fine": RAN, "broken": FAILED}, "timings": timings}
-    assert text == json.dumps({"wall_s": 9.0, "states": {"fine": "ran", "broken": "failed"}, "timings": timings},
-                              indent=1, sort_keys=True) + "\n"
+    assert json.loads(text) == {"wall_s": 9.0, "states": {"fine": RAN, "broken": FAILED}, "timings": timings,
+                                "resumed": {}}
+    assert text == json.dumps({"wall_s": 9.0, "states": {"fine": "ran", "broken": "failed"}, "timings": timings,
+                               "resumed": {}}, indent=1, sort_keys=True) + "\n"
+    resumed = json.loads(summary_text({"fine": RAN}, timings, wall_s=9.0, resumed={"fine": 60000}))["resumed"]
+    assert resumed == {"fine": 60000}
     assert cluster.SUMMARY == Path("results/logs/repro-ray.json")

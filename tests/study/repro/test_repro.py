@@ -116,6 +116,35 @@ def test_a_failed_chain_is_recorded_and_the_summary_still_written(tmp_path, monk
     assert "evaluate@a-control-0" not in summary["timings"] and local.FINAL_REPRO not in summary["timings"]
 
 
+def test_a_local_run_names_the_stages_that_resumed_from_a_checkpoint(tmp_path, monkeypatch, capsys):
+    import json
+
+    _fake_study(monkeypatch, tmp_path)
+
+    def stage_that_resumes(argv, **kwargs):  # the training of chain a prints what study train prints on a resume
+        if argv[-1] == "train@a-control-0":
+            kwargs["stdout"].write("Running stage 'train@a-control-0':\n"
+                                   "resuming results/runs/a-control-zero-0 from step 60000\n 100% 30,000/30,000\n")
+        return _EndedStage(argv, 0)
+
+    monkeypatch.setattr(subprocess, "Popen", stage_that_resumes)
+    assert local.run([], jobs=2) == 0
+    summary = json.loads((tmp_path / local.SUMMARY).read_text())
+    assert summary["resumed"] == {"train@a-control-0": 60000}
+    err = capsys.readouterr().err
+    assert "1 training stage resumed from a checkpoint: train@a-control-0 (at step 60000)" in err
+    assert "not byte-identical" in err and "dvc repro -f -s train@a-control-0" in err
+
+
+def test_a_run_that_resumed_nothing_says_nothing_of_it(tmp_path, monkeypatch, capsys):
+    import json
+
+    _fake_study(monkeypatch, tmp_path)
+    assert local.run([], jobs=1) == 0
+    assert json.loads((tmp_path / local.SUMMARY).read_text())["resumed"] == {}
+    assert "resumed" not in capsys.readouterr().err
+
+
 def test_the_projection_queues_the_chains_in_order_on_the_first_free_core(tmp_path, capsys):
     import json
 
