@@ -26,7 +26,8 @@ its observation's plan features (``moving.plan_observation``), the follower's
 command held for the action's ticks, to set the learned planners beside it; ``--follower`` scores
 the residual approach's action 0 (the bang-bang follower) and ``--bestknown`` the best known
 planner (its strategy searched as ``study bestknown`` searches it), the two hand-made planners a
-learned one must beat, on the same runs and the same tuning routes. Runs go
+learned one must beat, on the same runs and the same tuning routes; ``--no-rl`` the thesis's no-RL
+control, which the thesis's two approaches must beat. Runs go
 ``--jobs`` at a time, one torch thread each; wall times are shared-machine
 figures. TD3 and SAC use SB3's defaults for their own parameters (TD3: policy
 delay 2, target noise 0.2 clipped at 0.5; SAC: automatic entropy coefficient).
@@ -164,13 +165,13 @@ def _score(config, stage: Stage, actor) -> dict[str, Any]:
     return _score_policy(config, stage, lambda observation, env: actor(observation), stage.variant)
 
 
-def _score_policy(config, stage: Stage, policy, design: str | None, action_repeat: int | None = None
-                  ) -> dict[str, Any]:
+def _score_policy(config, stage: Stage, policy, design: str | None, action_repeat: int | None = None,
+                  control_action_origin: str | None = None) -> dict[str, Any]:
     """``_score`` of ``policy(observation, env)``; ``design`` None for a planner that reads the frame (a baseline)."""
-    diagonal_env = evaluation_env(config, stage, design, "zero", action_repeat)
+    diagonal_env = evaluation_env(config, stage, design, "zero", action_repeat, control_action_origin)
     diagonal = diagonal_runs(config, diagonal_env, policy)
-    random = random_target_runs(config, evaluation_env(config, stage, design, stage.target_velocity, action_repeat),
-                                policy)
+    random = random_target_runs(config, evaluation_env(config, stage, design, stage.target_velocity, action_repeat,
+                                                       control_action_origin), policy)
     tuning = route_runs(config, diagonal_env, policy, half=TUNING_HALF)
     row = {"random_success": random["success_rate"], "random_own_success": random["own_success_rate"],
            "random_mean_ms": random["mean_time_ms"], "random_mean_x_bound": _mean_x_bound(random["runs"]),
@@ -264,6 +265,15 @@ def bestknown_row(config: StudyConfig) -> tuple[str, dict[str, Any]]:
     best, _ = search(config)
     return best.name, _score_policy(config, planner_stage("direct"), best.policy(config.env.max_velocity_m_s),
                                     design=None, action_repeat=1)
+
+
+def no_rl_row(config: StudyConfig) -> dict[str, Any]:
+    """``_score``'s row for the thesis's no-RL control (the off-field control handed the target, at its 40 Hz, as
+    ``study baseline`` drives it): the planner the thesis's two approaches must beat on every route."""
+    from study.scoring.evaluate import no_rl_policy, planner_stage
+
+    return _score_policy(config, planner_stage("control"), no_rl_policy, design=None, action_repeat=1,
+                         control_action_origin="field")
 
 
 def copy_plan_row(config: StudyConfig) -> dict[str, Any]:
@@ -408,8 +418,10 @@ def main(argv: list[str] | None = None) -> int:
                         help="score the residual approach's action 0, the bang-bang follower (no training)")
     parser.add_argument("--bestknown", action="store_true",
                         help="score the best known planner (its strategy searched as its stage searches; no training)")
+    parser.add_argument("--no-rl", action="store_true",
+                        help="score the thesis's no-RL control, as study baseline drives it (no training)")
     args = parser.parse_args(argv)
-    if args.report is None and not (args.copy_plan or args.follower or args.bestknown) and not args.arm:
+    if args.report is None and not (args.copy_plan or args.follower or args.bestknown or args.no_rl) and not args.arm:
         parser.error("--arm is required (or --report FILE...)")
     return inputs.run(PROG, lambda: _main(args, argv))
 
@@ -425,6 +437,9 @@ def _main(args: argparse.Namespace, argv: list[str] | None) -> int:
         return 0
     if args.follower:
         print(json.dumps(follower_row(config, args.target_velocity), indent=1))
+        return 0
+    if args.no_rl:
+        print(json.dumps(no_rl_row(config), indent=1))
         return 0
     if args.bestknown:
         strategy, row = bestknown_row(config)

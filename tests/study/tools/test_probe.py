@@ -164,3 +164,14 @@ def test_the_bestknown_row_is_the_searched_strategy_at_40_hz_on_every_tuning_rou
     assert row["tuning_routes_complete"] == "20/20" and row["random_success"] == 1.0
     assert row["right_angle_complete"] == "2/2" and row["right_angle_mean_ms"] < 4000  # the planner's ~3700 ms
     assert set(row["tuning_routes_x_bound_by_kind"]) == {"long", "hop_half_turn", "sideways", "near_wall", "u_turn"}
+
+
+def test_the_no_rl_row_is_the_thesis_s_control_handed_the_target_on_every_tuning_route():
+    from study.config import load
+    from study.tools.probe import no_rl_row
+
+    row = no_rl_row(load(ROOT / "params.yaml", "smoke"))
+    assert row["tuning_routes_complete"] == "20/20" and row["random_success"] == 1.0
+    assert row["right_angle_complete"] == "2/2" and row["right_angle_mean_ms"] > 4300  # no RL's ~4500, not ~3790
+    by_kind = row["tuning_routes_x_bound_by_kind"]
+    assert by_kind["hop_half_turn"] < by_kind["sideways"]  # the control turns and drives at once: hops are its best
