@@ -33,6 +33,7 @@ from sim.options import (  # re-exported likewise
     RESIDUAL_HEADING_RANGE_RAD,
     RESIDUAL_SCALE,
     RESIDUAL_TURNS,
+    SHORT_HOP_MAX_M,
     START_INSET_M,
     TARGET_VELOCITY_MODES,
     EnvOptions,
@@ -52,6 +53,7 @@ __all__ = [
     "RESIDUAL_HEADING_RANGE_RAD",
     "RESIDUAL_SCALE",
     "RESIDUAL_TURNS",
+    "SHORT_HOP_MAX_M",
     "START_INSET_M",
     "TARGET_VELOCITY_MODES",
     "EnvOptions",
@@ -158,7 +160,10 @@ class SSLPathPlanningEnv(gym.Env):
     ## Starting State
     Drawn only from ``self.np_random``: the robot at rest at a uniform position
     at least 0.2 m inside the field lines with a uniform heading; the target at
-    a uniform position at least ``min_separation_m`` from the robot, a uniform
+    a uniform position at least ``min_separation_m`` from the robot (with
+    probability ``short_hop_fraction``, 0 by default, a short hop instead: a
+    uniform distance from ``min_separation_m`` to ``short_hop_max_m`` in a
+    uniform direction, kept 0.2 m inside the lines), a uniform
     angle, and a velocity of zero (``target_velocity="zero"``) or of uniform
     direction and uniform magnitude up to ``max_velocity_m_s``
     (``target_velocity="random"``); the ball at rest and the other robots at
@@ -217,6 +222,8 @@ class SSLPathPlanningEnv(gym.Env):
     * ``max_velocity_m_s`` (2.5), ``max_angular_velocity_rad_s`` (10): action and
       observation scales.
     * ``min_separation_m``: minimum start distance to a random target.
+    * ``short_hop_fraction`` (0): the share of random targets drawn as short hops, at most
+      ``short_hop_max_m`` (1.2) from the robot; 0 draws exactly the uniform targets (no extra draw).
     * ``max_episode_steps``: truncation limit in 25 ms control ticks.
     * ``action_repeat``: control ticks per action (1, the thesis's, by default).
     * ``relative_observation``: append the 7 relative values (False, the thesis's, by default).
@@ -263,6 +270,8 @@ class SSLPathPlanningEnv(gym.Env):
         residual_scale: float = RESIDUAL_SCALE,
         residual_turn: Literal["omega", "heading"] = "omega",
         residual_heading_range_rad: float = RESIDUAL_HEADING_RANGE_RAD,
+        short_hop_fraction: float = 0.0,
+        short_hop_max_m: float = SHORT_HOP_MAX_M,
     ) -> None:
         self.options = EnvOptions(
             approach=approach, field=field, reward=reward, target_velocity=target_velocity, n_blue=n_blue,
@@ -273,6 +282,7 @@ class SSLPathPlanningEnv(gym.Env):
             control_action_origin=control_action_origin, target_filter=target_filter,
             plan_observation=plan_observation, residual_limits=residual_limits, residual_scale=residual_scale,
             residual_turn=residual_turn, residual_heading_range_rad=residual_heading_range_rad,
+            short_hop_fraction=short_hop_fraction, short_hop_max_m=short_hop_max_m,
         )
         options = self.options
         self.targets_drawn = 0
@@ -314,6 +324,8 @@ class SSLPathPlanningEnv(gym.Env):
     residual_scale = _option("residual_scale")
     residual_turn = _option("residual_turn")
     residual_heading_range_rad = _option("residual_heading_range_rad")
+    short_hop_fraction = _option("short_hop_fraction")
+    short_hop_max_m = _option("short_hop_max_m")
 
     @property
     def perception(self) -> Callable[[Frame], Frame] | None:
@@ -395,18 +407,35 @@ class SSLPathPlanningEnv(gym.Env):
                            f"from {robot}; loosen it or pass the target with reset(options={{'target': ...}})")
 
     def _draw_target(self, robot: Robot) -> Target:
-        for _ in range(1000):
-            x, y = self._uniform_point(START_INSET_M)
-            if math.hypot(x - robot.x, y - robot.y) >= self.min_separation_m:
-                break
-        else:  # pragma: no cover - prevented by the constructor's check
-            raise RuntimeError("could not place a target far enough from the robot")
+        # The coin is drawn only when hops are on, so short_hop_fraction 0 leaves every draw as it was.
+        if self.short_hop_fraction > 0.0 and self.np_random.random() < self.short_hop_fraction:
+            x, y = self._hop_point(robot)
+        else:
+            for _ in range(1000):
+                x, y = self._uniform_point(START_INSET_M)
+                if math.hypot(x - robot.x, y - robot.y) >= self.min_separation_m:
+                    break
+            else:  # pragma: no cover - prevented by the constructor's check
+                raise RuntimeError("could not place a target far enough from the robot")
         theta = float(self.np_random.uniform(-math.pi, math.pi))
         if self.target_velocity == "zero":
             return Target(x, y, theta)
         direction = float(self.np_random.uniform(-math.pi, math.pi))
         speed = float(self.np_random.uniform(0.0, self.max_velocity_m_s))
         return Target(x, y, theta, speed * math.cos(direction), speed * math.sin(direction))
+
+    def _hop_point(self, robot: Robot) -> tuple[float, float]:
+        """A short hop from ``robot``: a uniform distance in [min_separation_m, short_hop_max_m], a uniform
+        direction, drawn again until it lies ``START_INSET_M`` inside the field lines."""
+        hx = self.field.half_length_m - START_INSET_M
+        hy = self.field.half_width_m - START_INSET_M
+        for _ in range(1000):
+            distance = float(self.np_random.uniform(self.min_separation_m, self.short_hop_max_m))
+            direction = float(self.np_random.uniform(-math.pi, math.pi))
+            x, y = robot.x + distance * math.cos(direction), robot.y + distance * math.sin(direction)
+            if abs(x) <= hx and abs(y) <= hy:
+                return x, y
+        raise RuntimeError(f"could not place a short hop inside the field from {robot}")  # pragma: no cover
 
     # ------------------------------------------------------------------- step
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:

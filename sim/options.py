@@ -33,6 +33,9 @@ CONTROL_ACTION_ORIGINS = ("field", "target")  # what the control approach's acti
 TARGET_VELOCITY_MODES = ("zero", "random")
 RENDER_MODES = ("rgb_array",)
 START_INSET_M = 0.2  # random starts and targets keep this far inside the field lines
+SHORT_HOP_MAX_M = 1.2
+"""The longest short hop a random target may be drawn as (``short_hop_fraction``): the route benchmark's hops
+are 0.5-1.2 m (``study.scoring.routes.HOP_M``)."""
 
 
 def _choice(name: str, value: object, valid: tuple[str, ...], noun: str) -> None:
@@ -82,6 +85,8 @@ class EnvOptions:
     residual_scale: float = RESIDUAL_SCALE
     residual_turn: Literal["omega", "heading"] = "omega"
     residual_heading_range_rad: float = RESIDUAL_HEADING_RANGE_RAD
+    short_hop_fraction: float = 0.0
+    short_hop_max_m: float = SHORT_HOP_MAX_M
 
     def __post_init__(self) -> None:
         # The first checks and their messages are the environment's from before it had EnvOptions, in that order.
@@ -130,6 +135,15 @@ class EnvOptions:
         playable = 2 * (min(field.half_length_m, field.half_width_m) - START_INSET_M)
         if self.min_separation_m >= playable:
             raise ValueError(f"min_separation_m {self.min_separation_m} does not fit on field {field.name!r}")
+        hop_fraction = self.short_hop_fraction
+        if (isinstance(hop_fraction, bool) or not isinstance(hop_fraction, numbers.Real)
+                or not (0.0 <= hop_fraction <= 1.0)):
+            raise ValueError(f"short_hop_fraction must be a number in [0, 1], got {hop_fraction!r}")
+        hop_max = self.short_hop_max_m  # read with hops on only
+        if hop_fraction > 0.0 and (isinstance(hop_max, bool) or not isinstance(hop_max, numbers.Real)
+                                   or not math.isfinite(hop_max) or not (self.min_separation_m < hop_max < playable)):
+            raise ValueError(f"short_hop_max_m must be a number above min_separation_m ({self.min_separation_m}) "
+                             f"and below the field's playable {playable:g} m, got {hop_max!r}")
         resolved = {
             "field": field,
             "reward": self.reward if self.reward is not None else ReachPosition(),
@@ -144,6 +158,8 @@ class EnvOptions:
             "relative_observation": bool(self.relative_observation),
             "residual_scale": float(self.residual_scale),
             "residual_heading_range_rad": float(self.residual_heading_range_rad),
+            "short_hop_fraction": float(self.short_hop_fraction),
+            "short_hop_max_m": float(self.short_hop_max_m),
         }
         for name, value in resolved.items():
             object.__setattr__(self, name, value)  # frozen: the one place the stored values are set

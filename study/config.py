@@ -299,6 +299,11 @@ class TrainConfig:
     critic_burn_in: Annotated[int, NON_NEGATIVE]
     """Agent steps after ``learning_starts`` in which only the critic learns; the actor (and its target) update from
     then on (residual policy learning's burn-in, Silver et al. 2018; the numpy update only, 0: none)."""
+    short_hop_fraction: Annotated[float, NON_NEGATIVE, Range(le=1)]
+    """The share of the training episodes' random targets drawn as short hops from the start (``sim.env``'s
+    ``short_hop_fraction``; 0: the uniform targets only). The periodic and final evaluations keep uniform targets."""
+    short_hop_max_m: Annotated[float, POSITIVE]
+    """The longest such hop (above ``env.min_separation_m``, the shortest)."""
 
 
 TrainOverrides = TypedDict(  # noqa: UP013 - the keys are TrainConfig's, read at import
@@ -750,6 +755,11 @@ def _check_whole(config: StudyConfig) -> None:
         if train.policy_delay is not None and train.algorithm == "sac":
             raise ConfigError(f"{label}train.policy_delay {train.policy_delay} is DDPG's and TD3's (SAC updates its "
                               f"actor every step): set policy_delay: null for sac")
+        if train.short_hop_fraction and not (config.env.min_separation_m < train.short_hop_max_m < 2 * (
+                min(FIELDS[config.env.field].half_length_m, FIELDS[config.env.field].half_width_m) - START_INSET_M)):
+            raise ConfigError(f"{label}train.short_hop_max_m {train.short_hop_max_m} m must lie above "
+                              f"env.min_separation_m ({config.env.min_separation_m} m, the shortest hop) and fit on "
+                              f"field {config.env.field!r}: raise or lower it")
         if train.batch_size > train.buffer_size:
             raise ConfigError(f"{label}train.batch_size {train.batch_size} exceeds train.buffer_size "
                               f"{train.buffer_size}: a minibatch is drawn from the replay buffer; lower batch_size "

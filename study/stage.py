@@ -62,6 +62,7 @@ def make_env(
     reward: RewardFunction | None = None,
     control_action_origin: str | None = None,
     plan_observation: bool | None = None,
+    short_hop_fraction: float = 0.0,
 ) -> SSLPathPlanningEnv:
     """The stage's environment, wired from the config: reward, control and field.
 
@@ -73,7 +74,9 @@ def make_env(
     baseline passes "field": it hands the control the target's coordinates),
     ``plan_observation`` to ``StudyConfig.observes_plan`` of the stage's target
     velocity (the evaluation passes the trained stage's: it also drives a
-    model trained on moving targets to standing ones). The residual approach's
+    model trained on moving targets to standing ones). ``short_hop_fraction`` (0: uniform targets only) draws
+    that share of the random targets as short hops of at most ``train.short_hop_max_m``; the training env
+    passes ``train.short_hop_fraction``, the evaluations keep 0. The residual approach's
     follower plans with ``follower_limits``, as ``study bangbang``'s does, and its
     corrections are at most ``residual.scale`` (its third value as ``residual.turn`` says); its ticks per action are
     ``residual.action_repeat`` in a config from ``StudyConfig.for_stage``.
@@ -104,6 +107,8 @@ def make_env(
         residual_scale=config.residual.scale,
         residual_turn=config.residual.turn,
         residual_heading_range_rad=config.residual.heading_range_rad,
+        short_hop_fraction=short_hop_fraction,
+        short_hop_max_m=config.train.short_hop_max_m,
     )
 
 

@@ -263,7 +263,7 @@ def train(config: StudyConfig, stage: Stage, out_dir: Path, progress_bar: bool =
     dispatch.check_torch()  # another CPU code path trains other bytes: refused before any step
     dispatch.check_numpy()
     seed_everything(stage.seed, config.train.torch_threads)
-    env = make_env(config, stage)
+    env = make_env(config, stage, short_hop_fraction=config.train.short_hop_fraction)  # the evaluations: uniform
     curve = LearningCurve()
     evaluations = PeriodicEvaluation(
         make_env(config, stage),  # the training time limit: a solved policy needs far less

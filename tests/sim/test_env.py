@@ -11,7 +11,7 @@ import sim
 from sim.arrival import THESIS_TOLERANCES, arrived
 from sim.bangbang import BangBangLimits, plan
 from sim.entities import Ball, Frame, Robot, Target
-from sim.env import PLAN_SIZE, RELATIVE_SIZE, SSLPathPlanningEnv, plan_features, relative_features
+from sim.env import PLAN_SIZE, RELATIVE_SIZE, START_INSET_M, SSLPathPlanningEnv, plan_features, relative_features
 from sim.follow import FollowGains, follow_bangbang
 from sim.options import EnvOptions
 from sim.reward import RewardResult
@@ -223,6 +223,29 @@ def test_random_starts_respect_separation_and_target_velocity_mode():
         moving.reset(seed=seed)
         speeds.append(math.hypot(moving.target.v_x, moving.target.v_y))
     assert max(speeds) > 0.5
+
+
+def test_short_hops_off_draw_the_uniform_targets_exactly_and_on_draw_hops_in_range():
+    uniform, off = SSLPathPlanningEnv(), SSLPathPlanningEnv(short_hop_fraction=0.0, short_hop_max_m=0.9)
+    for seed in range(20):  # 0 draws no coin: the same targets and the generator left in the same state
+        uniform.reset(seed=seed)
+        off.reset(seed=seed)
+        assert uniform.target == off.target
+        assert uniform.np_random.bit_generator.state == off.np_random.bit_generator.state
+    hops = SSLPathPlanningEnv(short_hop_fraction=1.0, short_hop_max_m=0.9)
+    mixed = SSLPathPlanningEnv(short_hop_fraction=0.5)
+    distances, mixed_distances = [], []
+    for seed in range(200):
+        hops.reset(seed=seed)
+        robot, target = hops.frame.blue[0], hops.target
+        distances.append(math.hypot(target.x - robot.x, target.y - robot.y))
+        assert hops.field.contains(target.x, target.y, START_INSET_M - 1e-9)
+        mixed.reset(seed=seed)
+        robot, target = mixed.frame.blue[0], mixed.target
+        mixed_distances.append(math.hypot(target.x - robot.x, target.y - robot.y))
+    assert 0.5 <= min(distances) and max(distances) <= 0.9 and max(distances) > 0.85 and min(distances) < 0.55
+    short = sum(d <= 1.2 for d in mixed_distances) / len(mixed_distances)
+    assert 0.5 < short < 0.75  # half drawn as hops, and a few uniform draws fall that close too
 
 
 def test_truncates_after_max_episode_steps_and_reports_time():
@@ -476,6 +499,9 @@ def test_perception_stays_assignable_and_the_options_follow():
     ({"target_filter": 3}, "target_filter must be None or a predicate"),
     ({"control_params": {"angle_kp": 5.0}}, "control_params must be None or a sim.control.ControlParams"),
     ({"min_separation_m": 3.6}, "min_separation_m 3.6 does not fit on field 'hardware'"),
+    ({"short_hop_fraction": 1.5}, "short_hop_fraction must be a number in [0, 1], got 1.5"),
+    ({"short_hop_fraction": 0.5, "short_hop_max_m": 0.4}, "short_hop_max_m must be a number above min_separation_m"),
+    ({"short_hop_fraction": 0.5, "short_hop_max_m": math.nan}, "short_hop_max_m must be a number above"),
 ])
 def test_an_invalid_option_is_refused_naming_it_and_what_is_valid(kwargs, message):
     with pytest.raises(ValueError, match=re.escape(message)):
