@@ -236,14 +236,13 @@ class ResidualAction(ActionType):
 
     def command(self, values: list[float], robot: Robot, control_target: Target | None) -> Command:
         assert control_target is not None
-        if self.turn == "heading":
-            offset = values[2] * self.heading_range_rad
-            goal = control_target if offset == 0.0 else control_target._replace(theta=control_target.theta + offset)
-            v_x, v_y, omega = self.proposal(robot, goal).tolist()
-            corrected = [v_x + self.scale * values[0], v_y + self.scale * values[1], omega]  # action 0: the follower
-        else:
-            proposal = self.proposal(robot, control_target).tolist()
-            corrected = [p + self.scale * v for p, v in zip(proposal, values, strict=True)]  # action 0: p exactly
+        goal = control_target
+        if self.turn == "heading" and values[2] != 0.0:  # the third value moves the heading goal, not the omega
+            goal = control_target._replace(theta=control_target.theta + values[2] * self.heading_range_rad)
+        v_x, v_y, omega = self.proposal(robot, goal).tolist()
+        if self.turn == "omega":
+            omega += self.scale * values[2]
+        corrected = [v_x + self.scale * values[0], v_y + self.scale * values[1], omega]  # action 0: the follower
         clipped = [-ACTION_LIMIT if v < -ACTION_LIMIT else min(v, ACTION_LIMIT) for v in corrected]  # as validated
         return self.direct.command(clipped, robot, None)
 
