@@ -36,7 +36,7 @@ def test_only_the_training_env_draws_hops(tmp_path, monkeypatch):
         built.append(env.short_hop_fraction)
         return env
 
-    monkeypatch.setattr(study.learn.train, "make_env", spy)
+    monkeypatch.setattr(study.learn.train, "make_env", spy)  # training_env builds through it too
     assert main(["train", "--variant", "final", "--approach", "control", "--seed", "0", "--params", str(params),
                  "--profile", "smoke", "--out", str(tmp_path / "run"), "--no-progress"]) == 0
     assert built == [0.3, 0.0]  # the training env, then the periodic evaluation's

@@ -164,3 +164,24 @@ def test_the_bestknown_row_is_the_searched_strategy_at_40_hz_on_every_tuning_rou
     assert row["tuning_routes_complete"] == "20/20" and row["random_success"] == 1.0
     assert row["right_angle_complete"] == "2/2" and row["right_angle_mean_ms"] < 4000  # the planner's ~3700 ms
     assert set(row["tuning_routes_x_bound_by_kind"]) == {"long", "hop_half_turn", "sideways", "near_wall", "u_turn"}
+
+
+def test_a_probe_run_collects_its_episodes_in_the_env_study_train_collects_them_in(monkeypatch):
+    import study.learn.train
+    import study.tools.probe as probe
+
+    raw = yaml.safe_load((ROOT / "params.yaml").read_text())
+    seen = []
+
+    class Collected(Exception):
+        pass
+
+    def spy(config, stage):
+        seen.append(config.train.short_hop_fraction)
+        raise Collected
+
+    assert probe.stage_env is study.learn.train.stage_env  # the function study train builds its env with
+    monkeypatch.setattr(probe, "stage_env", spy)
+    with pytest.raises(Collected):
+        probe.probe_run(("hops", raw, {"train.short_hop_fraction": 0.25}, "final", "control", "zero", 0))
+    assert seen == [0.25]  # the arm's share reaches the env the episodes are drawn in
