@@ -90,6 +90,7 @@ train:                       # stable-baselines3 names; the whole default study:
   evaluate_at_start: false   # the untrained policy a candidate too (residual.train sets it: the follower)
   critic_burn_in: 0          # agent steps after learning_starts with the actor held (numpy update only)
   bc_alpha: null             # TD3+BC's actor loss towards action 0 (numpy update only; null: DDPG's own)
+  start_at_action_zero: false  # the actor's output layer zeroed: acts 0 untrained (control: the no-RL control)
   short_hop_fraction: 0.0    # share of training targets drawn as short hops from the start (0: uniform only;
   short_hop_max_m: 1.2       # the evaluations keep uniform targets), the longest hop in m
 

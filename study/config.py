@@ -299,6 +299,10 @@ class TrainConfig:
     critic_burn_in: Annotated[int, NON_NEGATIVE]
     """Agent steps after ``learning_starts`` in which only the critic learns; the actor (and its target) update from
     then on (residual policy learning's burn-in, Silver et al. 2018; the numpy update only, 0: none)."""
+    start_at_action_zero: bool
+    """Zero the actor's output layer before training, whatever the approach, so the untrained policy acts 0: with
+    the control approach and ``env.control_action_origin: target`` that is the no-RL control (the residual
+    approach's own switch is ``residual.start_at_follower``)."""
     short_hop_fraction: Annotated[float, NON_NEGATIVE, Range(le=1)]
     """The share of the training episodes' random targets drawn as short hops from the start (``sim.env``'s
     ``short_hop_fraction``; 0: the uniform targets only). The periodic and final evaluations keep uniform targets."""

@@ -137,7 +137,7 @@ def build_model(config: StudyConfig, env: gym.Env | VecEnv, seed: int,
     )
     model.set_logger(quiet_logger())
     approach = env.get_attr("approach")[0] if isinstance(env, VecEnv) else getattr(env.unwrapped, "approach", None)
-    if approach == "residual" and config.residual.start_at_follower:
+    if train.start_at_action_zero or (approach == "residual" and config.residual.start_at_follower):
         start_at_zero(model)
     if train.policy_delay is not None:  # SB3's DDPG fixes 1 in its constructor; TD3 and DDPG's train read the attribute
         model.policy_delay = train.policy_delay

@@ -43,3 +43,14 @@ def test_the_thesis_approaches_keep_their_random_start():
     observation, _ = env.reset(seed=3)
     action, _ = build_model(config, env, 0).predict(observation, deterministic=True)
     assert np.any(action != 0.0)
+
+
+def test_train_start_at_action_zero_starts_the_control_approach_at_the_no_rl_control():
+    config = load(ROOT / "params.yaml", "smoke")
+    config = dataclasses.replace(config, train=dataclasses.replace(config.train, start_at_action_zero=True))
+    assert config.env.control_action_origin == "target"  # action 0 hands the control the target itself
+    env = make_env(config, Stage("final", "control", "zero", 0))
+    observation, _ = env.reset(seed=3)
+    action, _ = build_model(config, env, 0).predict(observation, deterministic=True)
+    assert np.all(action == 0.0)
+    assert env.action_type.control_target(action.tolist(), env.target) == env.target
