@@ -55,6 +55,8 @@ class SavedActor:
     algorithm_name: str
     observation_shape: tuple[int, ...]
     action_shape: tuple[int, ...]
+    bc_alpha: float | None = None
+    """The TD3+BC weight it trained with (``train.bc_alpha``, recorded in the zip only where set); None: none."""
 
 
 class _Storage:
@@ -184,5 +186,7 @@ def read_actor(path: Path | str) -> SavedActor:
         layers = _layers(state_dict(policy_pth), prefixes)
     if not layers:
         raise UnreadableModel("no actor layers")
+    bc_alpha = data.get("bc_alpha")
     return SavedActor(NumpyActor(layers, action_space.low, action_space.high), name,
-                      tuple(observation_space.shape), tuple(action_space.shape))
+                      tuple(observation_space.shape), tuple(action_space.shape),
+                      float(bc_alpha) if isinstance(bc_alpha, (int, float)) else None)

@@ -32,7 +32,8 @@ class ModelMismatchError(StudyError, ValueError):
 
 def model_policy(model_path: Path, fits: SSLPathPlanningEnv | None = None,
                  flags: str = "") -> tuple[Policy, str]:
-    """The trained model's deterministic action, from its actor as the robot runs it (study/policy/actor.py); its algorithm.
+    """The trained model's deterministic action, from its actor as the robot runs it (study/policy/actor.py); its algorithm
+    (``algorithm_label``).
 
     The numpy forward pass gives SB3's ``predict(deterministic=True)`` to float32
     rounding at a few microseconds instead of 120-200. With ``fits``, a model
@@ -49,7 +50,7 @@ def model_policy(model_path: Path, fits: SSLPathPlanningEnv | None = None,
     if saved is not None:
         if fits is not None:
             check_fits(model_path, saved.observation_shape, saved.action_shape, fits, flags)
-        return _acting(saved.actor), saved.algorithm_name
+        return _acting(saved.actor), algorithm_label(saved.algorithm_name, saved.bc_alpha)
 
     from study.policy.algorithms import load_model
 
@@ -59,7 +60,14 @@ def model_policy(model_path: Path, fits: SSLPathPlanningEnv | None = None,
         raise DamagedInputError(f"{model_path} is not a loadable stable-baselines3 model: {error}") from None
     if fits is not None:
         check_fits(model_path, model.observation_space.shape, model.action_space.shape, fits, flags)
-    return _acting(NumpyActor.from_model(model)), model.algorithm_name
+    label = algorithm_label(model.algorithm_name, getattr(model, "bc_alpha", None))
+    return _acting(NumpyActor.from_model(model)), label
+
+
+def algorithm_label(name: str, bc_alpha: float | None) -> str:
+    """What an evaluation records as a model's algorithm: ``train.algorithm``'s name, with ``+bc`` where its actor
+    trained with TD3+BC's loss towards action 0 (``train.bc_alpha``), so the tables name the loss too."""
+    return f"{name}+bc" if bc_alpha is not None else name
 
 
 def _acting(actor: NumpyActor) -> Policy:

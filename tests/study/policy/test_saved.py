@@ -121,3 +121,23 @@ def test_the_state_dict_equals_torchs_load(saved):
     for key, tensor in theirs.items():
         assert ours[key].shape == tuple(tensor.shape)
         assert ours[key].tobytes() == tensor.numpy().tobytes()
+
+
+def test_a_model_trained_with_td3_bc_s_loss_is_labelled_so_by_either_reader(tmp_path):
+    from study.scoring.learned import model_policy
+
+    config = load(ROOT / "params.yaml", "smoke")
+    stage = Stage("final", "control", "zero", 0)
+    labels = {}
+    for bc_alpha in (None, 2.5):
+        arm = dataclasses.replace(config, train=dataclasses.replace(config.train, bc_alpha=bc_alpha))
+        model = build_model(arm, make_env(arm, stage), seed=3)
+        model.learn(300)
+        path = tmp_path / f"model-{bc_alpha}.zip"
+        model.save(path)
+        assert read_actor(path).bc_alpha == bc_alpha
+        labels[bc_alpha] = model_policy(path)[1]
+    assert labels == {None: "ddpg", 2.5: "ddpg+bc"}
+    from study.report.tables import DISPLAY_NAMES
+
+    assert DISPLAY_NAMES["ddpg+bc"] == "DDPG+BC"
