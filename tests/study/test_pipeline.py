@@ -318,7 +318,7 @@ def test_the_residual_stage_trains_at_its_own_ticks_and_fills_its_columns_and_th
     assert evaluated["stage"]["approach"] == "residual" and evaluated["routes"]["n"] == 20
     for name in ("table2", "table3"):
         header = next(csv.reader((workdir / "tables" / f"{name}.csv").open()))
-        assert f"Residual over the follower ({RESIDUAL_VARIANT}), DDPG (ms)" in header
+        assert f"Residual over the follower ({RESIDUAL_VARIANT}), DDPG+BC (ms)" in header  # TD3+BC's actor loss, named
     routes = list(csv.reader((workdir / "tables" / "routes.csv").open()))
     assert routes[0] == ["route", "Without RL", "Bang-bang", "Best known planner", "With aid of control",
                          "Without aid of control", f"Residual over the follower ({RESIDUAL_VARIANT})"]
