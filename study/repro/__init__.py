@@ -44,6 +44,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--jobs", type=_jobs, default=None,
                         help="local: parallel chains (default: cores); ray: most stages running at once "
                              "(default: as many as the cluster has CPUs)")
+    parser.add_argument("--no-resume", action="store_true",
+                        help="local: train a stage a kill interrupted from its first step, not from its resume "
+                             "checkpoint (a resumed stage is not byte-identical to an uninterrupted run)")
     return parser
 
 
@@ -52,6 +55,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.address and args.backend != "ray":
         parser.error("--address needs --backend ray")
+    if args.no_resume and args.backend != "local":
+        parser.error("--no-resume is the local backend's (a Ray task resumes in its worker's copy of the stage)")
     try:
         if args.backend == "ray":
             from study.repro import cluster
@@ -59,7 +64,7 @@ def main(argv: list[str] | None = None) -> int:
             return cluster.run(args.stages, args.address, args.jobs)
         from study.repro import local
 
-        return local.run(args.stages, args.jobs or os.cpu_count() or 1)
+        return local.run(args.stages, args.jobs or os.cpu_count() or 1, resume=not args.no_resume)
     except StudyError as error:
         print(f"study repro: {error}", file=sys.stderr)
         return 2

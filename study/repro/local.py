@@ -156,15 +156,24 @@ def finished(futures: Iterable[Future], signals: StopSignals) -> Iterator[Future
         yield from done
 
 
-def run(targets: list[str], jobs: int) -> int:
+def run(targets: list[str], jobs: int, resume: bool = True) -> int:
     """The chains among ``targets`` and their upstream stages (every stage when empty), ``jobs`` at a time,
     then ``dvc repro`` of the targets for what is left; the timings go to ``SUMMARY``. 0 when all ran, 1 when a
-    chain failed, ``INTERRUPTED_EXIT`` when SIGINT or SIGTERM stopped the run."""
+    chain failed, ``INTERRUPTED_EXIT`` when SIGINT or SIGTERM stopped the run. ``resume`` False first removes the
+    resume checkpoints a killed training left (``discard_resume_checkpoints``), so every stage that runs trains
+    from its first step and gives an uninterrupted run's bytes."""
     from study.repro import plan
 
     with StopSignals().noted() as signals:
         env = stage_env()
-        work = chains(plan.closure(plan.load_stages(), targets))
+        plans = plan.closure(plan.load_stages(), targets)
+        if not resume:
+            removed = discard_resume_checkpoints(plans.values())
+            if removed:
+                print(f"study repro: --no-resume: removed {len(removed)} resume checkpoint"
+                      f"{'s' if len(removed) > 1 else ''} ({', '.join(map(str, removed))}); those stages train "
+                      f"from their first step", file=sys.stderr)
+        work = chains(plans)
         started = time.monotonic()
         seconds: dict[str, float] = {}  # each thread writes its own stages' keys
         resumed: dict[str, int] = {}  # the same
@@ -206,6 +215,20 @@ def run(targets: list[str], jobs: int) -> int:
             line = resumes.report(resumed)
             if line:
                 print(line, file=sys.stderr)
+
+
+def discard_resume_checkpoints(plans: Iterable[StagePlan]) -> list[Path]:
+    """Remove the resume checkpoint (``<run dir>/resume``, not a DVC output) of every training among ``plans``; the
+    directories removed. Only a training killed part-way leaves one: a finished one removes its own."""
+    from study.learn.checkpoint import RESUME_DIR  # imports torch: only for --no-resume
+
+    removed = []
+    for stage in plans:
+        for out in stage.outs:
+            if Path(out).name == "model.zip" and (directory := Path(out).parent / RESUME_DIR).is_dir():
+                shutil.rmtree(directory)
+                removed.append(directory)
+    return removed
 
 
 def _final_repro(targets: list[str], env: dict[str, str], seconds: dict[str, float],

@@ -32,4 +32,5 @@ def report(resumed: dict[str, int]) -> str | None:
     first = next(iter(resumed))
     return (f"study repro: {len(resumed)} training stage{'s' if len(resumed) > 1 else ''} resumed from a checkpoint: "
             f"{stages}. A resumed stage is not byte-identical to an uninterrupted run; to train one again from the "
-            f"start, `dvc repro -f -s {first}`, then `study repro` for what depends on it")
+            f"start, `dvc repro -f -s {first}`, then `study repro` for what depends on it (`study repro --no-resume` "
+            f"trains an interrupted stage from its first step instead)")

@@ -136,6 +136,39 @@ def test_a_local_run_names_the_stages_that_resumed_from_a_checkpoint(tmp_path, m
     assert "not byte-identical" in err and "dvc repro -f -s train@a-control-0" in err
 
 
+def test_no_resume_removes_the_resume_checkpoints_of_the_trainings_it_runs_and_nothing_else(tmp_path, monkeypatch,
+                                                                                          capsys):
+    from study.repro import plan
+    from study.repro.plan import StagePlan
+
+    run_dir, kept = tmp_path / "results/runs/a-control-zero-0", tmp_path / "results/runs/b-direct-zero-0"
+    for directory in (run_dir, kept):
+        (directory / "resume" / "0000010000").mkdir(parents=True)
+        (directory / "resume" / "latest").write_text("0000010000\n")
+    plans = {"train@a-control-0": StagePlan("train@a-control-0", "study train", (),
+                                            ("results/runs/a-control-zero-0/model.zip",
+                                             "results/runs/a-control-zero-0/evals.csv"), ()),
+             "baseline": StagePlan("baseline", "study baseline", (), ("results/runs/baseline/eval.json",), ())}
+    monkeypatch.setattr(plan, "load_stages", lambda: plans)
+    monkeypatch.setattr(plan, "closure", lambda plans, targets: plans)
+    monkeypatch.setattr(subprocess, "Popen", lambda argv, **kwargs: _EndedStage(argv, 0))
+    monkeypatch.chdir(tmp_path)
+    assert local.run([], jobs=1) == 0
+    assert (run_dir / "resume").is_dir()  # by default a killed training resumes
+    assert local.run([], jobs=1, resume=False) == 0
+    assert not (run_dir / "resume").exists() and (kept / "resume" / "latest").exists()  # only the planned stage's
+    assert "--no-resume: removed 1 resume checkpoint (results/runs/a-control-zero-0/resume)" in capsys.readouterr().err
+
+
+def test_no_resume_is_the_local_backend_s(capsys):
+    import pytest
+
+    with pytest.raises(SystemExit) as stopped:
+        repro.main(["--backend", "ray", "--no-resume"])
+    assert stopped.value.code == 2
+    assert "--no-resume is the local backend's" in capsys.readouterr().err
+
+
 def test_a_run_that_resumed_nothing_says_nothing_of_it(tmp_path, monkeypatch, capsys):
     import json
 

@@ -19,3 +19,4 @@ def test_the_report_names_each_stage_and_step_and_the_command_that_retrains_one(
     assert "2 training stages resumed from a checkpoint" in line
     assert "train@a-direct-4 (at step 60000), train_moving@b-control-0 (at step 75000)" in line
     assert "not byte-identical" in line and "dvc repro -f -s train@a-direct-4" in line
+    assert "study repro --no-resume" in line
