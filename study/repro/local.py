@@ -42,6 +42,9 @@ LOGS = Path("results/logs")
 SUMMARY = LOGS / "repro-local.json"
 FINAL_REPRO = "dvc repro (what is left)"
 """The summary's name for the closing ``dvc repro``: the tables, the plots and any stage no chain ran."""
+RESUME_DIR = "resume"
+"""``study.learn.checkpoint.RESUME_DIR``: a run directory's resume checkpoint (repro imports no ``learn`` module;
+tests/study/repro/test_repro.py checks the two agree)."""
 CHAINS = {"train": "evaluate", "train_moving": "evaluate_moving", "train_residual": "evaluate_residual"}
 INTERRUPTED_EXIT = 130
 """128 + SIGINT: what a shell reports for a command Ctrl-C stopped; the Ray backend exits so too."""
@@ -220,8 +223,6 @@ def run(targets: list[str], jobs: int, resume: bool = True) -> int:
 def discard_resume_checkpoints(plans: Iterable[StagePlan]) -> list[Path]:
     """Remove the resume checkpoint (``<run dir>/resume``, not a DVC output) of every training among ``plans``; the
     directories removed. Only a training killed part-way leaves one: a finished one removes its own."""
-    from study.learn.checkpoint import RESUME_DIR  # imports torch: only for --no-resume
-
     removed = []
     for stage in plans:
         for out in stage.outs:

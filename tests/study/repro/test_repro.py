@@ -160,6 +160,12 @@ def test_no_resume_removes_the_resume_checkpoints_of_the_trainings_it_runs_and_n
     assert "--no-resume: removed 1 resume checkpoint (results/runs/a-control-zero-0/resume)" in capsys.readouterr().err
 
 
+def test_no_resume_removes_the_directory_study_train_resumes_from():
+    from study.learn import checkpoint
+
+    assert local.RESUME_DIR == checkpoint.RESUME_DIR
+
+
 def test_no_resume_is_the_local_backend_s(capsys):
     import pytest
 
