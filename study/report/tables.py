@@ -40,8 +40,8 @@ COLUMN_TITLES = {"no_rl": "Without RL (ms)", "control": "With aid of control (ms
 PLANNERS = {"no_rl": "baseline", "bestknown": "best known planner", "bangbang": "bang-bang"}
 """The columns of planners that are not trained, with the stage that makes each."""
 DISPLAY_NAMES = {"ddpg": "DDPG", "td3": "TD3", "sac": "SAC", "ddpg+bc": "DDPG+BC", "td3+bc": "TD3+BC"}
-"""The tables' names of ``study.scoring.learned.algorithm_label``'s labels (``+bc``: TD3+BC's actor loss)."""
-"""How the tables spell train.algorithm's values."""
+"""How the tables spell train.algorithm's values and ``study.scoring.learned.algorithm_label``'s (``+bc``: TD3+BC's
+actor loss)."""
 BOUND_TITLE = "lower bound (ms)"
 RATIO_NOTE = ("Each time is followed by its ratio to the run's lower bound (x bound): the least time in which "
               "any policy on this simulator can bring the robot from the run's start to within 0.10 m and "
