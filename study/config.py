@@ -742,6 +742,8 @@ def _build(profile: str, sections: Mapping[str, Any]) -> StudyConfig:
 
 def _check_whole(config: StudyConfig) -> None:
     """Checks that relate keys to each other or to the simulator."""
+    field_spec = FIELDS[config.env.field]
+    playable_m = 2 * (min(field_spec.half_length_m, field_spec.half_width_m) - START_INSET_M)
     views = (("", config), ("with moving.train's overrides: ", config.for_stage("random")),
              ("with residual.train's and residual.train_at_rest's overrides: ", config.for_stage("zero", "residual")),
              ("with residual.train's overrides, random target velocities: ", config.for_stage("random", "residual")))
@@ -759,18 +761,15 @@ def _check_whole(config: StudyConfig) -> None:
         if train.policy_delay is not None and train.algorithm == "sac":
             raise ConfigError(f"{label}train.policy_delay {train.policy_delay} is DDPG's and TD3's (SAC updates its "
                               f"actor every step): set policy_delay: null for sac")
-        if train.short_hop_fraction and not (config.env.min_separation_m < train.short_hop_max_m < 2 * (
-                min(FIELDS[config.env.field].half_length_m, FIELDS[config.env.field].half_width_m) - START_INSET_M)):
+        if train.short_hop_fraction and not config.env.min_separation_m < train.short_hop_max_m < playable_m:
             raise ConfigError(f"{label}train.short_hop_max_m {train.short_hop_max_m} m must lie above "
-                              f"env.min_separation_m ({config.env.min_separation_m} m, the shortest hop) and fit on "
-                              f"field {config.env.field!r}: raise or lower it")
+                              f"env.min_separation_m ({config.env.min_separation_m} m, the shortest hop) and below "
+                              f"{playable_m:.1f} m (the longest hop on field {config.env.field!r}): raise or lower it")
         if train.batch_size > train.buffer_size:
             raise ConfigError(f"{label}train.batch_size {train.batch_size} exceeds train.buffer_size "
                               f"{train.buffer_size}: a minibatch is drawn from the replay buffer; lower batch_size "
                               f"or raise buffer_size")
     env, train, evaluate, matrix = config.env, config.train, config.evaluate, config.matrix
-    field_spec = FIELDS[env.field]
-    playable_m = 2 * (min(field_spec.half_length_m, field_spec.half_width_m) - START_INSET_M)
     if env.min_separation_m >= playable_m:
         raise ConfigError(
             f"env.min_separation_m {env.min_separation_m} m does not fit on field {env.field!r} "

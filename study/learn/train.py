@@ -252,7 +252,7 @@ def hindsight_goals(config: StudyConfig, stage: Stage, env: SSLPathPlanningEnv) 
     return HindsightGoals(env, goals, np.random.default_rng([stage.seed, HINDSIGHT_STREAM]))
 
 
-def stage_env(config: StudyConfig, stage: Stage) -> SSLPathPlanningEnv:
+def episode_env(config: StudyConfig, stage: Stage) -> SSLPathPlanningEnv:
     """The env a stage's episodes are collected in: the stage's, with ``train.short_hop_fraction`` of its random
     targets drawn as short hops (the periodic and final evaluations keep the uniform targets)."""
     return make_env(config, stage, short_hop_fraction=config.train.short_hop_fraction)
@@ -269,7 +269,7 @@ def train(config: StudyConfig, stage: Stage, out_dir: Path, progress_bar: bool =
     dispatch.check_torch()  # another CPU code path trains other bytes: refused before any step
     dispatch.check_numpy()
     seed_everything(stage.seed, config.train.torch_threads)
-    env = stage_env(config, stage)
+    env = episode_env(config, stage)
     curve = LearningCurve()
     evaluations = PeriodicEvaluation(
         make_env(config, stage),  # the training time limit: a solved policy needs far less

@@ -57,7 +57,7 @@ from study.report.route_table import time_over_bound
 from study.scoring.evaluate import diagonal_runs, evaluation_env, pass_target_runs, random_target_runs, route_runs
 from study.learn.solve import PeriodicEvaluation, selection_key
 from sim.env import PLAN_SIZE
-from study.learn.train import build_model, hindsight_goals, seed_everything, stage_env
+from study.learn.train import build_model, episode_env, hindsight_goals, seed_everything
 from study.stage import Stage, make_env
 
 
@@ -201,7 +201,7 @@ def probe_run(job: tuple[str, dict[str, Any], dict[str, Any], str, str, int]) ->
     config = dataclasses.replace(config, train=dataclasses.replace(config.train, stop_at_success=None))
     stage = Stage(variant, approach, target_velocity, seed)
     seed_everything(seed, config.train.torch_threads)
-    env = stage_env(config, stage)  # as study train collects its episodes
+    env = episode_env(config, stage)  # as study train collects its episodes
     model = build_model(config, env, seed)
     evaluations = EveryEvaluation(make_env(config, stage), config.train.eval_every, config.train.eval_targets,
                                   at_start=config.train.evaluate_at_start)

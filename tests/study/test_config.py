@@ -228,6 +228,8 @@ def test_evaluation_tolerances_are_independent_of_the_training_rewards():
         ({"train": {"short_hop_fraction": 1.5}}, "train.short_hop_fraction must be <= 1"),
         ({"train": {"short_hop_fraction": 0.3, "short_hop_max_m": 0.4}},
          "train.short_hop_max_m 0.4 m must lie above env.min_separation_m"),
+        ({"train": {"short_hop_fraction": 0.3, "short_hop_max_m": 3.6}},
+         r"train.short_hop_max_m 3.6 m .* below 3.6 m \(the longest hop on field 'hardware'\)"),
         ({"train": {"stop_at_success": 1.5}}, "train.stop_at_success must lie in"),
         ({"train": {"eval_every": 0}}, "train.eval_every must be > 0"),
         ({"train": {"gradient_steps": -1}}, "train.gradient_steps must be > 0"),

@@ -191,8 +191,8 @@ def test_a_probe_run_collects_its_episodes_in_the_env_study_train_collects_them_
         seen.append(config.train.short_hop_fraction)
         raise Collected
 
-    assert probe.stage_env is study.learn.train.stage_env  # the function study train builds its env with
-    monkeypatch.setattr(probe, "stage_env", spy)
+    assert probe.episode_env is study.learn.train.episode_env  # the function study train builds its env with
+    monkeypatch.setattr(probe, "episode_env", spy)
     with pytest.raises(Collected):
         probe.probe_run(("hops", raw, {"train.short_hop_fraction": 0.25}, "final", "control", "zero", 0))
     assert seen == [0.25]  # the arm's share reaches the env the episodes are drawn in
