@@ -175,3 +175,24 @@ def test_the_no_rl_row_is_the_thesis_s_control_handed_the_target_on_every_tuning
     assert row["right_angle_complete"] == "2/2" and row["right_angle_mean_ms"] > 4300  # no RL's ~4500, not ~3790
     by_kind = row["tuning_routes_x_bound_by_kind"]
     assert by_kind["hop_half_turn"] < by_kind["sideways"]  # the control turns and drives at once: hops are its best
+
+
+def test_a_probe_run_collects_its_episodes_in_the_env_study_train_collects_them_in(monkeypatch):
+    import study.learn.train
+    import study.tools.probe as probe
+
+    raw = yaml.safe_load((ROOT / "params.yaml").read_text())
+    seen = []
+
+    class Collected(Exception):
+        pass
+
+    def spy(config, stage):
+        seen.append(config.train.short_hop_fraction)
+        raise Collected
+
+    assert probe.stage_env is study.learn.train.stage_env  # the function study train builds its env with
+    monkeypatch.setattr(probe, "stage_env", spy)
+    with pytest.raises(Collected):
+        probe.probe_run(("hops", raw, {"train.short_hop_fraction": 0.25}, "final", "control", "zero", 0))
+    assert seen == [0.25]  # the arm's share reaches the env the episodes are drawn in
