@@ -462,8 +462,9 @@ def _main(args: argparse.Namespace, argv: list[str] | None) -> int:
         for row in pool.map(probe_run, jobs):
             print(_line(row), flush=True)
             rows.append(row)
-    if args.out is not None:
-        atomic.write_text(args.out, json.dumps({"argv": sys.argv[1:] if argv is None else argv, "rows": rows}, indent=1) + "\n")
+            if args.out is not None:  # after every run, so a probe stopped midway keeps the rows it finished
+                record = {"argv": sys.argv[1:] if argv is None else argv, "runs_planned": len(jobs), "rows": rows}
+                atomic.write_text(args.out, json.dumps(record, indent=1) + "\n")
     return 0
 
 

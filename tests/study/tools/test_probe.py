@@ -196,3 +196,45 @@ def test_a_probe_run_collects_its_episodes_in_the_env_study_train_collects_them_
     with pytest.raises(Collected):
         probe.probe_run(("hops", raw, {"train.short_hop_fraction": 0.25}, "final", "control", "zero", 0))
     assert seen == [0.25]  # the arm's share reaches the env the episodes are drawn in
+
+
+def test_a_probe_stopped_midway_keeps_the_rows_of_the_runs_it_finished(tmp_path, monkeypatch):
+    """``--out`` is written after every run: a probe stopped (or failing) at its second run leaves the first's row."""
+    import json
+
+    from study.tools import probe
+
+    class InProcess:  # the pool, run in this process so the patched probe_run is the one called
+        def __init__(self, max_workers):
+            pass
+
+        def __enter__(self):
+            return self
+
+        def __exit__(self, *exc):
+            return False
+
+        def map(self, fn, jobs):
+            return (fn(job) for job in jobs)
+
+    scored = {"timestep": 0, "random_success": 1.0, "random_own_success": 1.0, "right_angle_complete": "10/10",
+              "right_angle_mean_ms": 4000.0, "opposite_angle_complete": "10/10", "opposite_angle_mean_ms": 4100.0}
+
+    def run(job):
+        arm, _, overrides, variant, approach, _, seed = job
+        if seed == 1:
+            raise KeyboardInterrupt  # the probe stopped during its second run
+        return {"arm": arm, "overrides": overrides, "variant": variant, "approach": approach, "seed": seed,
+                "wall_s": 1.0, "best_eval_success": 1.0, "first_eval_at_95": 0, "last3_eval_success": 1.0,
+                "best": scored, "fastest": scored, "last": scored}
+
+    monkeypatch.setattr(probe, "ProcessPoolExecutor", InProcess)
+    monkeypatch.setattr(probe, "probe_run", run)
+    out = tmp_path / "rows.json"
+    argv = ["--params", str(ROOT / "params.yaml"), "--approach", "direct", "--seeds", "0", "1", "--arm", "a",
+            "--out", str(out)]
+    with pytest.raises(KeyboardInterrupt):
+        probe.main(argv)
+    record = json.loads(out.read_text())
+    assert record["runs_planned"] == 2 and [row["seed"] for row in record["rows"]] == [0]
+    assert record["argv"] == argv
