@@ -457,13 +457,13 @@ def _main(args: argparse.Namespace, argv: list[str] | None) -> int:
                 raise type(error)(f"--arm {text!r}, --variant {variant}: {error}") from None
     jobs = [(name, raw, overrides, variant, approach, args.target_velocity, seed) for name, overrides in arms
             for variant in args.variant for approach in args.approach for seed in args.seeds]
-    rows = []
+    rows: list[dict[str, Any]] = []
+    record = {"argv": sys.argv[1:] if argv is None else argv, "runs_planned": len(jobs), "rows": rows}
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
         for row in pool.map(probe_run, jobs):
             print(_line(row), flush=True)
             rows.append(row)
             if args.out is not None:  # after every run, so a probe stopped midway keeps the rows it finished
-                record = {"argv": sys.argv[1:] if argv is None else argv, "runs_planned": len(jobs), "rows": rows}
                 atomic.write_text(args.out, json.dumps(record, indent=1) + "\n")
     return 0
 
