@@ -54,8 +54,10 @@ class ActionType:
                 raise ValueError(f"action contains NaN or inf: {values}")
         return [-ACTION_LIMIT if v < -ACTION_LIMIT else min(v, ACTION_LIMIT) for v in values]
 
-    def control_target(self, values: list[float], target: Target) -> Target | None:
-        """The intermediate target the action hands the control, once per action; None without a control."""
+    def control_target(self, values: list[float], target: Target, robot: Robot | None = None) -> Target | None:
+        """The intermediate target the action hands the control, once per action; None without a control.
+
+        ``robot`` is the robot as perceived at the decision (read by the control approach's ``offset_radius_m``)."""
         raise NotImplementedError
 
     def command(self, values: list[float], robot: Robot, control_target: Target | None) -> Command:
@@ -73,22 +75,47 @@ class ControlAction(ActionType):
     field), velocities by ``max_velocity_m_s``, the angle by pi. With
     ``origin="target"`` the five values are offsets from the final target on
     the same scales, so action 0 hands the control the target itself.
+
+    ``offset_radius_m`` (with ``origin="target"`` only; None: off, the thesis's
+    scales everywhere): within that distance of the target (the robot as
+    perceived at the decision) all five offsets shrink in proportion to the
+    distance, by ``min(1, distance / offset_radius_m)``. A unit of action then
+    moves the intermediate target by the distance still to go rather than by
+    half the field: near the target an offset of 0.02 is 6 cm and 0.15 rad on
+    the thesis's scales, as much as the completion tolerances (0.10 m, 7.5
+    degrees), and a learned policy dithers there for several decisions; with
+    the radius the control alone finishes the last centimetres, as it does
+    for no RL.
     """
 
     approach = "control"
     size = 5
 
     def __init__(self, field: Field, max_velocity_m_s: float, control_params: ControlParams,
-                 origin: str = "field") -> None:
+                 origin: str = "field", offset_radius_m: float | None = None) -> None:
         if origin not in CONTROL_ACTION_ORIGINS:
             raise ValueError(f"unknown control_action_origin {origin!r}; "
                              f"valid control action origins: {', '.join(CONTROL_ACTION_ORIGINS)}")
+        if offset_radius_m is not None and (origin != "target" or not 0.0 < offset_radius_m < math.inf):
+            raise ValueError(f"offset_radius_m must be None or positive and finite, with origin 'target'; "
+                             f"got {offset_radius_m!r} with origin {origin!r}")
         self.field = field
         self.max_velocity_m_s = max_velocity_m_s
         self.control_params = control_params
         self.origin = origin
+        self.offset_radius_m = offset_radius_m
 
-    def control_target(self, values: list[float], target: Target) -> Target:
+    def offset_factor(self, target: Target, robot: Robot | None) -> float:
+        """What the offsets are multiplied by for ``robot`` (perceived at the decision) and ``target``: 1 without
+        ``offset_radius_m``, else ``min(1, distance / offset_radius_m)``."""
+        if self.offset_radius_m is None:
+            return 1.0
+        if robot is None:
+            raise ValueError("a control action with offset_radius_m needs the robot at the decision")
+        distance = math.hypot(target.x - robot.x, target.y - robot.y)
+        return min(1.0, distance / self.offset_radius_m)
+
+    def control_target(self, values: list[float], target: Target, robot: Robot | None = None) -> Target:
         fld = self.field
         control_target = Target(
             values[0] * fld.half_length_m,
@@ -98,6 +125,9 @@ class ControlAction(ActionType):
             values[3] * self.max_velocity_m_s,
         )
         if self.origin == "target":
+            if self.offset_radius_m is not None:  # no multiplication without it: the thesis's floats, bit for bit
+                factor = self.offset_factor(target, robot)
+                control_target = Target(*(value * factor for value in control_target))
             control_target = Target(target.x + control_target.x, target.y + control_target.y,
                                     target.theta + control_target.theta,
                                     target.v_x + control_target.v_x, target.v_y + control_target.v_y)
@@ -107,11 +137,12 @@ class ControlAction(ActionType):
         assert control_target is not None
         return to_robot_command(go_to_point(robot, control_target, self.control_params), robot.theta)
 
-    def action(self, control_target: Target, target: Target) -> np.ndarray | None:
-        """The action that hands the control ``control_target`` when the final target is ``target``.
+    def action(self, control_target: Target, target: Target, robot: Robot | None = None) -> np.ndarray | None:
+        """The action that hands the control ``control_target`` when the final target is ``target`` (and the robot
+        at the decision is ``robot``, read with ``offset_radius_m``).
 
-        None when it would lie outside the box. The angle is wrapped: the
-        control reads it modulo 2 pi.
+        None when it would lie outside the box, or, with the robot on the target itself (no offset possible), when
+        ``control_target`` is not the target. The angle is wrapped: the control reads it modulo 2 pi.
         """
         fld = self.field
         origin = target if self.origin == "target" else Target(0.0, 0.0, 0.0)
@@ -119,6 +150,11 @@ class ControlAction(ActionType):
         values = ((control_target.x - origin.x) / fld.half_length_m, (control_target.y - origin.y) / fld.half_width_m,
                   (control_target.v_x - origin.v_x) / self.max_velocity_m_s,
                   (control_target.v_y - origin.v_y) / self.max_velocity_m_s, theta / math.pi)
+        if self.origin == "target" and self.offset_radius_m is not None:
+            factor = self.offset_factor(target, robot)
+            if factor == 0.0:
+                return np.zeros(self.size, dtype=np.float32) if not any(values) else None
+            values = tuple(value / factor for value in values)
         if any(not -ACTION_LIMIT <= v <= ACTION_LIMIT for v in values):
             return None
         return np.array(values, dtype=np.float32)
@@ -138,7 +174,7 @@ class DirectAction(ActionType):
         self.max_velocity_m_s = max_velocity_m_s
         self.max_angular_velocity_rad_s = max_angular_velocity_rad_s
 
-    def control_target(self, values: list[float], target: Target) -> None:
+    def control_target(self, values: list[float], target: Target, robot: Robot | None = None) -> None:
         return None
 
     def motion(self, values: list[float]) -> Motion:
@@ -218,7 +254,7 @@ class ResidualAction(ActionType):
                              f"residual_scale sets its size), got {raw}")
         return values
 
-    def control_target(self, values: list[float], target: Target) -> Target:
+    def control_target(self, values: list[float], target: Target, robot: Robot | None = None) -> Target:
         return target  # where the follower plans to; the learned values only correct its command
 
     def proposal(self, robot: Robot, target: Target) -> np.ndarray:
@@ -253,7 +289,8 @@ def action_factory(options: EnvOptions) -> ControlAction | DirectAction | Residu
     assert not isinstance(field, str)  # EnvOptions stores the Field
     if options.approach == "control":
         assert options.control_params is not None  # EnvOptions stores the default
-        return ControlAction(field, options.max_velocity_m_s, options.control_params, options.control_action_origin)
+        return ControlAction(field, options.max_velocity_m_s, options.control_params, options.control_action_origin,
+                             options.control_offset_radius_m)
     if options.approach == "direct":
         return DirectAction(options.max_velocity_m_s, options.max_angular_velocity_rad_s)
     if options.approach == "residual":

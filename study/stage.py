@@ -71,7 +71,8 @@ def make_env(
     controllers at the control's own 40 Hz), ``reward`` to the stage's design
     with the training reward's params (the evaluation passes its own),
     ``control_action_origin`` to ``env.control_action_origin`` (the no-RL
-    baseline passes "field": it hands the control the target's coordinates),
+    baseline passes "field": it hands the control the target's coordinates,
+    and ``env.control_offset_radius_m`` is then not read),
     ``plan_observation`` to ``StudyConfig.observes_plan`` of the stage's target
     velocity (the evaluation passes the trained stage's: it also drives a
     model trained on moving targets to standing ones). ``short_hop_fraction`` (0: uniform targets only) draws
@@ -85,6 +86,7 @@ def make_env(
     episode_steps = max_episode_steps or env_config.max_episode_steps
     if plan_observation is None:
         plan_observation = config.observes_plan(stage.target_velocity, stage.approach)
+    origin = control_action_origin or env_config.control_action_origin
     return SSLPathPlanningEnv(
         approach=stage.approach,
         field=sim.get_field(env_config.field),
@@ -100,7 +102,9 @@ def make_env(
         render_mode=render_mode,
         action_repeat=action_repeat or env_config.action_repeat,
         relative_observation=env_config.relative_observation,
-        control_action_origin=control_action_origin or env_config.control_action_origin,
+        control_action_origin=origin,
+        # the offsets' radius is the target origin's (the no-RL baseline hands the control field coordinates)
+        control_offset_radius_m=env_config.control_offset_radius_m if origin == "target" else None,
         target_filter=reachable_targets(config, episode_steps) if env_config.reachable_targets else None,
         plan_observation=follower_limits(config) if plan_observation else None,
         residual_limits=follower_limits(config) if stage.approach == "residual" else None,

@@ -62,6 +62,50 @@ def test_control_action_inverts_control_target_and_refuses_what_lies_outside(ori
     assert action.action(Target(10.0, 0.0, 0.0), GOAL) is None  # 10 m: beyond every action
 
 
+def test_an_offset_radius_shrinks_the_offsets_with_the_distance_left_and_leaves_the_target_alone():
+    plain = ControlAction(FIELD, 2.5, PARAMS, origin="target")
+    radius = ControlAction(FIELD, 2.5, PARAMS, origin="target", offset_radius_m=0.5)
+    values = [0.5, -0.25, 0.2, -0.4, 0.5]
+    far = Robot(0, False, GOAL.x - 0.6, GOAL.y, 0.0)  # beyond the radius: the thesis's scales, bit for bit
+    assert radius.control_target(values, GOAL, far) == plain.control_target(values, GOAL)
+    near = Robot(0, False, GOAL.x, GOAL.y + 0.2, 0.0)  # 0.2 m of 0.5: every offset times 0.4
+    expected = Target(GOAL.x + 0.4 * 1.5, GOAL.y - 0.4 * 0.5, GOAL.theta + 0.4 * 0.5 * math.pi,
+                      GOAL.v_x + 0.4 * 0.5, GOAL.v_y - 0.4 * 1.0)
+    assert radius.control_target(values, GOAL, near) == pytest.approx(expected)
+    on_target = Robot(0, False, GOAL.x, GOAL.y, 2.0)
+    assert radius.control_target([1.0, -1.0, 1.0, -1.0, 1.0], GOAL, on_target) == GOAL  # the control alone
+    for robot in (far, near):
+        back = radius.action(radius.control_target(values, GOAL, robot), GOAL, robot)
+        np.testing.assert_allclose(back, values, atol=1e-6)
+    assert radius.action(radius.control_target(values, GOAL, far), GOAL, near) is None  # beyond near's box
+    np.testing.assert_array_equal(radius.action(GOAL, GOAL, on_target), np.zeros(5, dtype=np.float32))
+    assert radius.action(GOAL._replace(x=GOAL.x + 0.01), GOAL, on_target) is None
+    with pytest.raises(ValueError, match="needs the robot at the decision"):
+        radius.control_target(values, GOAL)
+
+
+@pytest.mark.parametrize(("origin", "radius"), [("field", 0.5), ("target", 0.0), ("target", -1.0),
+                                                ("target", math.nan), ("target", math.inf)])
+def test_an_offset_radius_needs_the_target_origin_and_a_positive_finite_distance(origin, radius):
+    with pytest.raises(ValueError, match="offset_radius_m"):
+        ControlAction(FIELD, 2.5, PARAMS, origin=origin, offset_radius_m=radius)
+    with pytest.raises(ValueError, match="control_offset_radius_m"):
+        EnvOptions(control_action_origin=origin, control_offset_radius_m=radius)
+
+
+def test_the_environment_shrinks_the_offsets_by_the_robot_it_perceives_at_the_decision():
+    env = SSLPathPlanningEnv(approach="control", control_action_origin="target", control_offset_radius_m=1.0,
+                             action_repeat=4)
+    start = Frame(0.0, Ball(0.0, 1.5), (Robot(0, False, GOAL.x - 0.5, GOAL.y, 0.3),))
+    env.reset(options={"frame": start, "target": GOAL})
+    action = np.array([0.2, -0.2, 0.0, 0.0, 0.1], dtype=np.float32)
+    info = env.step(action)[4]
+    factor = 0.5  # the start is 0.5 m from the target, half the radius
+    assert info["control_target"] == pytest.approx(GOAL._replace(
+        x=GOAL.x + factor * float(action[0]) * 3.0, y=GOAL.y + factor * float(action[1]) * 2.0,
+        theta=GOAL.theta + factor * float(action[4]) * math.pi))
+
+
 def test_control_action_commands_what_the_control_makes_of_its_target():
     action = ControlAction(FIELD, 2.5, PARAMS)
     robot = Robot(0, False, -1.0, 0.5, 0.3, 0.2, 0.0, 0.0)
