@@ -21,8 +21,8 @@ env:
   control_action_origin: target # control approach: the intermediate target as offsets from the final
                              # target (action 0 = no RL), or `field`: field coordinates (the thesis's).
                              # A/B: diagonal 4198-4440 ms, all complete, against 5482-5680 with `field`
-  control_offset_radius_m: null # with origin target: within this distance of the target the offsets shrink with
-                             # the distance (the control alone finishes); null: the same scales everywhere
+  action_radius_m: null      # within this distance of the target the action's reach shrinks with the distance
+                             # (control: the offsets; direct: the speed); null: the same scales everywhere
   reachable_targets: true    # random targets only where the time-optimal trajectory from the start stays
                              # on the field and in time (sim/reachable.py); rejects about 7 % of training draws
 

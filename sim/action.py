@@ -33,6 +33,17 @@ from sim.options import APPROACHES, CONTROL_ACTION_ORIGINS, RESIDUAL_HEADING_RAN
 ACTION_LIMIT = 1.0  # the box's bound: values beyond it are clipped to it
 
 
+def _check_radius(radius_m: float | None) -> None:
+    if radius_m is not None and (isinstance(radius_m, bool) or not 0.0 < radius_m < math.inf):
+        raise ValueError(f"radius_m must be None or a positive finite distance, got {radius_m!r}")
+
+
+def near_target_factor(radius_m: float, target: Target, robot: Robot) -> float:
+    """``min(1, distance / radius_m)``: what an action type with ``radius_m`` multiplies its values by, the robot
+    ``distance`` from the target at the decision."""
+    return min(1.0, math.hypot(target.x - robot.x, target.y - robot.y) / radius_m)
+
+
 class ActionType:
     """What the two action types share: the box and the validation of an action."""
 
@@ -54,10 +65,13 @@ class ActionType:
                 raise ValueError(f"action contains NaN or inf: {values}")
         return [-ACTION_LIMIT if v < -ACTION_LIMIT else min(v, ACTION_LIMIT) for v in values]
 
-    def control_target(self, values: list[float], target: Target, robot: Robot | None = None) -> Target | None:
-        """The intermediate target the action hands the control, once per action; None without a control.
+    def decide(self, values: list[float], target: Target, robot: Robot) -> list[float]:
+        """The values held for the action's ticks, from the validated ones, the target and the robot as perceived at
+        the decision: the same values unless an action type's ``radius_m`` shrinks them near the target."""
+        return values
 
-        ``robot`` is the robot as perceived at the decision (read by the control approach's ``offset_radius_m``)."""
+    def control_target(self, values: list[float], target: Target) -> Target | None:
+        """The intermediate target the action hands the control, once per action; None without a control."""
         raise NotImplementedError
 
     def command(self, values: list[float], robot: Robot, control_target: Target | None) -> Command:
@@ -76,46 +90,43 @@ class ControlAction(ActionType):
     ``origin="target"`` the five values are offsets from the final target on
     the same scales, so action 0 hands the control the target itself.
 
-    ``offset_radius_m`` (with ``origin="target"`` only; None: off, the thesis's
+    ``radius_m`` (with ``origin="target"`` only; None: off, the thesis's
     scales everywhere): within that distance of the target (the robot as
     perceived at the decision) all five offsets shrink in proportion to the
-    distance, by ``min(1, distance / offset_radius_m)``. A unit of action then
-    moves the intermediate target by the distance still to go rather than by
-    half the field: near the target an offset of 0.02 is 6 cm and 0.15 rad on
-    the thesis's scales, as much as the completion tolerances (0.10 m, 7.5
-    degrees), and a learned policy dithers there for several decisions; with
-    the radius the control alone finishes the last centimetres, as it does
-    for no RL.
+    distance, by ``near_target_factor``. A unit of action then moves the
+    intermediate target by the distance still to go rather than by half the
+    field: near the target an offset of 0.02 is 6 cm and 0.02 pi rad (3.6 degrees) on
+    the thesis's scales, a large part of the completion tolerances (0.10 m, 7.5
+    degrees), and the learned policies dither there for several decisions;
+    with the radius the control alone finishes the last centimetres, as it
+    does for no RL.
     """
 
     approach = "control"
     size = 5
 
     def __init__(self, field: Field, max_velocity_m_s: float, control_params: ControlParams,
-                 origin: str = "field", offset_radius_m: float | None = None) -> None:
+                 origin: str = "field", radius_m: float | None = None) -> None:
         if origin not in CONTROL_ACTION_ORIGINS:
             raise ValueError(f"unknown control_action_origin {origin!r}; "
                              f"valid control action origins: {', '.join(CONTROL_ACTION_ORIGINS)}")
-        if offset_radius_m is not None and (origin != "target" or not 0.0 < offset_radius_m < math.inf):
-            raise ValueError(f"offset_radius_m must be None or positive and finite, with origin 'target'; "
-                             f"got {offset_radius_m!r} with origin {origin!r}")
+        _check_radius(radius_m)
+        if radius_m is not None and origin != "target":
+            raise ValueError(f"a control action's radius_m shrinks its offsets from the target: it needs origin "
+                             f"'target', not {origin!r}")
         self.field = field
         self.max_velocity_m_s = max_velocity_m_s
         self.control_params = control_params
         self.origin = origin
-        self.offset_radius_m = offset_radius_m
+        self.radius_m = radius_m
 
-    def offset_factor(self, target: Target, robot: Robot | None) -> float:
-        """What the offsets are multiplied by for ``robot`` (perceived at the decision) and ``target``: 1 without
-        ``offset_radius_m``, else ``min(1, distance / offset_radius_m)``."""
-        if self.offset_radius_m is None:
-            return 1.0
-        if robot is None:
-            raise ValueError("a control action with offset_radius_m needs the robot at the decision")
-        distance = math.hypot(target.x - robot.x, target.y - robot.y)
-        return min(1.0, distance / self.offset_radius_m)
+    def decide(self, values: list[float], target: Target, robot: Robot) -> list[float]:
+        if self.radius_m is None:
+            return values
+        factor = near_target_factor(self.radius_m, target, robot)
+        return [value * factor for value in values]
 
-    def control_target(self, values: list[float], target: Target, robot: Robot | None = None) -> Target:
+    def control_target(self, values: list[float], target: Target) -> Target:
         fld = self.field
         control_target = Target(
             values[0] * fld.half_length_m,
@@ -125,9 +136,6 @@ class ControlAction(ActionType):
             values[3] * self.max_velocity_m_s,
         )
         if self.origin == "target":
-            if self.offset_radius_m is not None:  # no multiplication without it: the thesis's floats, bit for bit
-                factor = self.offset_factor(target, robot)
-                control_target = Target(*(value * factor for value in control_target))
             control_target = Target(target.x + control_target.x, target.y + control_target.y,
                                     target.theta + control_target.theta,
                                     target.v_x + control_target.v_x, target.v_y + control_target.v_y)
@@ -139,7 +147,7 @@ class ControlAction(ActionType):
 
     def action(self, control_target: Target, target: Target, robot: Robot | None = None) -> np.ndarray | None:
         """The action that hands the control ``control_target`` when the final target is ``target`` (and the robot
-        at the decision is ``robot``, read with ``offset_radius_m``).
+        at the decision is ``robot``, read with ``radius_m``).
 
         None when it would lie outside the box, or, with the robot on the target itself (no offset possible), when
         ``control_target`` is not the target. The angle is wrapped: the control reads it modulo 2 pi.
@@ -150,8 +158,10 @@ class ControlAction(ActionType):
         values = ((control_target.x - origin.x) / fld.half_length_m, (control_target.y - origin.y) / fld.half_width_m,
                   (control_target.v_x - origin.v_x) / self.max_velocity_m_s,
                   (control_target.v_y - origin.v_y) / self.max_velocity_m_s, theta / math.pi)
-        if self.origin == "target" and self.offset_radius_m is not None:
-            factor = self.offset_factor(target, robot)
+        if self.radius_m is not None:
+            if robot is None:
+                raise ValueError("a control action with radius_m needs the robot at the decision to invert it")
+            factor = near_target_factor(self.radius_m, target, robot)
             if factor == 0.0:
                 return np.zeros(self.size, dtype=np.float32) if not any(values) else None
             values = tuple(value / factor for value in values)
@@ -165,16 +175,34 @@ class DirectAction(ActionType):
 
     A linear speed above ``max_velocity_m_s`` is scaled back to it (the box's
     corners would otherwise ask for sqrt(2) times it).
+
+    ``radius_m`` (None: off, the thesis's scales everywhere): within that
+    distance of the target (the robot as perceived at the decision) the
+    linear command, capped as above, shrinks in proportion to the distance
+    (``near_target_factor``), so the speed is at most ``max_velocity_m_s``
+    times distance over radius: near the target a unit of action is a speed
+    the robot can stop from within the completion tolerances, where on the
+    thesis's scale 0.02 of it is 0.05 m/s. The angular command keeps its scale.
     """
 
     approach = "direct"
     size = 3
 
-    def __init__(self, max_velocity_m_s: float, max_angular_velocity_rad_s: float) -> None:
+    def __init__(self, max_velocity_m_s: float, max_angular_velocity_rad_s: float,
+                 radius_m: float | None = None) -> None:
+        _check_radius(radius_m)
         self.max_velocity_m_s = max_velocity_m_s
         self.max_angular_velocity_rad_s = max_angular_velocity_rad_s
+        self.radius_m = radius_m
 
-    def control_target(self, values: list[float], target: Target, robot: Robot | None = None) -> None:
+    def decide(self, values: list[float], target: Target, robot: Robot) -> list[float]:
+        if self.radius_m is None:
+            return values
+        norm = math.hypot(values[0], values[1])
+        shrink = near_target_factor(self.radius_m, target, robot) * (min(1.0, 1.0 / norm) if norm > 0.0 else 1.0)
+        return [values[0] * shrink, values[1] * shrink, values[2]]
+
+    def control_target(self, values: list[float], target: Target) -> None:
         return None
 
     def motion(self, values: list[float]) -> Motion:
@@ -254,7 +282,7 @@ class ResidualAction(ActionType):
                              f"residual_scale sets its size), got {raw}")
         return values
 
-    def control_target(self, values: list[float], target: Target, robot: Robot | None = None) -> Target:
+    def control_target(self, values: list[float], target: Target) -> Target:
         return target  # where the follower plans to; the learned values only correct its command
 
     def proposal(self, robot: Robot, target: Target) -> np.ndarray:
@@ -290,9 +318,9 @@ def action_factory(options: EnvOptions) -> ControlAction | DirectAction | Residu
     if options.approach == "control":
         assert options.control_params is not None  # EnvOptions stores the default
         return ControlAction(field, options.max_velocity_m_s, options.control_params, options.control_action_origin,
-                             options.control_offset_radius_m)
+                             options.action_radius_m)
     if options.approach == "direct":
-        return DirectAction(options.max_velocity_m_s, options.max_angular_velocity_rad_s)
+        return DirectAction(options.max_velocity_m_s, options.max_angular_velocity_rad_s, options.action_radius_m)
     if options.approach == "residual":
         assert options.residual_limits is not None  # EnvOptions requires them
         return ResidualAction(options.residual_limits, options.max_velocity_m_s, options.max_angular_velocity_rad_s,

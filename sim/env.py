@@ -98,12 +98,14 @@ class SSLPathPlanningEnv(gym.Env):
       ``control_action_origin="target"`` (not the thesis's) the same five
       values are offsets from the final target, on the same scales: action 0
       hands the control the target itself, as the no-RL baseline does; with
-      ``control_offset_radius_m`` too, within that distance of the target
-      every offset is multiplied by ``distance / control_offset_radius_m``.
+      ``action_radius_m`` too, within that distance of the target every
+      offset is multiplied by ``distance / action_radius_m``.
     * ``approach="direct"`` (single component; ``sim.action.DirectAction``): shape (3,), the command
       <v_x, v_y, omega> in the field frame, scaled by ``max_velocity_m_s`` and
       ``max_angular_velocity_rad_s``; a linear speed above ``max_velocity_m_s``
-      is scaled back to it. It is rotated into the robot's frame before it
+      is scaled back to it; with ``action_radius_m``, within that distance of
+      the target the linear command is multiplied by ``distance /
+      action_radius_m``. It is rotated into the robot's frame before it
       reaches the wheels.
     * ``approach="residual"`` (not the thesis's; ``sim.action.ResidualAction``): shape (3,), a
       correction <dv_x, dv_y, domega> to the bang-bang follower's command, on the direct
@@ -232,9 +234,10 @@ class SSLPathPlanningEnv(gym.Env):
     * ``perception``: None (exact) or a callable from the true frame to the perceived one.
     * ``control_action_origin``: ``"field"`` (the thesis's: the intermediate target in field
       coordinates) or ``"target"`` (offsets from the final target); control approach only.
-    * ``control_offset_radius_m`` (None, the thesis's scales): with ``control_action_origin="target"``,
-      within this distance of the target the five offsets shrink in proportion to the distance
-      (``sim.action.ControlAction``), so the control alone finishes the last centimetres.
+    * ``action_radius_m`` (None, the thesis's scales): within this distance of the target (the robot
+      as perceived at each decision) the action's reach shrinks in proportion to the distance: the
+      control approach's five offsets (``control_action_origin="target"`` only), the direct
+      approach's linear command (``sim.action``); not for the residual approach.
     * ``target_filter``: None (every drawn target) or a predicate of (start robot, target)
       that a random target must pass.
     * ``plan_observation``: None (the thesis's) or the ``BangBangLimits`` of the follower
@@ -277,7 +280,7 @@ class SSLPathPlanningEnv(gym.Env):
         residual_heading_range_rad: float = RESIDUAL_HEADING_RANGE_RAD,
         short_hop_fraction: float = 0.0,
         short_hop_max_m: float = SHORT_HOP_MAX_M,
-        control_offset_radius_m: float | None = None,
+        action_radius_m: float | None = None,
     ) -> None:
         self.options = EnvOptions(
             approach=approach, field=field, reward=reward, target_velocity=target_velocity, n_blue=n_blue,
@@ -289,7 +292,7 @@ class SSLPathPlanningEnv(gym.Env):
             plan_observation=plan_observation, residual_limits=residual_limits, residual_scale=residual_scale,
             residual_turn=residual_turn, residual_heading_range_rad=residual_heading_range_rad,
             short_hop_fraction=short_hop_fraction, short_hop_max_m=short_hop_max_m,
-            control_offset_radius_m=control_offset_radius_m,
+            action_radius_m=action_radius_m,
         )
         options = self.options
         self.targets_drawn = 0
@@ -333,7 +336,7 @@ class SSLPathPlanningEnv(gym.Env):
     residual_heading_range_rad = _option("residual_heading_range_rad")
     short_hop_fraction = _option("short_hop_fraction")
     short_hop_max_m = _option("short_hop_max_m")
-    control_offset_radius_m = _option("control_offset_radius_m")
+    action_radius_m = _option("action_radius_m")
 
     @property
     def perception(self) -> Callable[[Frame], Frame] | None:
@@ -449,9 +452,9 @@ class SSLPathPlanningEnv(gym.Env):
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         if self._frame is None or self._target is None:
             raise RuntimeError("call reset() before step()")
-        values = self.action_type.validated(action)
-        # None: the direct approach; the robot as perceived at the decision (the control approach's offset radius)
-        control_target = self.action_type.control_target(values, self._target, self._perceived.blue[0])
+        # the values held for the action's ticks, from the robot as perceived at the decision (action_radius_m)
+        values = self.action_type.decide(self.action_type.validated(action), self._target, self._perceived.blue[0])
+        control_target = self.action_type.control_target(values, self._target)  # None: the direct approach
         total = 0.0
         terms: dict[str, float] = {}
         terminated = truncated = False
@@ -522,7 +525,7 @@ class SSLPathPlanningEnv(gym.Env):
         relabelling (``study.learn.hindsight``) re-expresses a stored action for
         another goal with it, so the relabelled transition is one the
         environment can produce (``ControlAction.action``). ``robot`` is the
-        robot at the decision, which ``control_offset_radius_m`` reads.
+        robot at the decision, which ``action_radius_m`` reads.
         """
         if not isinstance(self.action_type, ControlAction):
             raise ValueError(f"control_action needs approach 'control', not {self.approach!r}")  # noqa: TRY004 (as before)

@@ -87,7 +87,7 @@ class EnvOptions:
     residual_heading_range_rad: float = RESIDUAL_HEADING_RANGE_RAD
     short_hop_fraction: float = 0.0
     short_hop_max_m: float = SHORT_HOP_MAX_M
-    control_offset_radius_m: float | None = None
+    action_radius_m: float | None = None
 
     def __post_init__(self) -> None:
         # The first checks and their messages are the environment's from before it had EnvOptions, in that order.
@@ -128,13 +128,16 @@ class EnvOptions:
         if (isinstance(heading_range, bool) or not isinstance(heading_range, numbers.Real)
                 or not (0.0 < heading_range <= math.pi)):
             raise ValueError(f"residual_heading_range_rad must be a number in (0, pi], got {heading_range!r}")
-        radius = self.control_offset_radius_m
+        radius = self.action_radius_m
         if radius is not None:
             if isinstance(radius, bool) or not isinstance(radius, numbers.Real) or not (0.0 < radius < math.inf):
-                raise ValueError(f"control_offset_radius_m must be None or a positive finite number, got {radius!r}")
-            if self.control_action_origin != "target":
-                raise ValueError("control_offset_radius_m shrinks the offsets from the target: it needs "
+                raise ValueError(f"action_radius_m must be None or a positive finite number, got {radius!r}")
+            if self.approach == "control" and self.control_action_origin != "target":
+                raise ValueError("action_radius_m shrinks the control approach's offsets from the target: it needs "
                                  f"control_action_origin 'target', not {self.control_action_origin!r}")
+            if self.approach == "residual":
+                raise ValueError("action_radius_m is the control and direct approaches'; the residual approach's "
+                                 "corrections are bounded by residual_scale")
         if self.robot_spec is not None and not isinstance(self.robot_spec, RobotSpec):
             raise ValueError(f"robot_spec must be None or a sim.robot.RobotSpec, got {type(self.robot_spec).__name__}")
         if self.control_params is not None and not isinstance(self.control_params, ControlParams):
@@ -168,7 +171,7 @@ class EnvOptions:
             "residual_heading_range_rad": float(self.residual_heading_range_rad),
             "short_hop_fraction": float(self.short_hop_fraction),
             "short_hop_max_m": float(self.short_hop_max_m),
-            "control_offset_radius_m": None if radius is None else float(radius),
+            "action_radius_m": None if radius is None else float(radius),
         }
         for name, value in resolved.items():
             object.__setattr__(self, name, value)  # frozen: the one place the stored values are set

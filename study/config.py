@@ -159,9 +159,10 @@ class EnvConfig:
     """Append the target relative to the robot to the thesis's observation (sim.env.relative_features)."""
     control_action_origin: Annotated[str, one_of("control action origin", lambda: list(CONTROL_ACTION_ORIGINS))]
     """Control approach's intermediate target: in field coordinates (the thesis's) or as offsets from the target."""
-    control_offset_radius_m: Annotated[float, POSITIVE] | None
-    """With ``control_action_origin: target``: within this distance of the target the control approach's offsets
-    shrink in proportion to the distance (sim.action.ControlAction), so the control alone finishes; null: off."""
+    action_radius_m: Annotated[float, POSITIVE] | None
+    """Within this distance of the target the learned action's reach shrinks in proportion to the distance: the
+    control approach's offsets (with ``control_action_origin: target``), the direct approach's linear command
+    (sim.action); the residual approach's stages do not read it. null: off (the thesis's scales)."""
     reachable_targets: bool
     """Draw only random targets whose time-optimal trajectory from the start stays on the field and in time (sim.reachable)."""
 
@@ -463,7 +464,7 @@ _TRAIN_PARAMS = ("env", "control", "reward.distance_tolerance_m", "reward.angle_
                  "reward.velocity_tolerance_m_s", "reward.success_bonus", "reward.weights.{variant}", "train")
 _EVALUATE_PARAMS = ("env.field", "env.min_separation_m", "env.ball_collides", "env.max_velocity_m_s",
                     "env.max_angular_velocity_rad_s", "env.action_repeat", "env.relative_observation",
-                    "env.control_action_origin", "env.control_offset_radius_m", "env.reachable_targets", "control",
+                    "env.control_action_origin", "env.action_radius_m", "env.reachable_targets", "control",
                     "reward.success_bonus", "reward.weights.{variant}", "evaluate")
 STAGE_PARAMS: dict[str, tuple[str, ...]] = {
     "train": _TRAIN_PARAMS,
@@ -778,10 +779,10 @@ def _check_whole(config: StudyConfig) -> None:
             f"env.min_separation_m {env.min_separation_m} m does not fit on field {env.field!r} "
             f"(random starts and targets lie within {playable_m:.1f} m of each other there); lower it"
         )
-    if env.control_offset_radius_m is not None and env.control_action_origin != "target":
-        raise ConfigError(f"env.control_offset_radius_m {env.control_offset_radius_m} shrinks the control approach's "
-                          f"offsets from the target: it needs env.control_action_origin: target, not "
-                          f"{env.control_action_origin!r}; set the origin or control_offset_radius_m: null")
+    if env.action_radius_m is not None and env.control_action_origin != "target":
+        raise ConfigError(f"env.action_radius_m {env.action_radius_m} shrinks the control approach's offsets from the "
+                          f"target: it needs env.control_action_origin: target, not {env.control_action_origin!r}; "
+                          f"set the origin or action_radius_m: null")
     if env.action_repeat > env.max_episode_steps:
         raise ConfigError(f"env.action_repeat {env.action_repeat} exceeds env.max_episode_steps "
                           f"{env.max_episode_steps}: a training episode must hold at least one action; lower it")

@@ -63,6 +63,7 @@ def make_env(
     control_action_origin: str | None = None,
     plan_observation: bool | None = None,
     short_hop_fraction: float = 0.0,
+    action_radius: bool | None = None,
 ) -> SSLPathPlanningEnv:
     """The stage's environment, wired from the config: reward, control and field.
 
@@ -72,12 +73,16 @@ def make_env(
     with the training reward's params (the evaluation passes its own),
     ``control_action_origin`` to ``env.control_action_origin`` (the no-RL
     baseline passes "field": it hands the control the target's coordinates,
-    and ``env.control_offset_radius_m`` is then not read),
+    and ``env.action_radius_m`` is then not read),
     ``plan_observation`` to ``StudyConfig.observes_plan`` of the stage's target
     velocity (the evaluation passes the trained stage's: it also drives a
-    model trained on moving targets to standing ones). ``short_hop_fraction`` (0: uniform targets only) draws
-    that share of the random targets as short hops of at most ``train.short_hop_max_m``; the training env
-    passes ``train.short_hop_fraction``, the evaluations keep 0. The residual approach's
+    model trained on moving targets to standing ones), and ``action_radius``
+    (whether ``env.action_radius_m`` shrinks the action near the target) to
+    the stage's target velocity being zero, likewise: a robot that must arrive
+    moving keeps its reach, and the residual approach never reads it.
+    ``short_hop_fraction`` (0: uniform targets only) draws that share of the
+    random targets as short hops of at most ``train.short_hop_max_m``; the
+    training env passes ``train.short_hop_fraction``, the evaluations keep 0. The residual approach's
     follower plans with ``follower_limits``, as ``study bangbang``'s does, and its
     corrections are at most ``residual.scale`` (its third value as ``residual.turn`` says); its ticks per action are
     ``residual.action_repeat`` in a config from ``StudyConfig.for_stage``.
@@ -86,7 +91,10 @@ def make_env(
     episode_steps = max_episode_steps or env_config.max_episode_steps
     if plan_observation is None:
         plan_observation = config.observes_plan(stage.target_velocity, stage.approach)
+    if action_radius is None:
+        action_radius = stage.target_velocity == "zero"
     origin = control_action_origin or env_config.control_action_origin
+    radius_read = action_radius and origin == "target" and stage.approach != "residual"
     return SSLPathPlanningEnv(
         approach=stage.approach,
         field=sim.get_field(env_config.field),
@@ -103,8 +111,8 @@ def make_env(
         action_repeat=action_repeat or env_config.action_repeat,
         relative_observation=env_config.relative_observation,
         control_action_origin=origin,
-        # the offsets' radius is the target origin's (the no-RL baseline hands the control field coordinates)
-        control_offset_radius_m=env_config.control_offset_radius_m if origin == "target" else None,
+        # not the no-RL baseline's (it hands the control field coordinates) nor the residual approach's
+        action_radius_m=env_config.action_radius_m if radius_read else None,
         target_filter=reachable_targets(config, episode_steps) if env_config.reachable_targets else None,
         plan_observation=follower_limits(config) if plan_observation else None,
         residual_limits=follower_limits(config) if stage.approach == "residual" else None,

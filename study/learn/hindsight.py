@@ -120,8 +120,7 @@ class HindsightGoals(BaseCallback):
                 goal = achieved_target(ticks[int(self.rng.integers(first_tick[index], len(ticks)))])
                 goal_action = action
                 if self._relative_actions:
-                    # training perceives exactly: the decision's robot is the transition's first frame's
-                    goal_action = self.env.control_action(control_target, goal, frames[0].blue[0])
+                    goal_action = self.env.control_action(control_target, goal)
                     if goal_action is None:
                         self.skipped += 1
                         continue

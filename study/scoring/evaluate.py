@@ -325,15 +325,18 @@ def evaluation_env(config: StudyConfig, stage: Stage, design: str | None, target
     the evaluate stage reads no ``train`` key and of ``moving`` only
     ``plan_observation``, and the discount changes no termination. A learned
     planner (``design`` given) observes what ``stage`` trained with, whatever
-    ``target_velocity`` the runs have; the baselines read the frame, not the
-    observation, and observe the thesis's values.
+    ``target_velocity`` the runs have, and its action near the target shrinks
+    as it did in training (``env.action_radius_m``, stages at rest only); the
+    baselines read the frame, not the observation, and observe the thesis's
+    values.
     """
     scored = Scored(config.evaluation_tolerances(),
                     rewards.get(design, config.evaluation_reward_params(design)) if design is not None else None)
     return make_env(config, dataclasses.replace(stage, target_velocity=target_velocity),
                     config.evaluate.max_episode_steps, action_repeat=action_repeat, reward=scored,
                     control_action_origin=control_action_origin,
-                    plan_observation=design is not None and config.observes_plan(stage.target_velocity, stage.approach))
+                    plan_observation=design is not None and config.observes_plan(stage.target_velocity, stage.approach),
+                    action_radius=design is not None and stage.target_velocity == "zero")
 
 
 def evaluate_policy(

@@ -62,39 +62,62 @@ def test_control_action_inverts_control_target_and_refuses_what_lies_outside(ori
     assert action.action(Target(10.0, 0.0, 0.0), GOAL) is None  # 10 m: beyond every action
 
 
-def test_an_offset_radius_shrinks_the_offsets_with_the_distance_left_and_leaves_the_target_alone():
+def _held_target(action, values, robot):
+    return action.control_target(action.decide(values, GOAL, robot), GOAL)
+
+
+def test_a_radius_shrinks_the_control_offsets_with_the_distance_left_and_leaves_the_target_alone():
     plain = ControlAction(FIELD, 2.5, PARAMS, origin="target")
-    radius = ControlAction(FIELD, 2.5, PARAMS, origin="target", offset_radius_m=0.5)
+    radius = ControlAction(FIELD, 2.5, PARAMS, origin="target", radius_m=0.5)
     values = [0.5, -0.25, 0.2, -0.4, 0.5]
     far = Robot(0, False, GOAL.x - 0.6, GOAL.y, 0.0)  # beyond the radius: the thesis's scales, bit for bit
-    assert radius.control_target(values, GOAL, far) == plain.control_target(values, GOAL)
+    assert radius.decide(values, GOAL, far) == values and plain.decide(values, GOAL, far) is values
+    assert _held_target(radius, values, far) == plain.control_target(values, GOAL)
     near = Robot(0, False, GOAL.x, GOAL.y + 0.2, 0.0)  # 0.2 m of 0.5: every offset times 0.4
     expected = Target(GOAL.x + 0.4 * 1.5, GOAL.y - 0.4 * 0.5, GOAL.theta + 0.4 * 0.5 * math.pi,
                       GOAL.v_x + 0.4 * 0.5, GOAL.v_y - 0.4 * 1.0)
-    assert radius.control_target(values, GOAL, near) == pytest.approx(expected)
+    assert _held_target(radius, values, near) == pytest.approx(expected)
     on_target = Robot(0, False, GOAL.x, GOAL.y, 2.0)
-    assert radius.control_target([1.0, -1.0, 1.0, -1.0, 1.0], GOAL, on_target) == GOAL  # the control alone
+    assert _held_target(radius, [1.0, -1.0, 1.0, -1.0, 1.0], on_target) == GOAL  # the control alone
     for robot in (far, near):
-        back = radius.action(radius.control_target(values, GOAL, robot), GOAL, robot)
+        back = radius.action(_held_target(radius, values, robot), GOAL, robot)
         np.testing.assert_allclose(back, values, atol=1e-6)
-    assert radius.action(radius.control_target(values, GOAL, far), GOAL, near) is None  # beyond near's box
+    assert radius.action(_held_target(radius, values, far), GOAL, near) is None  # beyond near's box
     np.testing.assert_array_equal(radius.action(GOAL, GOAL, on_target), np.zeros(5, dtype=np.float32))
     assert radius.action(GOAL._replace(x=GOAL.x + 0.01), GOAL, on_target) is None
     with pytest.raises(ValueError, match="needs the robot at the decision"):
-        radius.control_target(values, GOAL)
+        radius.action(GOAL, GOAL)
 
 
-@pytest.mark.parametrize(("origin", "radius"), [("field", 0.5), ("target", 0.0), ("target", -1.0),
-                                                ("target", math.nan), ("target", math.inf)])
-def test_an_offset_radius_needs_the_target_origin_and_a_positive_finite_distance(origin, radius):
-    with pytest.raises(ValueError, match="offset_radius_m"):
-        ControlAction(FIELD, 2.5, PARAMS, origin=origin, offset_radius_m=radius)
-    with pytest.raises(ValueError, match="control_offset_radius_m"):
-        EnvOptions(control_action_origin=origin, control_offset_radius_m=radius)
+def test_a_radius_shrinks_the_direct_speed_after_its_cap_and_keeps_the_turn():
+    plain, radius = DirectAction(2.5, 10.0), DirectAction(2.5, 10.0, radius_m=0.5)
+    far, near = Robot(0, False, GOAL.x + 0.5, GOAL.y, 0.0), Robot(0, False, GOAL.x + 0.1, GOAL.y, 0.0)
+    assert radius.decide([1.0, 1.0, -0.5], GOAL, far) == pytest.approx([2 ** -0.5, 2 ** -0.5, -0.5])
+    assert radius.decide([0.3, -0.4, 0.7], GOAL, far) == [0.3, -0.4, 0.7]
+    held = radius.decide([1.0, 1.0, -0.5], GOAL, near)  # the capped unit speed times 0.1 / 0.5
+    assert math.hypot(*radius.motion(held)[:2]) == pytest.approx(0.2 * 2.5) and held[2] == -0.5
+    assert plain.decide([1.0, 1.0, -0.5], GOAL, near) == [1.0, 1.0, -0.5]
+    assert radius.decide([0.0, 0.0, 1.0], GOAL, near) == [0.0, 0.0, 1.0]
+
+
+@pytest.mark.parametrize(("approach", "origin", "radius", "message"), [
+    ("control", "field", 0.5, "needs control_action_origin 'target'"), ("control", "target", 0.0, "positive"),
+    ("direct", "target", -1.0, "positive"), ("direct", "field", math.nan, "positive"),
+    ("control", "target", math.inf, "positive"), ("residual", "target", 0.5, "residual_scale")])
+def test_a_radius_needs_a_positive_finite_distance_and_the_target_origin_and_is_not_the_residuals(
+        approach, origin, radius, message):
+    with pytest.raises(ValueError, match=f"action_radius_m.*{message}|{message}.*"):
+        EnvOptions(approach=approach, control_action_origin=origin, action_radius_m=radius, residual_limits=LIMITS)
+    if approach != "residual":
+        with pytest.raises(ValueError, match="radius_m"):
+            if approach == "control":
+                ControlAction(FIELD, 2.5, PARAMS, origin=origin, radius_m=radius)
+            else:
+                DirectAction(2.5, 10.0, radius_m=radius)
 
 
 def test_the_environment_shrinks_the_offsets_by_the_robot_it_perceives_at_the_decision():
-    env = SSLPathPlanningEnv(approach="control", control_action_origin="target", control_offset_radius_m=1.0,
+    env = SSLPathPlanningEnv(approach="control", control_action_origin="target", action_radius_m=1.0,
                              action_repeat=4)
     start = Frame(0.0, Ball(0.0, 1.5), (Robot(0, False, GOAL.x - 0.5, GOAL.y, 0.3),))
     env.reset(options={"frame": start, "target": GOAL})

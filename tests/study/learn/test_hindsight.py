@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 
 import rewards
-from sim.entities import Ball, Frame, Robot, Target
 from sim.env import SSLPathPlanningEnv
 from study.config import load
 from study.learn.hindsight import HindsightGoals, Transition, achieved_target
@@ -119,34 +118,6 @@ def test_a_control_action_relative_to_the_target_is_re_expressed_so_it_drives_th
                            atol=1e-4)
         replayed += 1
     assert replayed == len(relabelled)
-
-
-def test_with_an_offset_radius_a_relabelled_control_action_hands_the_control_the_same_target():
-    # The offsets' scale is then the distance from the decision's robot (the transition's first frame: training
-    # perceives exactly) to the goal: an action re-expressed for a goal near the robot is larger, often beyond the box.
-    env = SSLPathPlanningEnv("control", target_velocity="random", reward=rewards.get("final", {"k_distance": 20.0}),
-                             action_repeat=4, relative_observation=True, ball_collides=False,
-                             control_action_origin="target", control_offset_radius_m=0.3)
-    observation, _ = env.reset(seed=1, options={"frame": Frame(0.0, Ball(0.0, 1.5), (Robot(0, False, -0.5, 0.0, 0.0),)),
-                                                "target": Target(1.0, 0.5, 0.3)})
-    rng = np.random.default_rng(0)
-    transitions = []
-    for _ in range(8):
-        action = rng.uniform(-0.2, 0.2, 5).astype(np.float32)
-        next_observation, _, _, _, info = env.step(action)
-        transitions.append(Transition(observation, next_observation, action, info["frames"], info["control_target"]))
-        observation = next_observation
-    goals = HindsightGoals(env, 4, np.random.default_rng(3))
-    relabelled = goals.relabelled(transitions)
-    assert relabelled and goals.skipped and len(relabelled) + goals.skipped == 4 * len(transitions)
-    for relabelled_observation, _, action, _, _ in relabelled:
-        transition = next(t for t in transitions if np.array_equal(t.observation[6:17], relabelled_observation[6:17]))
-        goal = next(achieved_target(f) for t in transitions for f in t.frames[1:]
-                    if np.allclose(env.retarget(relabelled_observation, achieved_target(f))[:6],
-                                   relabelled_observation[:6]))
-        control = env.action_type.control_target(env.action_type.validated(action), goal, transition.frames[0].blue[0])
-        assert np.allclose(control[:2], transition.control_target[:2], atol=1e-5)
-        assert np.allclose(control[3:], transition.control_target[3:], atol=1e-5)
 
 
 def test_the_goal_sampler_is_seeded():
