@@ -206,6 +206,7 @@ profiles:
       action_repeat: 1
       relative_observation: false
       control_action_origin: field
+      action_radius_m: null    # the thesis's scales everywhere
       reachable_targets: false
     reward:
       success_bonus: 0.0

@@ -30,6 +30,12 @@ def raw_params(overrides: Mapping | None = None) -> dict:
     return merge(copy.deepcopy(RAW), overrides or {})
 
 
+def test_a_default_action_radius_leaves_the_thesis_profile_its_own_scales():
+    raw = raw_params({"env": {"action_radius_m": 0.4}})
+    assert resolve(raw).env.action_radius_m == 0.4
+    assert resolve(raw, "thesis").env.action_radius_m is None  # its field coordinates take no radius
+
+
 def test_repository_params_resolve_for_every_profile():
     default = load(PARAMS)
     assert default.profile == "default"
