@@ -135,6 +135,11 @@ def _step_bench():
     return main
 
 
+def _shorter_budget():
+    from study.tools.shorter_budget import main
+    return main
+
+
 @pytest.mark.parametrize("tool, argv, needles", [
     (_near_misses, ["{t}/a_dir"], ["a_dir is a directory", "runs.mcap"]),
     (_near_misses, ["{t}/missing.mcap"], ["missing.mcap not found", "run the evaluation stage"]),
@@ -174,6 +179,9 @@ def _step_bench():
     (_step_bench, ["--baseline", "HEAD", "--params", "{t}/missing.yaml"], ["--params", "missing.yaml not found"]),
     (_step_bench, ["--baseline", "HEAD", "--out", "{t}/a_dir"], ["--out", "a_dir is a directory"]),
     (_step_bench, ["--baseline", "no-such-revision-xyz"], ["names no commit", "git log --oneline"]),
+    (_shorter_budget, ["--runs", "{t}/missing"], ["--runs", "missing not found", "results/runs/"]),
+    (_shorter_budget, ["--runs", "{t}/a_file"], ["--runs", "a_file is a file, not a directory"]),
+    (_shorter_budget, ["--runs", "{t}/a_dir"], ["holds no evals.csv of a 'zero' stage"]),
 ])
 def test_each_tool_refuses_bad_input_by_name_before_any_work(files, capsys, monkeypatch, tool, argv, needles):
     for name, config in (("run_list", "- x\n"), ("run_junk", "stage: {variant: final, approach: direct, "
