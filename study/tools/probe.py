@@ -192,9 +192,12 @@ def _score_policy(config, stage: Stage, policy, design: str | None, action_repea
     return row
 
 
-def probe_run(job: tuple[str, dict[str, Any], dict[str, Any], str, str, int]) -> dict[str, Any]:
-    """One (arm, variant, approach, seed): train without stopping, then score best, fastest and last."""
-    arm, raw, overrides, variant, approach, target_velocity, seed = job
+def probe_run(job: tuple[Any, ...]) -> dict[str, Any]:
+    """One (arm, variant, approach, seed): train without stopping, then score best, fastest and last, and for each
+    of the job's budgets (its eighth entry, if any) the policy model.zip's rule keeps among the evaluations up to it
+    (``within_<budget>``: a shorter training is the run's first steps, ``study.tools.shorter_budget``)."""
+    arm, raw, overrides, variant, approach, target_velocity, seed, *rest = job
+    budgets: tuple[int, ...] = tuple(rest[0]) if rest else ()
     config, _ = arm_config(raw, dict(overrides))
     config = config.for_stage(target_velocity, approach)  # moving.train's overrides, or the residual approach's
     algorithm = config.train.algorithm
@@ -219,11 +222,19 @@ def probe_run(job: tuple[str, dict[str, Any], dict[str, Any], str, str, int]) ->
                            "best_eval_success": max(r.success_rate for r in records),
                            "first_eval_at_95": next((r.timestep for r in records if r.success_rate >= 0.95), None),
                            "last3_eval_success": round(float(np.mean([r.success_rate for r in records[-3:]])), 3)}
-    for rule in ("best", "fastest", "last"):
-        index = len(records) - 1 if rule == "last" else _selected(records, evaluations.states, rule)
-        model.policy.load_state_dict(evaluations.states[index])
-        scored = _score(config, stage, NumpyActor.from_model(model))
-        row[rule] = {"timestep": records[index].timestep, "eval_mean_ms": records[index].mean_time_ms, **scored}
+    scored_at: dict[int, dict[str, Any]] = {}  # by evaluation index: a policy kept by two rules is scored once
+    choices = [(rule, len(records) - 1 if rule == "last" else _selected(records, evaluations.states, rule))
+               for rule in ("best", "fastest", "last")]
+    for budget in budgets:
+        within = [i for i, r in enumerate(records) if r.timestep <= budget]
+        if within:
+            choices.append((f"within_{budget}", within[_selected([records[i] for i in within], None, "fastest")]))
+    for rule, index in choices:
+        if index not in scored_at:
+            model.policy.load_state_dict(evaluations.states[index])
+            scored_at[index] = _score(config, stage, NumpyActor.from_model(model))
+        row[rule] = {"timestep": records[index].timestep, "eval_mean_ms": records[index].mean_time_ms,
+                     **scored_at[index]}
     return row
 
 
@@ -359,6 +370,11 @@ def _report_files(paths: list[Path], rule: str) -> None:
         data = inputs.json_mapping("--report", path, REPORT_FIX, keys=("rows",))
         if not isinstance(data["rows"], list) or not all(isinstance(row, dict) for row in data["rows"]):
             raise DamagedInputError(f"--report {path}: 'rows' is not a list of rows; {REPORT_FIX}")
+        missing = next((row.get("arm") for row in data["rows"] if rule not in row), False)
+        if missing is not False:
+            known = [key for key in data["rows"][0] if key in ("best", "fastest", "last") or key.startswith("within_")]
+            raise StudyError(f"--rule {rule}: the row of arm {missing!r} in {path} has no such policy (it has "
+                             f"{', '.join(known)}); a within_<N> rule needs a probe run with --budgets N")
         try:
             report([path], rule)
         except (KeyError, TypeError, ValueError, AttributeError, IndexError) as error:
@@ -394,6 +410,8 @@ def _check(args: argparse.Namespace) -> None:
     for seed in args.seeds:
         inputs.integer("--seeds", seed, 0)
     inputs.integer("--jobs", args.jobs, 1)
+    for budget in args.budgets:
+        inputs.integer("--budgets", budget, 1)
     if args.out is not None:
         inputs.output_file("--out", args.out, ".json")
 
@@ -403,8 +421,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--params", type=Path, default=Path("params.yaml"))
     parser.add_argument("--report", type=Path, nargs="+", default=None,
                         help="print a Markdown table of earlier --out files instead of training")
-    parser.add_argument("--rule", choices=["best", "fastest", "last"], default="fastest",
-                        help="which policy of each run --report scores (fastest: the one model.zip keeps)")
+    parser.add_argument("--rule", default="fastest",
+                        help="which policy of each run --report scores: best, fastest (the one model.zip keeps), "
+                             "last, or within_<N> (the one model.zip keeps of a training cut at N steps, "
+                             "where the probe ran with --budgets N)")
+    parser.add_argument("--budgets", type=int, nargs="+", default=[],
+                        help="also score, per run, the policy model.zip's rule keeps among the evaluations up to each "
+                             "of these steps (a training cut there)")
     parser.add_argument("--arm", action="append", help="name[:key=value;...], repeatable")
     parser.add_argument("--variant", nargs="+", default=["final"])
     parser.add_argument("--approach", nargs="+", default=["control", "direct"])
@@ -455,8 +478,9 @@ def _main(args: argparse.Namespace, argv: list[str] | None) -> int:
                     arm.for_stage(args.target_velocity, approach).reward_params(variant, args.target_velocity, approach)
             except StudyError as error:
                 raise type(error)(f"--arm {text!r}, --variant {variant}: {error}") from None
-    jobs = [(name, raw, overrides, variant, approach, args.target_velocity, seed) for name, overrides in arms
-            for variant in args.variant for approach in args.approach for seed in args.seeds]
+    jobs = [(name, raw, overrides, variant, approach, args.target_velocity, seed, tuple(args.budgets))
+            for name, overrides in arms for variant in args.variant for approach in args.approach
+            for seed in args.seeds]
     rows: list[dict[str, Any]] = []
     record = {"argv": sys.argv[1:] if argv is None else argv, "runs_planned": len(jobs), "rows": rows}
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:

@@ -221,7 +221,7 @@ def test_a_probe_stopped_midway_keeps_the_rows_of_the_runs_it_finished(tmp_path,
               "right_angle_mean_ms": 4000.0, "opposite_angle_complete": "10/10", "opposite_angle_mean_ms": 4100.0}
 
     def run(job):
-        arm, _, overrides, variant, approach, _, seed = job
+        arm, _, overrides, variant, approach, _, seed, *_ = job
         if seed == 1:
             raise KeyboardInterrupt  # the probe stopped during its second run
         return {"arm": arm, "overrides": overrides, "variant": variant, "approach": approach, "seed": seed,
@@ -238,3 +238,34 @@ def test_a_probe_stopped_midway_keeps_the_rows_of_the_runs_it_finished(tmp_path,
     record = json.loads(out.read_text())
     assert record["runs_planned"] == 2 and [row["seed"] for row in record["rows"]] == [0]
     assert record["argv"] == argv
+
+
+def test_a_probe_run_also_scores_what_model_zips_rule_keeps_of_a_training_cut_at_each_budget():
+    import yaml
+
+    from study.tools import probe
+
+    raw = yaml.safe_load((ROOT / "params.yaml").read_text())
+    tiny = {"train.total_timesteps": 300, "train.learning_starts": 100, "train.batch_size": 32,
+            "train.buffer_size": 1000, "train.net_arch": [16, 16], "train.eval_every": 100, "train.eval_targets": 2,
+            "train.checkpoint_every": 1000, "evaluate.max_episode_steps": 400, "evaluate.diagonal_runs": 1,
+            "evaluate.random_targets": 1, "evaluate.route_runs": 1, "env.max_episode_steps": 100}
+    row = probe.probe_run(("tiny", raw, tiny, "final", "direct", "zero", 0, (150, 250)))
+    assert [row[key]["timestep"] <= limit for key, limit in (("within_150", 150), ("within_250", 250))] == [True, True]
+    assert row["within_150"]["timestep"] == 100  # the one evaluation up to 150 steps
+    assert all(row[f"within_{n}"]["tuning_routes_complete"].endswith("/20") for n in (150, 250))
+    if row["within_250"]["timestep"] == row["fastest"]["timestep"]:
+        assert row["within_250"] == row["fastest"]  # the same policy, scored once
+    assert "within_300" not in row
+
+
+def test_report_refuses_a_rule_the_rows_do_not_hold(tmp_path, capsys):
+    import json
+
+    from study.tools.probe import main
+
+    path = tmp_path / "rows.json"
+    path.write_text(json.dumps({"rows": [{"arm": "a", "best": {}, "fastest": {}, "last": {}}]}))
+    assert main(["--report", str(path), "--rule", "within_80000"]) == 2
+    err = capsys.readouterr().err
+    assert "--rule within_80000" in err and "has best, fastest, last" in err and "--budgets N" in err
