@@ -370,8 +370,9 @@ def _report_files(paths: list[Path], rule: str) -> None:
         data = inputs.json_mapping("--report", path, REPORT_FIX, keys=("rows",))
         if not isinstance(data["rows"], list) or not all(isinstance(row, dict) for row in data["rows"]):
             raise DamagedInputError(f"--report {path}: 'rows' is not a list of rows; {REPORT_FIX}")
+        # a rule beyond the three every row has (a within_<N> one, or a misspelt one) is named before the table
         missing = next((row.get("arm") for row in data["rows"] if rule not in row), False)
-        if missing is not False:
+        if rule not in ("best", "fastest", "last") and missing is not False:
             known = [key for key in data["rows"][0] if key in ("best", "fastest", "last") or key.startswith("within_")]
             raise StudyError(f"--rule {rule}: the row of arm {missing!r} in {path} has no such policy (it has "
                              f"{', '.join(known)}); a within_<N> rule needs a probe run with --budgets N")
