@@ -22,7 +22,9 @@ env:
                              # target (action 0 = no RL), or `field`: field coordinates (the thesis's).
                              # A/B: diagonal 4198-4440 ms, all complete, against 5482-5680 with `field`
   action_radius_m: null      # within this distance of the target the action's reach shrinks with the distance
-                             # (control: the offsets; direct: the speed); null: the same scales everywhere
+                             # (control: the offsets; direct: the speed); null: the same scales everywhere.
+                             # A/B (docs/defaults.md section 20): control at 2.0 on 4 seeds, tuning routes
+                             # 1.407x against 1.606x; direct no winner on 2 seeds: one key, not adopted yet
   reachable_targets: true    # random targets only where the time-optimal trajectory from the start stays
                              # on the field and in time (sim/reachable.py); rejects about 7 % of training draws
 
