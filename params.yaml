@@ -21,10 +21,11 @@ env:
   control_action_origin: target # control approach: the intermediate target as offsets from the final
                              # target (action 0 = no RL), or `field`: field coordinates (the thesis's).
                              # A/B: diagonal 4198-4440 ms, all complete, against 5482-5680 with `field`
-  action_radius_m: null      # within this distance of the target the action's reach shrinks with the distance
-                             # (control: the offsets; direct: the speed); null: the same scales everywhere.
-                             # A/B (docs/defaults.md section 20): control at 2.0 on 4 seeds, tuning routes
-                             # 1.407x against 1.606x; direct no winner on 2 seeds: one key, not adopted yet
+  action_radius_m:           # per approach, in m: within it of the target the action's reach shrinks with the
+                             # distance (control: the offsets; direct: the speed), stages at rest only; null: off.
+    control: 2.0             # A/B (docs/defaults.md section 20), 4 seeds: tuning routes 1.407x against 1.606x,
+                             # random targets 1.354x against 1.645x, diagonal 4042 / 4109 ms against 4425 / 4490
+    direct: null             # 0.5, 1.0 and 2.0 lost or tied on 2 seeds (2.0: tuning routes 1.99x against 1.66x)
   reachable_targets: true    # random targets only where the time-optimal trajectory from the start stays
                              # on the field and in time (sim/reachable.py); rejects about 7 % of training draws
 
@@ -208,7 +209,7 @@ profiles:
       action_repeat: 1
       relative_observation: false
       control_action_origin: field
-      action_radius_m: null    # the thesis's scales everywhere
+      action_radius_m: {control: null, direct: null}  # the thesis's scales everywhere
       reachable_targets: false
     reward:
       success_bonus: 0.0

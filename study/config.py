@@ -137,6 +137,18 @@ def section(cls: type) -> type:
 
 
 # ------------------------------------------------------------------ sections
+RADIUS_APPROACHES = ("control", "direct")
+"""The approaches ``env.action_radius_m`` has a value for (the residual approach's corrections have their scale)."""
+
+
+def _check_radius_keys(radii: dict[str, float | None]) -> dict[str, float | None]:
+    for approach in radii:
+        if approach not in RADIUS_APPROACHES:
+            raise _invalid(f"unknown key {{where}}.{approach}{_suggest(approach, list(RADIUS_APPROACHES))}; "
+                           f"valid: {', '.join(RADIUS_APPROACHES)}")
+    return {approach: radii.get(approach) for approach in RADIUS_APPROACHES}
+
+
 @section
 class EnvConfig:
     """Environment settings shared by training and evaluation."""
@@ -159,10 +171,11 @@ class EnvConfig:
     """Append the target relative to the robot to the thesis's observation (sim.env.relative_features)."""
     control_action_origin: Annotated[str, one_of("control action origin", lambda: list(CONTROL_ACTION_ORIGINS))]
     """Control approach's intermediate target: in field coordinates (the thesis's) or as offsets from the target."""
-    action_radius_m: Annotated[float, POSITIVE] | None
-    """Within this distance of the target the learned action's reach shrinks in proportion to the distance: the
-    control approach's offsets (with ``control_action_origin: target``), the direct approach's linear command
-    (sim.action); the residual approach's stages do not read it. null: off (the thesis's scales)."""
+    action_radius_m: Annotated[dict[str, Annotated[float, POSITIVE] | None], AfterValidator(_check_radius_keys)]
+    """Per approach (``control``, ``direct``; a missing one is null): within this distance of the target the
+    learned action's reach shrinks in proportion to the distance, the control approach's offsets (with
+    ``control_action_origin: target``) or the direct approach's linear command (sim.action), in the stages at
+    rest; the residual approach's stages do not read it. null: off (the thesis's scales)."""
     reachable_targets: bool
     """Draw only random targets whose time-optimal trajectory from the start stays on the field and in time (sim.reachable)."""
 
@@ -779,10 +792,11 @@ def _check_whole(config: StudyConfig) -> None:
             f"env.min_separation_m {env.min_separation_m} m does not fit on field {env.field!r} "
             f"(random starts and targets lie within {playable_m:.1f} m of each other there); lower it"
         )
-    if env.action_radius_m is not None and env.control_action_origin != "target":
-        raise ConfigError(f"env.action_radius_m {env.action_radius_m} shrinks the control approach's offsets from the "
-                          f"target: it needs env.control_action_origin: target, not {env.control_action_origin!r}; "
-                          f"set the origin or action_radius_m: null")
+    control_radius = env.action_radius_m["control"]
+    if control_radius is not None and env.control_action_origin != "target":
+        raise ConfigError(f"env.action_radius_m.control {control_radius} shrinks the control approach's offsets from "
+                          f"the target: it needs env.control_action_origin: target, not {env.control_action_origin!r}; "
+                          f"set the origin or action_radius_m.control: null")
     if env.action_repeat > env.max_episode_steps:
         raise ConfigError(f"env.action_repeat {env.action_repeat} exceeds env.max_episode_steps "
                           f"{env.max_episode_steps}: a training episode must hold at least one action; lower it")

@@ -112,7 +112,7 @@ def make_env(
         relative_observation=env_config.relative_observation,
         control_action_origin=origin,
         # not the no-RL baseline's (it hands the control field coordinates) nor the residual approach's
-        action_radius_m=env_config.action_radius_m if radius_read else None,
+        action_radius_m=env_config.action_radius_m.get(stage.approach) if radius_read else None,
         target_filter=reachable_targets(config, episode_steps) if env_config.reachable_targets else None,
         plan_observation=follower_limits(config) if plan_observation else None,
         residual_limits=follower_limits(config) if stage.approach == "residual" else None,

@@ -30,10 +30,13 @@ def raw_params(overrides: Mapping | None = None) -> dict:
     return merge(copy.deepcopy(RAW), overrides or {})
 
 
-def test_a_default_action_radius_leaves_the_thesis_profile_its_own_scales():
-    raw = raw_params({"env": {"action_radius_m": 0.4}})
-    assert resolve(raw).env.action_radius_m == 0.4
-    assert resolve(raw, "thesis").env.action_radius_m is None  # its field coordinates take no radius
+def test_the_action_radius_is_per_approach_and_the_thesis_profile_keeps_its_own_scales():
+    assert resolve(raw_params()).env.action_radius_m == {"control": 2.0, "direct": None}  # section 20's A/B
+    raw = raw_params({"env": {"action_radius_m": {"direct": 0.4}}})
+    assert resolve(raw).env.action_radius_m == {"control": 2.0, "direct": 0.4}
+    assert resolve(raw, "thesis").env.action_radius_m == {"control": None, "direct": None}  # field coordinates
+    assert resolve(raw_params({"env": {"action_radius_m": {}}})).env.action_radius_m == {"control": 2.0,
+                                                                                          "direct": None}
 
 
 def test_repository_params_resolve_for_every_profile():
@@ -246,10 +249,12 @@ def test_evaluation_tolerances_are_independent_of_the_training_rewards():
         ({"env": {"min_separation_m": 4.0}}, "does not fit on field 'hardware'"),
         ({"env": {"max_velocity_m_s": 0.0}}, "env.max_velocity_m_s must be > 0"),
         ({"env": {"action_repeat": 0}}, "env.action_repeat must be >= 1"),
-        ({"env": {"action_radius_m": 0.0}}, "env.action_radius_m must be > 0"),
-        ({"env": {"action_radius_m": math.nan}}, "env.action_radius_m must be finite, got nan"),
-        ({"env": {"action_radius_m": 0.3, "control_action_origin": "field"}},
-         "env.action_radius_m 0.3 .* needs env.control_action_origin: target, not 'field'"),
+        ({"env": {"action_radius_m": {"control": 0.0}}}, "env.action_radius_m.control must be > 0"),
+        ({"env": {"action_radius_m": {"direct": math.nan}}}, "env.action_radius_m.direct must be finite, got nan"),
+        ({"env": {"action_radius_m": {"residual": 1.0}}}, "unknown key env.action_radius_m.residual.*valid: control"),
+        ({"env": {"action_radius_m": 0.3}}, "env.action_radius_m must be a mapping"),
+        ({"env": {"control_action_origin": "field"}},
+         "env.action_radius_m.control 2.0 .* needs env.control_action_origin: target, not 'field'"),
         ({"env": {"action_repeat": 5, "max_episode_steps": 4}}, "env.action_repeat 5 exceeds env.max_episode_steps"),
         ({"control": {"angle_kp": 0.0}}, "control: ControlParams.angle_kp must be positive"),
         ({"control": {"angle_kp": "fast"}}, "control.angle_kp must be a number"),

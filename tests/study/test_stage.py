@@ -11,20 +11,21 @@ from study.stage import Stage, make_env
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def _config(radius_m):
+def _config(control, direct):
     config = load(ROOT / "params.yaml", "smoke")
-    return dataclasses.replace(config, env=dataclasses.replace(config.env, action_radius_m=radius_m))
+    radii = {"control": control, "direct": direct}
+    return dataclasses.replace(config, env=dataclasses.replace(config.env, action_radius_m=radii))
 
 
 def test_the_action_radius_is_the_control_and_direct_stages_at_rest_and_their_evaluations():
-    config = _config(0.4)
-    for approach in ("control", "direct"):
+    config = _config(0.4, 0.7)
+    for approach, radius in (("control", 0.4), ("direct", 0.7)):
         at_rest, moving = Stage("final", approach, "zero", 0), Stage("final", approach, "random", 0)
-        assert make_env(config, at_rest).action_radius_m == 0.4
-        assert make_env(config, at_rest).action_type.radius_m == 0.4
+        assert make_env(config, at_rest).action_radius_m == radius
+        assert make_env(config, at_rest).action_type.radius_m == radius
         assert make_env(config, moving).action_radius_m is None  # a robot that must arrive moving keeps its reach
         # the evaluation shrinks a planner's action as it trained, whatever the runs' target velocity
-        assert evaluation_env(config, at_rest, "final", "random", None).action_radius_m == 0.4
+        assert evaluation_env(config, at_rest, "final", "random", None).action_radius_m == radius
         assert evaluation_env(config, moving, "final", "zero", None).action_radius_m is None
     assert make_env(config, Stage("final", "residual", "zero", 0)).action_radius_m is None
     no_rl = evaluation_env(config, planner_stage("control"), None, "zero", 1, "field")  # field coordinates
@@ -33,6 +34,6 @@ def test_the_action_radius_is_the_control_and_direct_stages_at_rest_and_their_ev
 
 
 def test_without_a_radius_no_stage_shrinks_its_action():
-    config = _config(None)
+    config = _config(None, None)
     assert make_env(config, Stage("final", "direct", "zero", 0)).action_type.radius_m is None
     assert make_env(config, Stage("final", "control", "zero", 0)).action_type.radius_m is None
