@@ -37,10 +37,6 @@ class Evaluation:
     success_rate: float
     mean_time_ms: float | None
 
-    def key(self) -> tuple[float, float]:
-        """``study.learn.solve.selection_key`` on a row of evals.csv."""
-        return self.success_rate, -(self.mean_time_ms if self.mean_time_ms is not None else float("inf"))
-
 
 def read_evaluations(path: Path) -> list[Evaluation]:
     """The rows of one stage's evals.csv (``DamagedInputError`` naming the file if they are not its columns)."""
@@ -59,8 +55,10 @@ def read_evaluations(path: Path) -> list[Evaluation]:
 def kept(evaluations: list[Evaluation], budget: int | None = None) -> Evaluation | None:
     """The evaluation whose policy a training of ``budget`` steps would keep (None: the whole run); None when no
     evaluation lies within the budget."""
+    from study.learn.solve import selection_key  # model.zip's own rule (imports SB3: only once there is work)
+
     within = [e for e in evaluations if budget is None or e.timestep <= budget]
-    return max(within, key=Evaluation.key) if within else None  # max: the first of equal keys, the earliest
+    return max(within, key=selection_key) if within else None  # max: the first of equal keys, the earliest
 
 
 def stage_kind(name: str) -> str | None:
