@@ -7,7 +7,6 @@ speed and turn rate. The trace behind docs/defaults.md section 20 (diagnosis onl
 """
 import study.tools  # noqa: F401  pins the CPU code path before numpy
 import math, sys
-import numpy as np
 from sim.entities import Ball, Frame
 from study import config as cfgmod
 from study.stage import Stage, reachable_targets
