@@ -15,8 +15,8 @@ stages:
     deps: &train_deps [
       rewards,
       sim/__init__.py, sim/action.py, sim/arrival.py, sim/bangbang.py, sim/control.py, sim/entities.py,
-      sim/env.py, sim/field.py, sim/follow.py, sim/geometry.py, sim/limits.py, sim/observation.py,
-      sim/options.py, sim/reachable.py, sim/render.py, sim/reward.py, sim/robot.py, sim/world.py,
+      sim/env.py, sim/field.py, sim/follow.py, sim/free_flight.py, sim/geometry.py, sim/limits.py,
+      sim/observation.py, sim/options.py, sim/reachable.py, sim/render.py, sim/reward.py, sim/robot.py, sim/world.py,
       study/__init__.py, study/atomic.py, study/cli.py, study/config.py, study/dispatch.py, study/errors.py, study/paths.py,
       study/stage.py, study/learn, study/policy/__init__.py, study/policy/actor.py, study/policy/algorithms.py]
     params: [profile, profiles, env, control, reward.distance_tolerance_m, reward.angle_tolerance_rad,
@@ -204,8 +204,8 @@ stages:
     cmd: study plots --runs results/runs --out results/plots
     deps: [
       results/runs,
-      sim/__init__.py, sim/control.py, sim/entities.py, sim/field.py, sim/geometry.py, sim/reward.py,
-      sim/robot.py, sim/world.py,
+      sim/__init__.py, sim/control.py, sim/entities.py, sim/field.py, sim/free_flight.py, sim/geometry.py,
+      sim/reward.py, sim/robot.py, sim/world.py,
       study/__init__.py, study/atomic.py, study/cli.py, study/dispatch.py, study/errors.py, study/paths.py,
       study/report,
       study/scoring/__init__.py, study/scoring/logs.py]

@@ -11,6 +11,12 @@ does): a pymunk property costs about 0.8 us against 0.2-0.4 us for the direct
 call, and the loop makes eight such calls per robot per substep. The loop uses
 no collision handlers or post-step callbacks, the only things pymunk's
 ``Space.step`` adds around ``cpSpaceStep``. pymunk is pinned to 7.x for this.
+
+A world of one robot steps it in Python while it can touch nothing ("free
+flight", ``sim.free_flight``): the same operations on the same doubles as
+Chipmunk, so the same frames to the bit, without Chipmunk's calls; the bodies
+in the space catch up before Chipmunk steps again (``free_flight=False``
+always steps Chipmunk, for the tests that compare the two).
 """
 
 from __future__ import annotations
@@ -23,6 +29,15 @@ from pymunk._chipmunk_cffi import lib as _chipmunk
 
 from sim.entities import STOP, Ball, Command, Frame, Robot
 from sim.field import Field
+from sim.free_flight import (
+    CLEARANCE_SLACK_M,
+    FAR_AWAY_M,
+    Clearance,
+    LeafBox,
+    Segment,
+    max_linear_acceleration_m_s2,
+    reach_m,
+)
 from sim.geometry import wrap_angle
 from sim.robot import OmniDrive, RobotSpec
 
@@ -39,11 +54,34 @@ SUBSTEP_S = 0.005  # rSim physics step
 SUBSTEPS_PER_STEP = 5  # 5 x 5 ms = one 25 ms (40 Hz) environment step
 
 
+def wall_segments(field: Field) -> list[Segment]:
+    """The field's walls as segments: the four outer walls, then each goal's two sides and back."""
+    hx, hy = field.wall_half_length_m, field.wall_half_width_m
+    gx, gy, depth = field.half_length_m, field.goal_width_m / 2, field.goal_depth_m
+    radius = WALL_THICKNESS_M / 2
+    segments = [
+        ((-hx, -hy), (hx, -hy)),
+        ((hx, -hy), (hx, hy)),
+        ((hx, hy), (-hx, hy)),
+        ((-hx, hy), (-hx, -hy)),
+    ]
+    for side in (-1.0, 1.0):
+        back = side * (gx + depth)
+        segments += [
+            ((side * gx, -gy), (back, -gy)),
+            ((side * gx, gy), (back, gy)),
+            ((back, -gy), (back, gy)),
+        ]
+    return [(a, b, radius) for a, b in segments]
+
+
 class World:
     """A field with its walls and goals, ``n_blue`` + ``n_yellow`` robots and one ball.
 
     ``ball_collides=False`` turns the ball into a ghost that nothing bumps into,
-    for the thesis's obstacle-free runs.
+    for the thesis's obstacle-free runs. ``free_flight`` (a world of one robot
+    of at most four wheels only) steps the robot in Python while it can touch
+    nothing, with the same frames (module docstring).
     """
 
     def __init__(
@@ -55,6 +93,7 @@ class World:
         substep_s: float = SUBSTEP_S,
         substeps_per_step: int = SUBSTEPS_PER_STEP,
         ball_collides: bool = True,
+        free_flight: bool = True,
     ) -> None:
         if n_blue < 1 or n_yellow < 0:
             raise ValueError(f"need n_blue >= 1 and n_yellow >= 0, got {n_blue} and {n_yellow}")
@@ -69,6 +108,23 @@ class World:
         self.ball_collides = ball_collides
         self.drive = OmniDrive(self.robot_spec)
         self.time_s = 0.0
+        rows = self.drive.torque_rows
+        # OmniDrive.acceleration is inlined in the substep loops for up to four wheels (a missing wheel's row is 0:
+        # its torque never is the busiest); more go through the drive's own.
+        self._torque_rows = tuple(v for row in (*rows, *[(0.0, 0.0, 0.0)] * (4 - len(rows))) for v in row)
+        self._inline_drive = len(rows) <= 4
+        self.free_flight = free_flight and self._inline_drive and n_blue + n_yellow == 1
+        """Whether ``step`` flies the lone robot in Python when it can (False for more robots or wheels)."""
+        self.free_flight_steps = 0
+        """How many ``step`` calls were flown, for the tests and benchmarks."""
+        self._clearance = Clearance(self.field, wall_segments(self.field))
+        self._max_acceleration_m_s2 = max_linear_acceleration_m_s2(rows, self.robot_spec.motor_torque_limit_n_m)
+        self._leaf_box = LeafBox(self.robot_spec.radius_m)
+        self._robot: list[float] = []  # the lone robot: x, y, angle, v_x, v_y, omega, as Chipmunk has or will have them
+        self._ball: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)  # x, y, v_x, v_y
+        self._flown_substeps = 0  # substeps the space's bodies lag behind _robot and _ball
+        self._reinsertion: tuple[float, float, float, float] | None = None  # the last in flight: x, y, v_x, v_y
+        self._quiet_substeps = 0  # substeps stepped by Chipmunk since the last possible contact
         self._space: pymunk.Space
         self._robot_bodies: list[pymunk.Body] = []
         self._ball_body: pymunk.Body
@@ -100,26 +156,16 @@ class World:
         ball_shape.sensor = not self.ball_collides  # a sensor moves but touches nothing
         space.add(self._ball_body, ball_shape)
         self._space = space
+        self._persistence = space.collision_persistence
+        # the robot's shape went in at the origin, at rest; a new space caches no contact
+        self._leaf_box.refit(0.0, 0.0, 0.0, 0.0)
+        self._quiet_substeps = self._persistence
+        self._flown_substeps = 0
+        self._reinsertion = None
 
     def _add_walls(self, space: pymunk.Space) -> None:
-        fld = self.field
-        hx, hy = fld.wall_half_length_m, fld.wall_half_width_m
-        gx, gy, depth = fld.half_length_m, fld.goal_width_m / 2, fld.goal_depth_m
-        segments = [
-            ((-hx, -hy), (hx, -hy)),
-            ((hx, -hy), (hx, hy)),
-            ((hx, hy), (-hx, hy)),
-            ((-hx, hy), (-hx, -hy)),
-        ]
-        for side in (-1.0, 1.0):  # each goal: two side walls and a back wall
-            back = side * (gx + depth)
-            segments += [
-                ((side * gx, -gy), (back, -gy)),
-                ((side * gx, gy), (back, gy)),
-                ((back, -gy), (back, gy)),
-            ]
-        for a, b in segments:
-            wall = pymunk.Segment(space.static_body, a, b, WALL_THICKNESS_M / 2)
+        for a, b, radius in wall_segments(self.field):
+            wall = pymunk.Segment(space.static_body, a, b, radius)
             wall.elasticity = WALL_ELASTICITY
             wall.friction = FRICTION
             space.add(wall)
@@ -146,6 +192,8 @@ class World:
                 raise ValueError(f"{body!r} lies outside the field walls (|x| < {limit_x}, |y| < {limit_y})")
         if rebuild:
             self._build_space()
+        else:
+            self._catch_up()
         for body, robot in zip(self._robot_bodies, (*frame.blue, *frame.yellow)):
             body.position = (robot.x, robot.y)
             body.angle = robot.theta
@@ -157,6 +205,10 @@ class World:
         for body in self._robot_bodies:
             self._space.reindex_shapes_for_body(body)
         self.time_s = frame.time_s
+        if self.free_flight:
+            self._read_state()
+            x, y, _, v_x, v_y, _ = self._robot
+            self._leaf_box.update(x, y, v_x, v_y)  # as the reindex did
         return self.frame()
 
     def step(self, blue: Sequence[Command], yellow: Sequence[Command] = ()) -> Frame:
@@ -175,13 +227,12 @@ class World:
         commands += [STOP] * (self.n_blue - len(blue))
         commands += [limit(c) for c in yellow]
         commands += [STOP] * (self.n_yellow - len(yellow))
+        if self.free_flight:
+            return self._step_one(commands[0])
         pairs = [(body._body, *command) for body, command in zip(self._robot_bodies, commands)]
-        # OmniDrive.acceleration inlined, the same operations in the same order: it runs every substep. Up to four
-        # wheels (a missing wheel's row is 0: its torque never is the busiest); more go through the drive's own.
-        rows = self.drive.torque_rows
-        if len(rows) > 4:
+        if not self._inline_drive:
             return self._step_with_drive(pairs)
-        (t0x, t0y, t0w), (t1x, t1y, t1w), (t2x, t2y, t2w), (t3x, t3y, t3w) = (*rows, *[(0.0, 0.0, 0.0)] * (4 - len(rows)))
+        t0x, t0y, t0w, t1x, t1y, t1w, t2x, t2y, t2w, t3x, t3y, t3w = self._torque_rows
         torque_limit = self.robot_spec.motor_torque_limit_n_m
         mass = self.robot_spec.mass_kg
         inertia = self.robot_spec.body_inertia_kg_m2
@@ -234,6 +285,189 @@ class World:
         self.time_s += self.step_s
         return self.frame()
 
+    def _step_one(self, command: Command) -> Frame:
+        """``step`` for a world of one robot: flown in Python when it can touch nothing, else through Chipmunk.
+
+        The Chipmunk loop is ``step``'s, for one body, and follows the robot's box in
+        the broad phase (``LeafBox``) so that a later flight knows it.
+        """
+        command_x, command_y, command_w = command
+        substeps = self.substeps_per_step
+        clear = self._clear()
+        if clear and self._quiet_substeps >= self._persistence and self._ball[2] == 0.0 and self._ball[3] == 0.0:
+            # no contact now, none cached, and the ball's box in the broad phase stays put
+            self._fly(command_x, command_y, command_w)
+            self.free_flight_steps += 1
+            self.time_s += self.step_s
+            return self.frame()
+        self._catch_up()
+        t0x, t0y, t0w, t1x, t1y, t1w, t2x, t2y, t2w, t3x, t3y, t3w = self._torque_rows
+        torque_limit = self.robot_spec.motor_torque_limit_n_m
+        mass = self.robot_spec.mass_kg
+        inertia = self.robot_spec.body_inertia_kg_m2
+        dt = self.substep_s
+        space = self._space._space
+        body = self._robot_bodies[0]._body
+        ball = self._ball_body._body
+        get_position = _chipmunk.cpBodyGetPosition
+        get_velocity = _chipmunk.cpBodyGetVelocity
+        get_angle = _chipmunk.cpBodyGetAngle
+        get_angular_velocity = _chipmunk.cpBodyGetAngularVelocity
+        set_force = _chipmunk.cpBodySetForce
+        set_torque = _chipmunk.cpBodySetTorque
+        space_step = _chipmunk.cpSpaceStep
+        leaf_box = self._leaf_box
+        ball_speed_loss = BALL_ROLLING_DECELERATION_M_S2 * dt
+        ball_rolls = self._ball[2] != 0.0 or self._ball[3] != 0.0
+        cos, sin, hypot = math.cos, math.sin, math.hypot
+        for _ in range(substeps):
+            velocity = get_velocity(body)
+            vx_field, vy_field = velocity.x, velocity.y
+            theta = get_angle(body)
+            c, s = cos(theta), sin(theta)
+            a_x = (command_x - (c * vx_field + s * vy_field)) / dt
+            a_y = (command_y - (c * vy_field - s * vx_field)) / dt
+            alpha = (command_w - get_angular_velocity(body)) / dt
+            busiest = abs(t0x * a_x + t0y * a_y + t0w * alpha)
+            torque = abs(t1x * a_x + t1y * a_y + t1w * alpha)
+            if torque > busiest:
+                busiest = torque
+            torque = abs(t2x * a_x + t2y * a_y + t2w * alpha)
+            if torque > busiest:
+                busiest = torque
+            torque = abs(t3x * a_x + t3y * a_y + t3w * alpha)
+            if torque > busiest:
+                busiest = torque
+            if busiest > torque_limit:
+                scale = torque_limit / busiest
+                a_x, a_y, alpha = a_x * scale, a_y * scale, alpha * scale
+            set_force(body, (mass * (c * a_x - s * a_y), mass * (s * a_x + c * a_y)))
+            set_torque(body, inertia * alpha)
+            space_step(space, dt)
+            position = get_position(body)  # where Chipmunk's broad phase saw the shape, moved with vx_field, vy_field
+            leaf_box.update(position.x, position.y, vx_field, vy_field)
+            if ball_rolls:
+                ball_velocity = get_velocity(ball)
+                speed = hypot(ball_velocity.x, ball_velocity.y)
+                if speed > 0.0:
+                    keep = max(0.0, speed - ball_speed_loss) / speed
+                    _chipmunk.cpBodySetVelocity(ball, (ball_velocity.x * keep, ball_velocity.y * keep))
+        self._quiet_substeps = self._quiet_substeps + substeps if clear else 0
+        self.time_s += self.step_s
+        self._read_state()
+        return self.frame()
+
+    def _clear(self) -> bool:
+        """Whether no contact can happen in the coming step: the robot's reach short of every wall and of a
+        colliding ball, which must be at rest and clear of the walls itself."""
+        x, y, _, v_x, v_y, _ = self._robot
+        reach = reach_m(math.hypot(v_x, v_y), self._max_acceleration_m_s2, self.substep_s, self.substeps_per_step)
+        needed = self.robot_spec.radius_m + reach + CLEARANCE_SLACK_M
+        if not self._clearance.gap_m(x, y) > needed:
+            return False
+        if not self.ball_collides:
+            return True
+        ball_x, ball_y, ball_v_x, ball_v_y = self._ball
+        if ball_v_x != 0.0 or ball_v_y != 0.0:
+            return False
+        return (math.hypot(x - ball_x, y - ball_y) > needed + BALL_RADIUS_M
+                and self._clearance.gap_m(ball_x, ball_y) > BALL_RADIUS_M + CLEARANCE_SLACK_M)
+
+    def _fly(self, command_x: float, command_y: float, command_w: float) -> None:
+        """One step of the lone robot in Python: per substep ``step``'s drive, then Chipmunk's
+        ``cpBodyUpdatePosition`` and ``cpBodyUpdateVelocity`` (damping ``1.0 ** dt`` is 1.0, gravity 0)."""
+        t0x, t0y, t0w, t1x, t1y, t1w, t2x, t2y, t2w, t3x, t3y, t3w = self._torque_rows
+        torque_limit = self.robot_spec.motor_torque_limit_n_m
+        mass = self.robot_spec.mass_kg
+        inertia = self.robot_spec.body_inertia_kg_m2
+        inverse_mass = 1.0 / mass  # Chipmunk's m_inv and i_inv: 1.0f / m
+        inverse_inertia = 1.0 / inertia
+        dt = self.substep_s
+        leaf_box = self._leaf_box
+        cos, sin = math.cos, math.sin
+        x, y, theta, vx_field, vy_field, omega = self._robot
+        for _ in range(self.substeps_per_step):
+            c, s = cos(theta), sin(theta)
+            a_x = (command_x - (c * vx_field + s * vy_field)) / dt
+            a_y = (command_y - (c * vy_field - s * vx_field)) / dt
+            alpha = (command_w - omega) / dt
+            busiest = abs(t0x * a_x + t0y * a_y + t0w * alpha)
+            torque = abs(t1x * a_x + t1y * a_y + t1w * alpha)
+            if torque > busiest:
+                busiest = torque
+            torque = abs(t2x * a_x + t2y * a_y + t2w * alpha)
+            if torque > busiest:
+                busiest = torque
+            torque = abs(t3x * a_x + t3y * a_y + t3w * alpha)
+            if torque > busiest:
+                busiest = torque
+            if busiest > torque_limit:
+                scale = torque_limit / busiest
+                a_x, a_y, alpha = a_x * scale, a_y * scale, alpha * scale
+            force_x, force_y = mass * (c * a_x - s * a_y), mass * (s * a_x + c * a_y)
+            body_torque = inertia * alpha
+            x = x + (vx_field + 0.0) * dt  # v_bias and w_bias are 0.0 without contacts
+            y = y + (vy_field + 0.0) * dt
+            theta = theta + (omega + 0.0) * dt
+            if leaf_box.update(x, y, vx_field, vy_field):
+                self._reinsertion = (x, y, vx_field, vy_field)
+            vx_field = vx_field + (0.0 + force_x * inverse_mass) * dt
+            vy_field = vy_field + (0.0 + force_y * inverse_mass) * dt
+            omega = omega + body_torque * inverse_inertia * dt
+        self._robot = [x, y, theta, vx_field, vy_field, omega]
+        if self._flown_substeps == 0:
+            ball_x, ball_y, ball_v_x, ball_v_y = self._ball  # at rest: one update gives what any number does
+            self._ball = (ball_x + (ball_v_x + 0.0) * dt, ball_y + (ball_v_y + 0.0) * dt, ball_v_x + 0.0,
+                          ball_v_y + 0.0)
+        self._flown_substeps += self.substeps_per_step
+
+    def _catch_up(self) -> None:
+        """Give the space's bodies the flown state; first replay the flight's last reinsertion of the robot's
+        shape in the broad phase (parked far away, reindexed, placed where it was reinserted, reindexed)."""
+        if not self._flown_substeps:
+            return
+        space = self._space._space
+        body = self._robot_bodies[0]._body
+        set_position = _chipmunk.cpBodySetPosition
+        set_velocity = _chipmunk.cpBodySetVelocity
+        if self._reinsertion is not None:
+            x, y, v_x, v_y = self._reinsertion
+            set_position(body, (FAR_AWAY_M, FAR_AWAY_M))
+            _chipmunk.cpSpaceReindexShapesForBody(space, body)
+            set_position(body, (x, y))
+            set_velocity(body, (v_x, v_y))
+            _chipmunk.cpSpaceReindexShapesForBody(space, body)
+            self._reinsertion = None
+        x, y, theta, v_x, v_y, omega = self._robot
+        set_position(body, (x, y))
+        _chipmunk.cpBodySetAngle(body, theta)
+        set_velocity(body, (v_x, v_y))
+        _chipmunk.cpBodySetAngularVelocity(body, omega)
+        ball = self._ball_body._body
+        ball_x, ball_y, ball_v_x, ball_v_y = self._ball
+        angle, spin = _chipmunk.cpBodyGetAngle(ball), _chipmunk.cpBodyGetAngularVelocity(ball)
+        dt = self.substep_s
+        for _ in range(self._flown_substeps):  # the ball may spin in place
+            angle = angle + (spin + 0.0) * dt
+            spin = spin + 0.0
+        set_position(ball, (ball_x, ball_y))
+        _chipmunk.cpBodySetAngle(ball, angle)
+        set_velocity(ball, (ball_v_x, ball_v_y))
+        _chipmunk.cpBodySetAngularVelocity(ball, spin)
+        self._flown_substeps = 0
+
+    def _read_state(self) -> None:
+        """The lone robot's and the ball's state from the space."""
+        body = self._robot_bodies[0]._body
+        position = _chipmunk.cpBodyGetPosition(body)
+        velocity = _chipmunk.cpBodyGetVelocity(body)
+        self._robot = [position.x, position.y, _chipmunk.cpBodyGetAngle(body), velocity.x, velocity.y,
+                       _chipmunk.cpBodyGetAngularVelocity(body)]
+        ball = self._ball_body._body
+        position = _chipmunk.cpBodyGetPosition(ball)
+        velocity = _chipmunk.cpBodyGetVelocity(ball)
+        self._ball = (position.x, position.y, velocity.x, velocity.y)
+
     def _step_with_drive(self, pairs: list[tuple]) -> Frame:
         """``step``'s substeps through ``OmniDrive.acceleration`` (robots of more than four wheels)."""
         mass = self.robot_spec.mass_kg
@@ -266,6 +500,9 @@ class World:
 
     def frame(self) -> Frame:
         """The current snapshot of every body."""
+        if self.free_flight:
+            x, y, theta, v_x, v_y, omega = self._robot
+            return Frame(self.time_s, Ball(*self._ball), (Robot(0, False, x, y, wrap_angle(theta), v_x, v_y, omega),), ())
         get_position = _chipmunk.cpBodyGetPosition
         get_velocity = _chipmunk.cpBodyGetVelocity
         robots = []

@@ -94,7 +94,9 @@ def make_env(
     if action_radius is None:
         action_radius = stage.target_velocity == "zero"
     origin = control_action_origin or env_config.control_action_origin
-    radius_read = action_radius and origin == "target" and stage.approach != "residual"
+    # the control approach's radius shrinks offsets from the target (origin "target"); the direct approach's its
+    # command whatever the control's origin; the residual approach's corrections have their own scale
+    radius_read = action_radius and (stage.approach == "direct" or (stage.approach == "control" and origin == "target"))
     return SSLPathPlanningEnv(
         approach=stage.approach,
         field=sim.get_field(env_config.field),

@@ -6,7 +6,7 @@ from pathlib import Path
 import pytest
 
 SIM = Path(__file__).resolve().parents[2] / "sim"
-PHYSICS = ["entities", "field", "geometry", "robot", "world", "control", "reward"]
+PHYSICS = ["entities", "field", "geometry", "robot", "world", "free_flight", "control", "reward"]
 FORBIDDEN = {"gymnasium", "gym", "rewards", "study", "stable_baselines3", "torch"}
 
 

@@ -37,3 +37,10 @@ def test_without_a_radius_no_stage_shrinks_its_action():
     config = _config(None, None)
     assert make_env(config, Stage("final", "direct", "zero", 0)).action_type.radius_m is None
     assert make_env(config, Stage("final", "control", "zero", 0)).action_type.radius_m is None
+
+
+def test_the_direct_approachs_radius_does_not_depend_on_the_control_approachs_origin():
+    config = _config(None, 0.7)
+    config = dataclasses.replace(config, env=dataclasses.replace(config.env, control_action_origin="field"))
+    assert make_env(config, Stage("final", "direct", "zero", 0)).action_type.radius_m == 0.7
+    assert make_env(config, Stage("final", "control", "zero", 0)).action_type.radius_m is None
