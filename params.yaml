@@ -85,7 +85,12 @@ train:                       # stable-baselines3 names; the whole default study:
                              # the wall time of a zero / moving stage under the pinned CPU code path
   n_steps: 1                 # 5-step returns trained no better in probes
   net_arch: [64, 64]
-  action_noise_sigma: 0.05
+  action_noise_sigma:        # Gaussian exploration noise per approach, in normalised action units (or one number)
+    control: 0.05
+    direct: 0.2              # A/B on six seeds (docs/defaults.md section 25): random targets 1.582x the bound
+                             # against 1.680x at 0.05, tuning routes 1.578x against 1.776x, the diagonal faster in
+                             # every seed pair; 0.3 level with 0.2; for control 0.2 was a trade (not adopted)
+    residual: 0.05
   torch_threads: 1           # one per core: `study repro --jobs 2` runs two stages at once
   checkpoint_every: 10000    # model snapshot and resume checkpoint
   eval_every: 5000           # deterministic success on fixed random targets (study/learn/solve.py);
@@ -133,6 +138,7 @@ moving:                      # read by the stages with random target velocities 
                              # of the plan 55 of 80 against 40 at 256; mean 1.76 / 1.61x control, 1.59 / 1.08x
                              # direct against 1.46 / 2.29x and 2.15 / 1.98x; 1024 (probe_moving_batch1024.json):
                              # 41 of 80, best evaluation 1.00 on all 4 runs but slower
+    action_noise_sigma: 0.05  # both approaches: train's per-approach sigma was tried at rest only
     policy_delay: 2          # the actor and the targets every 2nd update (TD3's delay; DDPG's own is 1). A/B
                              # (results/bench/probe_moving_policy_delay.json): best evaluation 0.90-1.00, noisy
                              # success 0.93-0.97, every diagonal and pass run complete (1: 0.90-1.00, 0.93-1.00);
@@ -254,6 +260,7 @@ profiles:
         net_arch: [16, 16]
         total_timesteps: 300
         buffer_size: 1000
+        action_noise_sigma: 0.05
     residual:
       train_at_rest:
         bc_alpha: 10.0

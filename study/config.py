@@ -41,7 +41,7 @@ from typing import Annotated, Any
 import annotated_types
 import pydantic
 import yaml
-from pydantic import AfterValidator, ConfigDict, Field
+from pydantic import AfterValidator, ConfigDict, Field, PlainValidator
 from pydantic_core import PydanticCustomError
 from typing_extensions import TypedDict, is_typeddict
 
@@ -180,6 +180,25 @@ class EnvConfig:
     """Draw only random targets whose time-optimal trajectory from the start stays on the field and in time (sim.reachable)."""
 
 
+def _check_noise_sigma(sigma: Any) -> float | dict[str, float]:
+    """A finite non-negative number, or a mapping of each of ``sim.env.APPROACHES`` (no other key) to one."""
+    per_approach = sigma if isinstance(sigma, dict) else {"": sigma}
+    for approach, value in per_approach.items():
+        key = f"{{where}}.{approach}" if approach else "{where}"
+        if approach and approach not in APPROACHES:
+            raise _invalid(f"unknown key {key}{_suggest(str(approach), list(APPROACHES))}")
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise _invalid(f"{key} must be a number{' or a mapping of approaches to numbers' if not approach else ''}, "
+                           f"got {type(value).__name__} {value!r}")
+        if not math.isfinite(value) or value < 0:
+            raise _invalid(f"{key} must be finite and >= 0, got {value!r}")
+    missing = [approach for approach in APPROACHES if isinstance(sigma, dict) and approach not in sigma]
+    if missing:
+        raise _invalid(f"{{where}} has no sigma for {', '.join(missing)}: name every approach "
+                       f"({', '.join(APPROACHES)}) or give one number for all")
+    return {approach: float(sigma[approach]) for approach in APPROACHES} if isinstance(sigma, dict) else float(sigma)
+
+
 WEIGHT_NAMES = ("k_distance", "k_angle", "k_velocity", "terminal_velocity_penalty",
                 "k_time", "time_position_slack_m")  # the last two: time_to_go's
 
@@ -293,8 +312,10 @@ class TrainConfig:
     """Steps of return before bootstrapping from the critic (SB3's n-step replay; 1 is plain DDPG's TD target)."""
     net_arch: Annotated[list[Annotated[int, POSITIVE]], NON_EMPTY]
     """Hidden layer sizes of actor and critic."""
-    action_noise_sigma: Annotated[float, NON_NEGATIVE]
-    """Standard deviation of the Gaussian exploration noise, in normalised action units (DDPG, TD3; SAC has its own)."""
+    action_noise_sigma: Annotated[float | dict[str, float], PlainValidator(_check_noise_sigma)]
+    """Standard deviation of the Gaussian exploration noise, in normalised action units (DDPG, TD3; SAC has its own):
+    one number for every approach, or one per approach (``control``, ``direct``, ``residual``, each named), which
+    ``StudyConfig.for_stage`` resolves to the stage's number (each approach's action has its own scales)."""
     torch_threads: Annotated[int, POSITIVE]
     """torch's intra-op threads per stage, and numpy's OpenBLAS's (one per core when stages run in parallel)."""
     checkpoint_every: Annotated[int, POSITIVE]
@@ -524,16 +545,22 @@ class StudyConfig:
         """The config a stage trains and is evaluated with: ``train`` with ``moving.train``'s overrides for random
         target velocities; for the residual approach, with either target velocity, ``residual.train``'s instead
         (the residual stages read nothing of ``moving``), then with target velocity zero ``residual.train_at_rest``'s,
-        and ``env.action_repeat`` set to ``residual.action_repeat``. Applying it twice gives the same config."""
+        and ``env.action_repeat`` set to ``residual.action_repeat``; a per-approach ``train.action_noise_sigma`` becomes
+        the approach's number (with ``approach`` given). Applying it twice gives the same config."""
         check_target_velocity(target_velocity)
         if approach is not None and check_approach(approach) == "residual":
             at_rest = self.residual.train_at_rest if target_velocity == "zero" else {}
-            return dataclasses.replace(
+            stage = dataclasses.replace(
                 self, train=dataclasses.replace(self.train, **{**self.residual.train, **at_rest}),
                 env=dataclasses.replace(self.env, action_repeat=self.residual.action_repeat))
-        if target_velocity == "random" and self.moving.train:
-            return dataclasses.replace(self, train=dataclasses.replace(self.train, **self.moving.train))
-        return self
+        elif target_velocity == "random" and self.moving.train:
+            stage = dataclasses.replace(self, train=dataclasses.replace(self.train, **self.moving.train))
+        else:
+            stage = self
+        sigma = stage.train.action_noise_sigma
+        if approach is not None and isinstance(sigma, dict):
+            stage = dataclasses.replace(stage, train=dataclasses.replace(stage.train, action_noise_sigma=sigma[approach]))
+        return stage
 
     def _weights(self, variant: str) -> dict[str, float]:
         check_variant(variant)

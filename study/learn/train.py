@@ -106,7 +106,8 @@ def build_model(config: StudyConfig, env: gym.Env | VecEnv, seed: int,
                 algorithm: type[OffPolicyAlgorithm] | None = None) -> OffPolicyAlgorithm:
     """The stage's model, of ``train.algorithm``'s class unless ``algorithm`` names another.
 
-    DDPG and TD3 explore with Gaussian action noise (``train.action_noise_sigma``);
+    DDPG and TD3 explore with Gaussian action noise (``train.action_noise_sigma``,
+    the env's approach's where it is given per approach);
     SAC explores by sampling its own policy and gets none. Each algorithm's own
     parameters (TD3's policy delay and target smoothing, SAC's entropy
     coefficient) are stable-baselines3's defaults.
@@ -114,9 +115,13 @@ def build_model(config: StudyConfig, env: gym.Env | VecEnv, seed: int,
     train = config.train
     cls = algorithm_class(config) if algorithm is None else algorithm
     size = env.action_space.shape[0]
+    approach = env.get_attr("approach")[0] if isinstance(env, VecEnv) else getattr(env.unwrapped, "approach", None)
     extra = {}
     if not issubclass(cls, SAC):
-        extra["action_noise"] = NormalActionNoise(np.zeros(size), np.full(size, train.action_noise_sigma))
+        sigma = train.action_noise_sigma
+        if isinstance(sigma, dict):  # not resolved by StudyConfig.for_stage: the env's approach picks
+            sigma = sigma[approach]
+        extra["action_noise"] = NormalActionNoise(np.zeros(size), np.full(size, sigma))
     model = cls(
         "MlpPolicy",
         training_env(env),  # SB3's wrapping, without its deep copy of every step's info
@@ -136,7 +141,6 @@ def build_model(config: StudyConfig, env: gym.Env | VecEnv, seed: int,
         **extra,
     )
     model.set_logger(quiet_logger())
-    approach = env.get_attr("approach")[0] if isinstance(env, VecEnv) else getattr(env.unwrapped, "approach", None)
     if train.start_at_action_zero or (approach == "residual" and config.residual.start_at_follower):
         start_at_zero(model)
     if train.policy_delay is not None:  # SB3's DDPG fixes 1 in its constructor; TD3 and DDPG's train read the attribute

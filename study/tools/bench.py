@@ -441,7 +441,7 @@ def relabel_main(args: argparse.Namespace) -> int:
 
     torch.set_num_threads(1)
     stage = Stage("final", args.approach, "random", 0)
-    config = load(args.params, None).for_stage("random")
+    config = load(args.params, None).for_stage("random", args.approach)
     env = make_env(config, stage)
     if env.plan_observation is None or config.moving.hindsight_goals == 0:
         raise StudyError(f"--params {args.params}: the moving stages neither observe the plan nor relabel; set "
