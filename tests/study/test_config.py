@@ -327,6 +327,21 @@ def test_residual_train_at_rest_overrides_residual_train_for_the_residual_stages
     assert at_rest.for_stage("zero", "residual") == at_rest
 
 
+def test_a_per_approach_action_noise_sigma_resolves_to_each_stages_own():
+    config = load(PARAMS)
+    sigmas = {(velocity, approach): config.for_stage(velocity, approach).train.action_noise_sigma
+              for velocity in ("zero", "random") for approach in ("control", "direct", "residual")}
+    assert sigmas == {("zero", "control"): 0.05, ("zero", "direct"): 0.2, ("zero", "residual"): 0.05,
+                      ("random", "control"): 0.05, ("random", "direct"): 0.05, ("random", "residual"): 0.05}
+    direct = config.for_stage("zero", "direct")
+    assert direct.for_stage("zero", "direct") == direct  # resolved once, the same after
+    assert config.for_stage("zero").train.action_noise_sigma == {"control": 0.05, "direct": 0.2, "residual": 0.05}
+    assert dataclasses.replace(direct.train, action_noise_sigma=config.train.action_noise_sigma) == config.train
+    thesis = load(PARAMS, "thesis")  # one number for every approach: the thesis's 0.1
+    assert {thesis.for_stage(velocity, approach).train.action_noise_sigma
+            for velocity, approach in sigmas} == {0.1}
+
+
 def test_residual_turn_reaches_the_residual_stages_environment_and_a_bad_one_is_named():
     from study.stage import Stage, make_env
 

@@ -113,3 +113,11 @@ def test_a_smoke_stage_trains_and_evaluates_with_the_algorithm(name, tmp_path):
     model = load_model(tmp_path / "model.zip")
     observation = make_env(config, stage).reset(seed=1)[0]
     np.testing.assert_allclose(act(observation, None), sb3_action(name, model, observation), atol=1e-5)
+
+
+@pytest.mark.parametrize(("approach", "sigma"), [("control", 0.05), ("direct", 0.2)])
+def test_an_unresolved_per_approach_sigma_is_the_envs_approachs(approach, sigma):
+    config = load(ROOT / "params.yaml", "smoke")  # train.action_noise_sigma per approach, not for_stage's number
+    assert isinstance(config.train.action_noise_sigma, dict)
+    model = build_model(config, make_env(config, Stage("final", approach, "zero", 0)), seed=5)
+    assert np.array_equal(model.action_noise._sigma, np.full(3 if approach == "direct" else 5, sigma))
