@@ -27,12 +27,11 @@ def twin_worlds(ball_collides: bool) -> tuple[World, World]:
     return World(FIELD, ball_collides=ball_collides), World(FIELD, ball_collides=ball_collides, free_flight=False)
 
 
-def first_difference(flying: World, stepping: World, frames, commands) -> int | None:
-    """Drive both worlds; ``frames`` maps a step index to (frame, rebuild) for a reset there, and ``commands``
-    is a list of commands or a function of the step index and the last frame."""
-    command_at = commands if callable(commands) else (lambda index, _frame: commands[index])
+def first_difference(flying: World, stepping: World, frames, command_at, steps: int) -> int | None:
+    """Drive both worlds ``steps`` steps: ``frames`` maps a step index to (frame, rebuild) for a reset there, and
+    ``command_at`` gives a step's command from its index and the last frame."""
     last = None
-    for index in range(len(commands) if not callable(commands) else commands.steps):
+    for index in range(steps):
         if index in frames:
             frame, rebuild = frames[index]
             outs = [world.reset(frame, rebuild=rebuild) for world in (flying, stepping)]
@@ -62,7 +61,7 @@ def random_run(seed: int, ball_collides: bool, steps: int = 300):
         if index % 20 == 0:
             command = Command(rng.uniform(-3.0, 3.0), rng.uniform(-3.0, 3.0), rng.uniform(-6.0, 6.0))
         commands.append(command)
-    return frames, commands
+    return frames, lambda index, _frame: commands[index], steps
 
 
 class CornerDriver:
@@ -98,7 +97,7 @@ def corner_run(seed: int, ball_collides: bool):
     start_y = aim_y * rng.uniform(0.5, 0.9) if aim_y else rng.uniform(-0.3, 0.3)
     ball = Ball(aim_x * 0.93 + rng.uniform(-0.1, 0.1), aim_y * 0.93 + rng.uniform(-0.1, 0.1))
     start = Frame(0.0, ball, (Robot(0, False, start_x, start_y, rng.uniform(-3.0, 3.0)),), ())
-    return {0: (start, True)}, CornerDriver(rng, aim_x, aim_y)
+    return {0: (start, True)}, CornerDriver(rng, aim_x, aim_y), CornerDriver.steps
 
 
 @pytest.mark.parametrize("ball_collides", [True, False])
@@ -116,9 +115,8 @@ def test_drives_into_corners_and_goals_give_chipmunks_frames_bit_for_bit(ball_co
     stepped = 0
     for seed in range(150):
         flying, stepping = twin_worlds(ball_collides)
-        frames, commands = corner_run(seed, ball_collides)
-        assert first_difference(flying, stepping, frames, commands) is None, seed
-        stepped += commands.steps - flying.free_flight_steps
+        assert first_difference(flying, stepping, *corner_run(seed, ball_collides)) is None, seed
+        stepped += CornerDriver.steps - flying.free_flight_steps
     assert stepped > 0.2 * 150 * CornerDriver.steps  # many steps touch a wall or the ball, or might: Chipmunk steps them
 
 
