@@ -66,8 +66,8 @@ stages:
       study/scoring/logs.py, study/scoring/passes.py, study/scoring/routes.py]
     params: [profile, profiles, env.field, env.min_separation_m, env.ball_collides, env.max_velocity_m_s,
              env.max_angular_velocity_rad_s, env.action_repeat, env.relative_observation,
-             env.control_action_origin, env.action_radius_m, env.reachable_targets, control,
-             reward.success_bonus, "reward.weights.${item.variant}", evaluate]
+             env.control_action_origin, env.action_radius_m, env.plan_observation, env.reachable_targets,
+             control, reward.success_bonus, "reward.weights.${item.variant}", evaluate]
     outs:
       - results/runs/${item.variant}-${item.approach}-zero-${item.seed}/eval.json
       - results/runs/${item.variant}-${item.approach}-zero-${item.seed}/runs.mcap
@@ -92,8 +92,8 @@ stages:
       params:                # the evaluate stage's, and the observation its model was trained with
         [profile, profiles, env.field, env.min_separation_m, env.ball_collides, env.max_velocity_m_s,
          env.max_angular_velocity_rad_s, env.action_repeat, env.relative_observation,
-         env.control_action_origin, env.action_radius_m, env.reachable_targets, control,
-         reward.success_bonus, "reward.weights.${item.variant}", evaluate, moving.plan_observation]
+         env.control_action_origin, env.action_radius_m, env.plan_observation, env.reachable_targets,
+         control, reward.success_bonus, "reward.weights.${item.variant}", evaluate, moving.plan_observation]
       outs:
         - results/runs/${item.variant}-${item.approach}-random-${item.seed}/eval.json
         - results/runs/${item.variant}-${item.approach}-random-${item.seed}/runs.mcap
@@ -134,8 +134,8 @@ stages:
         study/scoring/logs.py, study/scoring/passes.py, study/scoring/routes.py]
       params: [profile, profiles, env.field, env.min_separation_m, env.ball_collides, env.max_velocity_m_s,
                env.max_angular_velocity_rad_s, env.action_repeat, env.relative_observation,
-               env.control_action_origin, env.action_radius_m, env.reachable_targets, control,
-               reward.success_bonus, "reward.weights.${item.variant}", evaluate, residual.scale,
+               env.control_action_origin, env.action_radius_m, env.plan_observation, env.reachable_targets,
+               control, reward.success_bonus, "reward.weights.${item.variant}", evaluate, residual.scale,
                residual.action_repeat, residual.turn, residual.heading_range_rad]
       outs:
         - results/runs/${item.variant}-residual-${item.target_velocity}-${item.seed}/eval.json

@@ -26,6 +26,14 @@ env:
     control: 2.0             # A/B (docs/defaults.md section 20), 4 seeds: tuning routes 1.407x against 1.606x,
                              # random targets 1.354x against 1.645x, diagonal 4042 / 4109 ms against 4425 / 4490
     direct: null             # 0.5, 1.0 and 2.0 lost or tied on 2 seeds (2.0: tuning routes 1.99x against 1.66x)
+  plan_observation:          # per approach, stages at rest: append the bang-bang follower's command <v_x, v_y,
+                             # omega> to the observation (sim.env.plan_features; moving.plan_observation: random
+                             # target velocities; the residual approach always). A/B (docs/defaults.md section 26),
+    control: true            # six seeds of `final`: tuning routes' half-turn hops 1.448x against 1.584x (5 of 6),
+                             # tuning routes 1.377x against 1.412x, diagonal 3975 / 3998 ms against 4000 / 4085,
+                             # random targets level; gains on 2 of 4 other designs on 2 seeds, a loss on none
+    direct: false            # hops and routes faster but random targets slower (1.618x against 1.582x), and
+                             # angle_none and angle_adjust_radius slower on 2 seeds: not adopted
   reachable_targets: true    # random targets only where the time-optimal trajectory from the start stays
                              # on the field and in time (sim/reachable.py); rejects about 7 % of training draws
 
@@ -216,6 +224,7 @@ profiles:
       relative_observation: false
       control_action_origin: field
       action_radius_m: {control: null, direct: null}  # the thesis's scales everywhere
+      plan_observation: {control: false, direct: false}  # the thesis's observation
       reachable_targets: false
     reward:
       success_bonus: 0.0

@@ -137,16 +137,20 @@ def section(cls: type) -> type:
 
 
 # ------------------------------------------------------------------ sections
-RADIUS_APPROACHES = ("control", "direct")
-"""The approaches ``env.action_radius_m`` has a value for (the residual approach's corrections have their scale)."""
+THESIS_APPROACHES = ("control", "direct")
+"""The approaches ``env.action_radius_m`` and ``env.plan_observation`` have a value for (the residual approach's
+corrections have their scale, and it always observes the plan it corrects)."""
 
 
-def _check_radius_keys(radii: dict[str, float | None]) -> dict[str, float | None]:
-    for approach in radii:
-        if approach not in RADIUS_APPROACHES:
-            raise _invalid(f"unknown key {{where}}.{approach}{_suggest(approach, list(RADIUS_APPROACHES))}; "
-                           f"valid: {', '.join(RADIUS_APPROACHES)}")
-    return {approach: radii.get(approach) for approach in RADIUS_APPROACHES}
+def _per_thesis_approach(missing: Any) -> Callable[[dict[str, Any]], dict[str, Any]]:
+    """An ``AfterValidator`` for a mapping of the thesis's approaches (no other key) to a value; one left out is ``missing``."""
+    def check(values: dict[str, Any]) -> dict[str, Any]:
+        for approach in values:
+            if approach not in THESIS_APPROACHES:
+                raise _invalid(f"unknown key {{where}}.{approach}{_suggest(approach, list(THESIS_APPROACHES))}; "
+                               f"valid: {', '.join(THESIS_APPROACHES)}")
+        return {approach: values.get(approach, missing) for approach in THESIS_APPROACHES}
+    return AfterValidator(check)
 
 
 @section
@@ -171,11 +175,15 @@ class EnvConfig:
     """Append the target relative to the robot to the thesis's observation (sim.env.relative_features)."""
     control_action_origin: Annotated[str, one_of("control action origin", lambda: list(CONTROL_ACTION_ORIGINS))]
     """Control approach's intermediate target: in field coordinates (the thesis's) or as offsets from the target."""
-    action_radius_m: Annotated[dict[str, Annotated[float, POSITIVE] | None], AfterValidator(_check_radius_keys)]
+    action_radius_m: Annotated[dict[str, Annotated[float, POSITIVE] | None], _per_thesis_approach(None)]
     """Per approach (``control``, ``direct``; a missing one is null): within this distance of the target the
     learned action's reach shrinks in proportion to the distance, the control approach's offsets (with
     ``control_action_origin: target``) or the direct approach's linear command (sim.action), in the stages at
     rest; the residual approach's stages do not read it. null: off (the thesis's scales)."""
+    plan_observation: Annotated[dict[str, bool], _per_thesis_approach(False)]
+    """Per approach (``control``, ``direct``; a missing one is false): the stages at rest append the bang-bang
+    follower's command to the observation (sim.env.plan_features), as ``moving.plan_observation`` does for random
+    target velocities; the residual approach's stages always do. false: the thesis's observation."""
     reachable_targets: bool
     """Draw only random targets whose time-optimal trajectory from the start stays on the field and in time (sim.reachable)."""
 
@@ -347,6 +355,11 @@ class TrainConfig:
     short_hop_max_m: Annotated[float, POSITIVE]
     """The longest such hop (above ``env.min_separation_m``, the shortest)."""
 
+    def noise_sigma(self, approach: str) -> float:
+        """``action_noise_sigma`` of ``approach``: the one number, or the approach's of a per-approach mapping."""
+        sigma = self.action_noise_sigma
+        return sigma[check_approach(approach)] if isinstance(sigma, dict) else sigma
+
 
 TrainOverrides = TypedDict(  # noqa: UP013 - the keys are TrainConfig's, read at import
     "TrainOverrides", typing.get_type_hints(TrainConfig, globalns=globals(), include_extras=True), total=False)
@@ -498,8 +511,8 @@ _TRAIN_PARAMS = ("env", "control", "reward.distance_tolerance_m", "reward.angle_
                  "reward.velocity_tolerance_m_s", "reward.success_bonus", "reward.weights.{variant}", "train")
 _EVALUATE_PARAMS = ("env.field", "env.min_separation_m", "env.ball_collides", "env.max_velocity_m_s",
                     "env.max_angular_velocity_rad_s", "env.action_repeat", "env.relative_observation",
-                    "env.control_action_origin", "env.action_radius_m", "env.reachable_targets", "control",
-                    "reward.success_bonus", "reward.weights.{variant}", "evaluate")
+                    "env.control_action_origin", "env.action_radius_m", "env.plan_observation",
+                    "env.reachable_targets", "control", "reward.success_bonus", "reward.weights.{variant}", "evaluate")
 STAGE_PARAMS: dict[str, tuple[str, ...]] = {
     "train": _TRAIN_PARAMS,
     "train_moving": (*_TRAIN_PARAMS, "moving"),  # random target velocities: the train stage's keys and moving
@@ -557,9 +570,9 @@ class StudyConfig:
             stage = dataclasses.replace(self, train=dataclasses.replace(self.train, **self.moving.train))
         else:
             stage = self
-        sigma = stage.train.action_noise_sigma
-        if approach is not None and isinstance(sigma, dict):
-            stage = dataclasses.replace(stage, train=dataclasses.replace(stage.train, action_noise_sigma=sigma[approach]))
+        if approach is not None:
+            sigma = stage.train.noise_sigma(approach)
+            stage = dataclasses.replace(stage, train=dataclasses.replace(stage.train, action_noise_sigma=sigma))
         return stage
 
     def _weights(self, variant: str) -> dict[str, float]:
@@ -584,13 +597,15 @@ class StudyConfig:
         return stage.train.gamma ** (1.0 / stage.env.action_repeat)
 
     def observes_plan(self, target_velocity: str, approach: str | None = None) -> bool:
-        """Whether a stage trained with ``target_velocity`` observes the bang-bang follower's command
-        (``moving.plan_observation``, random target velocities only; always for the residual approach, whose
-        action corrects that command)."""
+        """Whether a stage trained with ``target_velocity`` observes the bang-bang follower's command: for random
+        target velocities ``moving.plan_observation``, at rest ``env.plan_observation`` of the approach (false
+        without one); always for the residual approach, whose action corrects that command."""
         check_target_velocity(target_velocity)
         if approach is not None and check_approach(approach) == "residual":
             return True
-        return target_velocity == "random" and self.moving.plan_observation
+        if target_velocity == "random":
+            return self.moving.plan_observation
+        return approach is not None and self.env.plan_observation[approach]
 
     def reward_params(self, variant: str, target_velocity: str = "zero", approach: str | None = None) -> RewardParams:
         """The variant's training RewardParams: shared tolerances, its own weights, bounds from env and control,

@@ -4,7 +4,8 @@ A stage is (reward variant, approach, target-velocity mode, seed). It writes,
 each file atomically, into its run directory:
 
 * ``model.zip``: the trained model (SB3's format; study/policy/algorithms.py);
-* ``config.yaml``: the resolved config, the stage's identity and the versions
+* ``config.yaml``: the params the stage read, the stage's identity, the env and
+  train sections it trained with (``trained_with``: overrides applied) and the versions
   that shaped its bytes (python, the packages, the pinned CPU code path:
   ``study.dispatch.versions``);
 * ``curve.csv``: one row per finished episode: timestep, steps, total reward, success;
@@ -24,6 +25,7 @@ evaluations in a row have not beaten it.
 from __future__ import annotations
 
 import csv
+import dataclasses
 import io
 import random
 import sys
@@ -118,10 +120,8 @@ def build_model(config: StudyConfig, env: gym.Env | VecEnv, seed: int,
     approach = env.get_attr("approach")[0] if isinstance(env, VecEnv) else getattr(env.unwrapped, "approach", None)
     extra = {}
     if not issubclass(cls, SAC):
-        sigma = train.action_noise_sigma
-        if isinstance(sigma, dict):  # not resolved by StudyConfig.for_stage: the env's approach picks
-            sigma = sigma[approach]
-        extra["action_noise"] = NormalActionNoise(np.zeros(size), np.full(size, sigma))
+        # StudyConfig.for_stage resolved a stage's number; an unresolved mapping gets the env's approach's
+        extra["action_noise"] = NormalActionNoise(np.zeros(size), np.full(size, train.noise_sigma(approach)))
     model = cls(
         "MlpPolicy",
         training_env(env),  # SB3's wrapping, without its deep copy of every step's info
@@ -262,6 +262,12 @@ def episode_env(config: StudyConfig, stage: Stage) -> SSLPathPlanningEnv:
     return make_env(config, stage, short_hop_fraction=config.train.short_hop_fraction)
 
 
+def trained_with(stage_config: StudyConfig) -> dict[str, Any]:
+    """The env and train sections a stage's model was trained with (``StudyConfig.for_stage``'s, overrides applied
+    and a per-approach noise sigma resolved), for config.yaml beside the params it read."""
+    return {"env": dataclasses.asdict(stage_config.env), "train": dataclasses.asdict(stage_config.train)}
+
+
 def train(config: StudyConfig, stage: Stage, out_dir: Path, progress_bar: bool = True) -> dict[str, Any]:
     """Train one stage (resuming its last checkpoint if one is there) and write its outputs into ``out_dir``."""
     # Only the params this stage reads (dvc.yaml lists the same): the saved config and the resume digest
@@ -310,7 +316,8 @@ def train(config: StudyConfig, stage: Stage, out_dir: Path, progress_bar: bool =
     with atomic.output_set(out_dir, OUTPUT_KIND, also=[checkpoint.CHECKPOINTS_DIR]) as outputs:
         checkpoint.save_model(model, outputs.path("model.zip"))
         atomic.write_text(outputs.path("config.yaml"),
-                          yaml.safe_dump(resolved | {"versions": dispatch.versions()}, sort_keys=False))
+                          yaml.safe_dump(resolved | {"trained_with": trained_with(config),
+                                                     "versions": dispatch.versions()}, sort_keys=False))
         atomic.write_text(outputs.path("curve.csv"), curve.csv_text())
         atomic.write_text(outputs.path("evals.csv"), evaluations.csv_text())
     checkpoint.remove_checkpoints(out_dir)

@@ -346,7 +346,7 @@ def test_the_pages_summary_gains_the_residual_column_and_the_routes_row_where_th
     ("run", "flags", "message"),
     [
         ("final-control-zero-0", ["--approach", "direct"],
-         "trained with approach 'control' and target velocity 'zero': its observation has 24 values and its action 5, "
+         "trained with approach 'control' and target velocity 'zero': its observation has 27 values and its action 5, "
          "the environment of --approach direct --target-velocity zero 24 and 3; pass --approach control --target-velocity zero"),
         ("final-direct-random-0", ["--approach", "direct"],
          "trained with approach 'direct' and target velocity 'random': its observation has 27 values and its action 3, "
