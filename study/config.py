@@ -147,8 +147,7 @@ def _per_thesis_approach(missing: Any) -> Callable[[dict[str, Any]], dict[str, A
     def check(values: dict[str, Any]) -> dict[str, Any]:
         for approach in values:
             if approach not in THESIS_APPROACHES:
-                raise _invalid(f"unknown key {{where}}.{approach}{_suggest(approach, list(THESIS_APPROACHES))}; "
-                               f"valid: {', '.join(THESIS_APPROACHES)}")
+                raise _invalid(f"unknown key {{where}}.{approach}{_suggest(approach, list(THESIS_APPROACHES))}")
         return {approach: values.get(approach, missing) for approach in THESIS_APPROACHES}
     return AfterValidator(check)
 

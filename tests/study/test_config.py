@@ -263,7 +263,7 @@ def test_evaluation_tolerances_are_independent_of_the_training_rewards():
         ({"env": {"action_repeat": 0}}, "env.action_repeat must be >= 1"),
         ({"env": {"action_radius_m": {"control": 0.0}}}, "env.action_radius_m.control must be > 0"),
         ({"env": {"action_radius_m": {"direct": math.nan}}}, "env.action_radius_m.direct must be finite, got nan"),
-        ({"env": {"action_radius_m": {"residual": 1.0}}}, "unknown key env.action_radius_m.residual.*valid: control"),
+        ({"env": {"action_radius_m": {"residual": 1.0}}}, "unknown key env.action_radius_m.residual; valid keys: control, direct$"),
         ({"env": {"action_radius_m": 0.3}}, "env.action_radius_m must be a mapping"),
         ({"env": {"control_action_origin": "field"}},
          "env.action_radius_m.control 2.0 .* needs env.control_action_origin: target, not 'field'"),
@@ -340,6 +340,10 @@ def test_a_per_approach_action_noise_sigma_resolves_to_each_stages_own():
     thesis = load(PARAMS, "thesis")  # one number for every approach: the thesis's 0.1
     assert {thesis.for_stage(velocity, approach).train.action_noise_sigma
             for velocity, approach in sigmas} == {0.1}
+    assert [config.train.noise_sigma(approach) for approach in ("control", "direct", "residual")] == [0.05, 0.2, 0.05]
+    assert thesis.train.noise_sigma("direct") == 0.1
+    with pytest.raises(StudyError, match="approach 'drect'"):
+        config.train.noise_sigma("drect")
 
 
 def test_residual_turn_reaches_the_residual_stages_environment_and_a_bad_one_is_named():
@@ -388,6 +392,38 @@ def test_residual_potential_shaping_discounts_the_residual_stages_progress_with_
     plain = resolve(raw_params({"residual": {"potential_shaping": False}, "moving": {"potential_shaping": True}}))
     assert plain.reward_params("final", "random", "residual").progress_discount == 1.0  # residual's own switch
     assert plain.reward_params("final", "random", "direct").progress_discount < 1.0
+
+
+def test_the_plan_at_rest_is_per_approach_observed_by_control_by_default_and_never_in_the_thesis_profile():
+    from study.stage import Stage, make_env
+
+    config = load(PARAMS)
+    assert config.env.plan_observation == {"control": True, "direct": False}  # section 26's A/B
+    assert load(PARAMS, "thesis").env.plan_observation == {"control": False, "direct": False}
+    assert [config.observes_plan("zero", approach) for approach in ("control", "direct", "residual")] == [True, False,
+                                                                                                          True]
+    assert not config.observes_plan("zero")  # no approach: the thesis's observation
+    assert not load(PARAMS, "thesis").observes_plan("zero", "control")
+    replaced = raw_params({"profiles": {"plan-direct": {"env": {"plan_observation": {"direct": True}}}}})
+    assert resolve(replaced, "plan-direct").env.plan_observation == {"control": False, "direct": True}  # one left out
+    width = {approach: make_env(config, Stage("final", approach, "zero", 0)).observation_space.shape[0]
+             for approach in ("control", "direct")}
+    assert width["control"] == width["direct"] + 3  # the follower's <v_x, v_y, omega>
+    assert config.stage_params("evaluate", "final")["env"]["plan_observation"] == {"control": True, "direct": False}
+
+
+@pytest.mark.parametrize(
+    ("plan_observation", "message"),
+    [
+        ({"residual": True}, "unknown key env.plan_observation.residual; valid keys: control, direct$"),
+        ({"contrl": True}, "unknown key env.plan_observation.contrl; did you mean 'control'"),
+        ({"control": "yes"}, "env.plan_observation.control must be true or false, got 'yes'"),
+        (True, "env.plan_observation must be a mapping"),
+    ],
+)
+def test_a_bad_plan_observation_at_rest_is_named(plan_observation, message):
+    with pytest.raises(StudyError, match=message):
+        resolve(raw_params({"env": {"plan_observation": plan_observation}}))
 
 
 def test_plan_observation_is_observed_by_the_moving_stages_and_their_evaluations_only():
