@@ -11,6 +11,11 @@ arguments, e.g.::
         --seeds 0 1 --jobs 2 --arm default --arm "plan-obs:moving.hindsight_goals=5" --out FILE
 
 The probe's worker processes are forked, so they inherit the patch. No stage reads this file.
+
+Kept to rerun section 26 as it ran (at c9d9ac2, before the key). Main has the key since: ``env.plan_observation``
+per approach, ``control: true`` by default, so with plain ``python -m study.tools.probe`` the same A/B is
+``--arm default --arm "no-plan:env.plan_observation.control=false"`` (control) and
+``--arm default --arm "plan-obs:env.plan_observation.direct=true"`` (direct).
 """
 import sys
 

@@ -62,6 +62,10 @@ def test_train_writes_model_resolved_config_curve_and_checkpoints(workdir):
                               "name": "final-direct-zero-0"}
     assert saved["config"]["profile"] == "smoke"
     assert saved["config"]["train"]["total_timesteps"] == 300
+    # beside the params as read (a sigma per approach), the one this stage trained with
+    assert saved["config"]["train"]["action_noise_sigma"] == {"control": 0.05, "direct": 0.2, "residual": 0.05}
+    assert saved["trained_with"]["train"]["action_noise_sigma"] == 0.2
+    assert saved["trained_with"]["env"]["plan_observation"] == {"control": True, "direct": False}
     with (run / "curve.csv").open() as handle:
         rows = list(csv.DictReader(handle))
     assert rows and list(rows[0]) == ["timestep", "steps", "total_reward", "success"]
