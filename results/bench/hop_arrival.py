@@ -19,12 +19,12 @@ from study import dispatch
 
 dispatch.impose()  # before numpy: the pinned CPU code path
 
-from sim.entities import Ball, Frame  # noqa: E402
-from study.config import load  # noqa: E402
-from study.scoring.evaluate import evaluation_env, no_rl_policy, perception, planner_stage, run_bound_ms  # noqa: E402
-from study.scoring.learned import model_policy  # noqa: E402
-from study.scoring.routes import routes  # noqa: E402
-from study.stage import Stage, reachable_targets  # noqa: E402
+from sim.entities import Ball, Frame
+from study.config import load
+from study.scoring.evaluate import evaluation_env, no_rl_policy, perception, planner_stage, run_bound_ms
+from study.scoring.learned import model_policy
+from study.scoring.routes import routes
+from study.stage import Stage, reachable_targets
 
 SEEDS = (7_000_000, 7_000_001)
 CRITERIA = ("position", "angle", "speed")
