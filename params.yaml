@@ -192,8 +192,11 @@ residual:                    # read by the residual approach's stages only (trai
                              # seed 1 the same (at 70k); about 6 min more of the study on 2 cores
 
 matrix:                      # dvc.yaml's stage matrices read these lists
-  variants: [initial, angle_adjust_radius, angle_none, angle_full_path,
-             velocity_tolerance, velocity_reward, velocity_terminal, final]
+  variants: [initial, angle_adjust_radius, angle_none, angle_full_path,  # the thesis's eight designs, then ours:
+             velocity_tolerance, velocity_reward, velocity_terminal, final,
+             time_to_go]             # charges time (rewards/time_to_go.py). A/B (docs/defaults.md section 29), four
+                                     # seeds against final: control tuning routes 1.254x against 1.377x, half-turn
+                                     # hops 1.305x against 1.437x (no RL 1.388x); direct routes 1.475x against 1.635x
   approaches: [control, direct]
   seeds: [0, 1, 2, 3, 4]      # stages with target velocity zero: 5 runs per design and approach, the fewest the
                              # interval estimates of the ablation and findings should rest on (Agarwal et al. 2021)
