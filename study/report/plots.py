@@ -46,9 +46,11 @@ from study.report.stats import performance_profile, stratified_interval
 from study.report.tables import TABLES, absent_note, column_runs, evaluated_runs, learned_runs, run_ratios
 
 COLORS = {"no_rl": "red", "control": "magenta", "direct": "gold", "residual": "limegreen", "bestknown": "deepskyblue",
-          "bangbang": "white"}
+          "bangbang": "white", "control_time_to_go": "darkviolet", "direct_time_to_go": "darkorange"}
 LABELS = {"no_rl": "direct control (no RL)", "control": "path planning for a given control", "direct": "single component",
-          "residual": "residual over the follower", "bestknown": "best known planner", "bangbang": "bang-bang follower"}
+          "residual": "residual over the follower", "bestknown": "best known planner", "bangbang": "bang-bang follower",
+          "control_time_to_go": "path planning for a given control, time_to_go",
+          "direct_time_to_go": "single component, time_to_go"}
 LEARNED_APPROACHES = ("control", "direct", "residual")
 """The learned approaches, in the order the figures draw them (the residual approach trains ``final`` only)."""
 FIELD = get_field("hardware")

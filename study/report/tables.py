@@ -36,7 +36,12 @@ from study.report.stats import mean_and_interval, steps_to_converge, stratified_
 
 COLUMN_TITLES = {"no_rl": "Without RL (ms)", "control": "With aid of control (ms)", "direct": "Without aid of control (ms)",
                  "residual": "Residual over the follower (ms)", "bestknown": "Best known planner (ms)",
-                 "bangbang": "Bang-bang (ms)"}
+                 "bangbang": "Bang-bang (ms)", "control_time_to_go": "With aid of control (time_to_go) (ms)",
+                 "direct_time_to_go": "Without aid of control (time_to_go) (ms)"}
+DESIGN_COLUMNS = {"control_time_to_go": ("control", "time_to_go"), "direct_time_to_go": ("direct", "time_to_go")}
+"""Learned columns of another design than their table's (key: approach and design): the thesis's two approaches with
+ours that charges time (rewards/time_to_go.py), trained at rest beside ``final`` (matrix.variants), in Tables 2-3 and
+routes.md beside ``final``'s columns."""
 PLANNERS = {"no_rl": "baseline", "bestknown": "best known planner", "bangbang": "bang-bang"}
 """The columns of planners that are not trained, with the stage that makes each."""
 DISPLAY_NAMES = {"ddpg": "DDPG", "td3": "TD3", "sac": "SAC", "ddpg+bc": "DDPG+BC", "td3+bc": "TD3+BC"}
@@ -181,6 +186,9 @@ def column_runs(runs: list[dict[str, Any]], variant: str, column: str) -> list[d
         return _bangbang(runs)
     if column == "bestknown":
         return _bestknown(runs)
+    if column in DESIGN_COLUMNS:
+        approach, design = DESIGN_COLUMNS[column]
+        return learned_runs(runs, design, approach)
     return learned_runs(runs, variant, column)
 
 
@@ -316,6 +324,8 @@ def filling_stages(variant: str, column: str, target_velocity: str = "zero") -> 
         return PLANNER_STAGES[column]
     if column == "residual":  # its design is its matrix.residual_stages entry's, not the table's
         return f"evaluate_residual@<variant>-{target_velocity}-<seed>"
+    if column in DESIGN_COLUMNS:  # its own design, not the table's
+        column, variant = DESIGN_COLUMNS[column]
     verb = "evaluate" if target_velocity == "zero" else "evaluate_moving"
     return f"{verb}@{variant}-{column}-<seed>"
 
@@ -501,10 +511,12 @@ TABLES = {
                "angle_full_path", "right_angle", ["no_rl", "control", "direct", "bestknown", "bangbang"], thesis.TABLE1,
                thesis.TABLE1_MEANS),
     "table2": ("Table 2: final reward, angle right from the start",
-               "final", "right_angle", ["no_rl", "control", "direct", "residual", "bestknown", "bangbang"],
+               "final", "right_angle", ["no_rl", "control", "direct", *DESIGN_COLUMNS, "residual", "bestknown",
+                                        "bangbang"],
                thesis.TABLE2, thesis.TABLE2_MEANS),
     "table3": ("Table 3: final reward, starting with the opposite angle",
-               "final", "opposite_angle", ["no_rl", "control", "direct", "residual", "bestknown", "bangbang"],
+               "final", "opposite_angle", ["no_rl", "control", "direct", *DESIGN_COLUMNS, "residual", "bestknown",
+                                           "bangbang"],
                thesis.TABLE3, thesis.TABLE3_MEANS),
 }
 
@@ -608,10 +620,11 @@ def pass_table(runs: list[dict[str, Any]]) -> tuple[list[str], list[list[str]], 
 
 ROUTE_VARIANT = "final"
 """The design whose learned planners routes.md times beside the planners without training."""
-ROUTE_COLUMNS = ("no_rl", "bangbang", "bestknown", "control", "direct", "residual")
+ROUTE_COLUMNS = ("no_rl", "bangbang", "bestknown", "control", "direct", *DESIGN_COLUMNS, "residual")
 ROUTE_NOTE = ("The route benchmark's held-out routes (study/scoring/routes.py; no training, model selection or A/B "
               "reads them), every planner with target velocity zero, learned planners with the final reward (the "
-              "residual approach with its stages' design, named in its title) over all their seeds. A cell: runs "
+              "residual approach with its stages' design, and the thesis's two approaches with time_to_go, each "
+              "named in its title) over all their seeds. A cell: runs "
               "complete under the common criterion, and their mean time over each run's lower bound. IQM: the interquartile mean of time / bound over every run (a timeout slower "
               "than any) with its 95 % stratified bootstrap interval, each route a stratum. A route counts as "
               "faster when the planner's mean time / bound on it is lower, a route with a timeout counting as "

@@ -23,7 +23,8 @@ TABLE_SITUATIONS = {"table1": "`angle_full_path`, angle right from the start", "
                     "the start", "table3": "`final`, opposite angle"}
 PLANNER_TITLES = ("Without RL (ms)", "Best known planner (ms)", "Bang-bang (ms)")
 DESIGNS = ("initial", "angle_adjust_radius", "angle_none", "angle_full_path", "velocity_tolerance", "velocity_reward",
-           "velocity_terminal", "final")
+           "velocity_terminal", "final", "time_to_go")
+"""The thesis's eight designs, then ours that charges time (a row only where the study trained it)."""
 
 
 def read_csv(path: Path) -> list[list[str]]:
@@ -41,6 +42,21 @@ RESIDUAL = "Residual over the follower"
 
 def _has_residual(tables: Path) -> bool:
     return any(title.startswith(RESIDUAL) for title in read_csv(tables / "table2.csv")[0])
+
+
+TIME_TO_GO = {"control_time_to_go": "With aid of control (time_to_go)",
+              "direct_time_to_go": "Without aid of control (time_to_go)"}
+"""The thesis's approaches with ``time_to_go`` (study.report.tables.DESIGN_COLUMNS): metric key and column title
+prefix. Their columns appear only where a study has them."""
+
+
+def _time_to_go_titles(header: list[str]) -> dict[str, str | None]:
+    """Each ``TIME_TO_GO`` column's title in a table's header (None where the table lacks it)."""
+    return {key: next((t for t in header if t.startswith(prefix)), None) for key, prefix in TIME_TO_GO.items()}
+
+
+def _has_time_to_go(tables: Path) -> bool:
+    return any(_time_to_go_titles(read_csv(tables / "table2.csv")[0]).values())
 
 
 def _trained_design(metrics: dict, mode: str) -> str | None:
@@ -71,10 +87,13 @@ def _all_seeds(cell: str) -> tuple[str, str]:
 
 def diagonal_rows(tables: Path, metrics: dict) -> list[str]:
     """docs/results.md's Tables 1-3 summary: bound, then each column's all-seed mean (ours / thesis)."""
-    residual = _has_residual(tables)
+    residual, time_to_go = _has_residual(tables), _has_time_to_go(tables)
     lines = ["| table | situation | lower bound (ms) | no RL (ms), ours / thesis | with control (ms), ours / thesis | "
-             "single component (ms), ours / thesis | " + ("residual over the follower (ms) | " if residual else "")
-             + "best known planner (ms) | bang-bang (ms) |", "|---|---|---|---|---|---|---|---|" + ("---|" * residual)]
+             "single component (ms), ours / thesis | "
+             + ("`time_to_go`, with control (ms) | `time_to_go`, single component (ms) | " if time_to_go else "")
+             + ("residual over the follower (ms) | " if residual else "")
+             + "best known planner (ms) | bang-bang (ms) |",
+             "|---|---|---|---|---|---|---|---|" + ("---|" * (residual + 2 * time_to_go))]
     for name, situation in TABLE_SITUATIONS.items():
         rows = read_csv(tables / f"{name}.csv")
         header, mean, every = rows[0], rows[-2], rows[-1]
@@ -93,9 +112,12 @@ def diagonal_rows(tables: Path, metrics: dict) -> list[str]:
         control = _learned_title(header, "With aid of control")
         direct = _learned_title(header, "Without aid of control")
         extra = ""
+        if time_to_go:
+            extra += "".join(f"{column(title, True).removesuffix(' / -') if title else '-'} | "
+                             for title in _time_to_go_titles(header).values())
         if residual:
             title = next((t for t in header if t.startswith(RESIDUAL)), None)
-            extra = f"{column(title, True).removesuffix(' / -') if title else '-'} | "
+            extra += f"{column(title, True).removesuffix(' / -') if title else '-'} | "
         lines.append(f"| {name[-1]} | {situation} | {metrics.get(f'{name}_bound_mean_ms')} | "
                      f"{column('Without RL (ms)')} | {column(control, True)} | {column(direct, True)} | {extra}"
                      f"{column('Best known planner (ms)')} | {column('Bang-bang (ms)')} |")
@@ -120,6 +142,8 @@ def ablation_rows(tables: Path) -> list[str]:
 
     lines = ["| design | control | direct |", "|---|---|---|"]
     for design in DESIGNS:
+        if design == "time_to_go" and not any((design, a, "zero") in records for a in ("control", "direct")):
+            continue  # ours, not the thesis's: a row where the study trained it
         lines.append(f"| `{design}` | {cell(records.get((design, 'control', 'zero')))} | "
                      f"{cell(records.get((design, 'direct', 'zero')))} |")
     moving = [d for d in DESIGNS if (d, "control", "random") in records or (d, "direct", "random") in records]
@@ -142,16 +166,21 @@ def ablation_rows(tables: Path) -> list[str]:
 
 def headline_rows(tables: Path, metrics: dict) -> list[str]:
     """The README's headline table: Tables 2-3, the random targets, and Table 4, for ``final``."""
-    residual = _has_residual(tables)
+    residual, time_to_go = _has_residual(tables), _has_time_to_go(tables)
     design, moving_design = _residual_design(metrics, "zero"), _residual_design(metrics, "random")
     lines = ["| | lower bound | no RL | `final`, with control | `final`, single component | "
+             + ("`time_to_go`, with control | `time_to_go`, single component | " if time_to_go else "")
              + (f"{_designs(metrics)}, residual over the follower | " if residual else "")
              + "best known planner | "
-             "bang-bang follower |", "|---|---|---|---|---|---|---|" + ("---|" * residual)]
+             "bang-bang follower |", "|---|---|---|---|---|---|---|" + ("---|" * (residual + 2 * time_to_go))]
 
     def optional(text: str) -> str:
         """A residual cell where the study has the residual approach, else nothing."""
         return f"{text} | " if residual else ""
+
+    def designed(cells: list[str]) -> str:
+        """The two ``time_to_go`` cells where the study has them, else nothing."""
+        return "".join(f"{text} | " for text in cells) if time_to_go else ""
 
     for name, label in (("table2", "diagonal, angle right from the start"), ("table3", "diagonal, opposite angle")):
         rows = read_csv(tables / f"{name}.csv")
@@ -166,6 +195,7 @@ def headline_rows(tables: Path, metrics: dict) -> list[str]:
                      f"{metrics.get(f'{name}_bound_mean_ms')} | {cell('Without RL (ms)')} | "
                      f"{cell(_learned_title(header, 'With aid of control'))} | "
                      f"{cell(_learned_title(header, 'Without aid of control'))} | "
+                     f"{designed([cell(t) if t else '-' for t in _time_to_go_titles(header).values()])}"
                      f"{optional(cell(_learned_title(header, RESIDUAL)) if residual else '')}"
                      f"{cell('Best known planner (ms)')} | "
                      f"{cell('Bang-bang (ms)')} |")
@@ -178,6 +208,7 @@ def headline_rows(tables: Path, metrics: dict) -> list[str]:
 
     lines.append("| [ablation](results/tables/ablation.md), random targets at rest: success, time x bound | - | "
                  f"{random('no_rl_control_zero')} | {random('final_control_zero')} | {random('final_direct_zero')} | "
+                 f"{designed([random('time_to_go_control_zero'), random('time_to_go_direct_zero')])}"
                  f"{optional(random(f'{design}_residual_zero'))}"
                  f"{random('bestknown_direct_zero')} | {random('bangbang_direct_zero')} |")
 
@@ -187,7 +218,7 @@ def headline_rows(tables: Path, metrics: dict) -> list[str]:
 
     lines.append("| [ablation](results/tables/ablation.md), random moving targets: success | - | - | "
                  f"{moving('final_control_random')} | {moving('final_direct_random')} | "
-                 f"{optional(moving(f'{moving_design}_residual_random'))}- | {moving('bangbang_direct_random')} |")
+                 f"{designed(['-', '-'])}{optional(moving(f'{moving_design}_residual_random'))}- | {moving('bangbang_direct_random')} |")
     table4 = tables / "table4.csv"
     rows = read_csv(table4) if table4.is_file() else []
     if len(rows) > 1:
@@ -203,7 +234,7 @@ def headline_rows(tables: Path, metrics: dict) -> list[str]:
             return f"{complete}, {rest.split('(')[1].split(')')[0]}"
 
         lines.append("| [Table 4](results/tables/table4.md), pass-like runs: complete, mean x bang-bang plan | - | - | "
-                     f"{passes('final control')} | {passes('final direct')} | {optional(passes(f'{moving_design} residual'))}"
+                     f"{passes('final control')} | {passes('final direct')} | {designed(['-', '-'])}{optional(passes(f'{moving_design} residual'))}"
                      f"- | {passes('bang-bang (ms')} |")
     if metrics.get("routes_compared"):
         def route(key: str) -> str:
@@ -214,7 +245,7 @@ def headline_rows(tables: Path, metrics: dict) -> list[str]:
 
         lines.append(f"| [routes](results/tables/routes.md), {metrics['routes_compared']} held-out routes: complete, "
                      f"mean time x bound | - | {route('no_rl')} | {route('control')} | {route('direct')} | "
-                     f"{optional(route('residual'))}{route('bestknown')} | {route('bangbang')} |")
+                     f"{designed([route(key) for key in TIME_TO_GO])}{optional(route('residual'))}{route('bestknown')} | {route('bangbang')} |")
     return lines
 
 
