@@ -56,7 +56,10 @@ def _time_to_go_titles(header: list[str]) -> dict[str, str | None]:
 
 
 def _has_time_to_go(tables: Path) -> bool:
-    return any(_time_to_go_titles(read_csv(tables / "table2.csv")[0]).values())
+    """Whether Table 2 has a ``TIME_TO_GO`` column with runs (a reduced matrix marks its cells ``absent``)."""
+    rows = read_csv(tables / "table2.csv")
+    return any(title is not None and rows[-1][rows[0].index(title)] != "absent"
+               for title in _time_to_go_titles(rows[0]).values())
 
 
 def _trained_design(metrics: dict, mode: str) -> str | None:

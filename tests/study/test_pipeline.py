@@ -344,6 +344,7 @@ def test_the_pages_summary_gains_the_residual_column_and_the_routes_row_where_th
     assert "| single component (ms), ours / thesis | residual over the follower (ms) | best known planner" in out
     assert f"`{RESIDUAL_VARIANT}`, residual over the follower |" in out
     assert "| [routes](results/tables/routes.md), 20 held-out routes: complete, mean time x bound | - |" in out
+    assert "`time_to_go`, with control" not in out  # Tables 2-3 mark its columns absent: no stage trained it
 
 
 @pytest.mark.parametrize(
