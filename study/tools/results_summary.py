@@ -18,13 +18,17 @@ import json
 import re
 from pathlib import Path
 
+from study.report.tables import COLUMN_TITLES, DESIGN_COLUMNS
+
 PROG = "python -m study.tools.results_summary"
 TABLE_SITUATIONS = {"table1": "`angle_full_path`, angle right from the start", "table2": "`final`, angle right from "
                     "the start", "table3": "`final`, opposite angle"}
 PLANNER_TITLES = ("Without RL (ms)", "Best known planner (ms)", "Bang-bang (ms)")
-DESIGNS = ("initial", "angle_adjust_radius", "angle_none", "angle_full_path", "velocity_tolerance", "velocity_reward",
-           "velocity_terminal", "final", "time_to_go")
-"""The thesis's eight designs, then ours that charges time (a row only where the study trained it)."""
+THESIS_DESIGNS = ("initial", "angle_adjust_radius", "angle_none", "angle_full_path", "velocity_tolerance",
+                  "velocity_reward", "velocity_terminal", "final")
+OUR_DESIGNS = ("time_to_go",)
+"""Ours, not the thesis's: an ablation row only where the study trained it."""
+DESIGNS = THESIS_DESIGNS + OUR_DESIGNS
 
 
 def read_csv(path: Path) -> list[list[str]]:
@@ -44,8 +48,7 @@ def _has_residual(tables: Path) -> bool:
     return any(title.startswith(RESIDUAL) for title in read_csv(tables / "table2.csv")[0])
 
 
-TIME_TO_GO = {"control_time_to_go": "With aid of control (time_to_go)",
-              "direct_time_to_go": "Without aid of control (time_to_go)"}
+TIME_TO_GO = {key: COLUMN_TITLES[key].removesuffix(" (ms)") for key in DESIGN_COLUMNS}
 """The thesis's approaches with ``time_to_go`` (study.report.tables.DESIGN_COLUMNS): metric key and column title
 prefix. Their columns appear only where a study has them."""
 
@@ -145,8 +148,8 @@ def ablation_rows(tables: Path) -> list[str]:
 
     lines = ["| design | control | direct |", "|---|---|---|"]
     for design in DESIGNS:
-        if design == "time_to_go" and not any((design, a, "zero") in records for a in ("control", "direct")):
-            continue  # ours, not the thesis's: a row where the study trained it
+        if design in OUR_DESIGNS and not any((design, a, "zero") in records for a in ("control", "direct")):
+            continue
         lines.append(f"| `{design}` | {cell(records.get((design, 'control', 'zero')))} | "
                      f"{cell(records.get((design, 'direct', 'zero')))} |")
     moving = [d for d in DESIGNS if (d, "control", "random") in records or (d, "direct", "random") in records]
