@@ -1,0 +1,89 @@
+"""Every checkpoint of trained stages at rest scored on the route benchmark's tuning half, the random targets and
+the diagonal (offline: no training). Asks whether another checkpoint than ``model.zip`` would meet a goal, i.e.
+whether a gap is the model selection's or the learning's.
+
+    .venv/bin/python results/bench/checkpoint_routes.py OUT.json RUN_DIR [RUN_DIR ...]   # e.g. results/runs/final-control-zero-0
+    ONLY_KEPT=1 ... # model.zip only
+
+Each RUN_DIR is a trained stage's directory (config.yaml, model.zip, checkpoints/model_<steps>_steps.zip), scored
+on the default profile of this checkout's params.yaml through the evaluation's perception (study.scoring.evaluate),
+two models at a time. Prints one line per model; OUT.json keeps the rows.
+"""
+
+import json
+import os
+import sys
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from study.config import resolve
+from study.policy.actor import NumpyActor
+from study.policy.algorithms import load_model
+from study.report.route_table import time_over_bound
+from study.scoring.evaluate import diagonal_runs, evaluation_env, random_target_runs, route_runs
+from study.stage import Stage
+
+PARAMS = Path(__file__).resolve().parents[2] / "params.yaml"
+
+
+def mean_x_bound(runs):
+    ratios = [r for r in map(time_over_bound, runs) if r is not None]
+    return round(float(np.mean(ratios)), 4) if ratios else None
+
+
+def score(job):
+    run_dir, path = job
+    stage_keys = yaml.safe_load((Path(run_dir) / "config.yaml").read_text())["stage"]
+    stage = Stage(stage_keys["variant"], stage_keys["approach"], "zero", int(stage_keys["seed"]))
+    config = resolve(yaml.safe_load(PARAMS.read_text()), "default").for_stage("zero", stage.approach)
+    actor = NumpyActor.from_model(load_model(path))
+
+    def policy(observation, env):
+        return actor(observation)
+
+    env = evaluation_env(config, stage, stage.variant, "zero", None)
+    tuning = route_runs(config, env, policy, half="tuning")
+    kinds = {}
+    for run in tuning["runs"]:
+        kinds.setdefault(run["kind"], []).append(run)
+    random = random_target_runs(config, evaluation_env(config, stage, stage.variant, "zero", None), policy)
+    diagonal = {situation: [r["time_ms"] for r in runs if r["completed"]]
+                for situation, runs in diagonal_runs(config, env, policy).items()}
+    return {"run": Path(run_dir).name, "model": Path(path).name,
+            "tuning_routes_x_bound": mean_x_bound(tuning["runs"]), "tuning_routes_success": tuning["success_rate"],
+            "tuning_x_bound_by_kind": {kind: mean_x_bound(runs) for kind, runs in kinds.items()},
+            "random_x_bound": mean_x_bound(random["runs"]), "random_success": random["success_rate"],
+            "diagonal_mean_ms": {s: round(float(np.mean(t)), 1) if t else None for s, t in diagonal.items()},
+            "diagonal_complete": {s: len(t) for s, t in diagonal.items()}}
+
+
+def models(run_dir: Path) -> list[Path]:
+    kept = [run_dir / "model.zip"]
+    if os.environ.get("ONLY_KEPT"):
+        return kept
+    return sorted(run_dir.glob("checkpoints/model_*_steps.zip"), key=lambda p: int(p.stem.split("_")[1])) + kept
+
+
+def main(argv: list[str]) -> int:
+    if len(argv) < 2:
+        print(__doc__, file=sys.stderr)
+        return 2
+    out, run_dirs = Path(argv[0]), [Path(d) for d in argv[1:]]
+    jobs = [(str(d), str(p)) for d in run_dirs for p in models(d)]
+    rows = []
+    with ProcessPoolExecutor(2) as pool:
+        for row in pool.map(score, jobs):
+            kinds = row["tuning_x_bound_by_kind"]
+            print(row["run"], row["model"], "routes", row["tuning_routes_x_bound"], "hops", kinds.get("hop_half_turn"),
+                  "near_wall", kinds.get("near_wall"), "random", row["random_x_bound"], "diagonal",
+                  row["diagonal_mean_ms"], flush=True)
+            rows.append(row)
+    out.write_text(json.dumps({"argv": argv, "rows": rows}, indent=1) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
