@@ -43,14 +43,14 @@ from study import atomic
 from study.scoring import logs
 from sim.entities import Target
 from study.report.stats import performance_profile, stratified_interval
-from study.report.tables import TABLES, absent_note, column_runs, evaluated_runs, learned_runs, run_ratios
+from study.report.tables import DESIGN_COLUMNS, TABLES, absent_note, column_runs, evaluated_runs, learned_runs, run_ratios
 
 COLORS = {"no_rl": "red", "control": "magenta", "direct": "gold", "residual": "limegreen", "bestknown": "deepskyblue",
           "bangbang": "white", "control_time_to_go": "darkviolet", "direct_time_to_go": "darkorange"}
 LABELS = {"no_rl": "direct control (no RL)", "control": "path planning for a given control", "direct": "single component",
-          "residual": "residual over the follower", "bestknown": "best known planner", "bangbang": "bang-bang follower",
-          "control_time_to_go": "path planning for a given control, time_to_go",
-          "direct_time_to_go": "single component, time_to_go"}
+          "residual": "residual over the follower", "bestknown": "best known planner", "bangbang": "bang-bang follower"}
+LABELS.update({column: f"{LABELS[approach]}, {design}" for column, (approach, design) in DESIGN_COLUMNS.items()})
+"""Each planner's legend label; a design's own columns (``DESIGN_COLUMNS``) are their approach's label and the design."""
 LEARNED_APPROACHES = ("control", "direct", "residual")
 """The learned approaches, in the order the figures draw them (the residual approach trains ``final`` only)."""
 FIELD = get_field("hardware")

@@ -39,3 +39,9 @@ def test_the_summary_finds_the_design_columns_by_their_titles():
         "control_time_to_go": "With aid of control (time_to_go), DDPG (ms)", "direct_time_to_go": None}
     assert results_summary._learned_title(header, "With aid of control") == "With aid of control, DDPG (ms)"
     assert set(results_summary.TIME_TO_GO) == set(tables.DESIGN_COLUMNS)
+
+
+def test_every_design_column_has_a_colour_of_its_own_and_its_approachs_label_with_the_design():
+    for column, (approach, design) in tables.DESIGN_COLUMNS.items():
+        assert plots.LABELS[column] == f"{plots.LABELS[approach]}, {design}"
+        assert plots.COLORS[column] not in {plots.COLORS[other] for other in plots.COLORS if other != column}
