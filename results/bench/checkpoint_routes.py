@@ -10,11 +10,14 @@ on the default profile of this checkout's params.yaml through the evaluation's p
 two models at a time. Prints one line per model; OUT.json keeps the rows.
 """
 
+import functools
 import json
 import os
 import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
+
+from study.tools.checkpoint_passes import models as checkpoints_then_kept  # first: study.tools pins the CPU code path
 
 import numpy as np
 import yaml
@@ -34,22 +37,28 @@ def mean_x_bound(runs):
     return round(float(np.mean(ratios)), 4) if ratios else None
 
 
+@functools.cache
+def stage_config(approach: str):
+    """The default profile as a stage of ``approach`` at rest reads it, once per process."""
+    return resolve(yaml.safe_load(PARAMS.read_text()), "default").for_stage("zero", approach)
+
+
 def score(job):
     run_dir, path = job
     stage_keys = yaml.safe_load((Path(run_dir) / "config.yaml").read_text())["stage"]
     stage = Stage(stage_keys["variant"], stage_keys["approach"], "zero", int(stage_keys["seed"]))
-    config = resolve(yaml.safe_load(PARAMS.read_text()), "default").for_stage("zero", stage.approach)
+    config = stage_config(stage.approach)
     actor = NumpyActor.from_model(load_model(path))
 
     def policy(observation, env):
         return actor(observation)
 
-    env = evaluation_env(config, stage, stage.variant, "zero", None)
+    env = evaluation_env(config, stage, stage.variant, "zero", None)  # every run resets it with its own seed
     tuning = route_runs(config, env, policy, half="tuning")
     kinds = {}
     for run in tuning["runs"]:
         kinds.setdefault(run["kind"], []).append(run)
-    random = random_target_runs(config, evaluation_env(config, stage, stage.variant, "zero", None), policy)
+    random = random_target_runs(config, env, policy)
     diagonal = {situation: [r["time_ms"] for r in runs if r["completed"]]
                 for situation, runs in diagonal_runs(config, env, policy).items()}
     return {"run": Path(run_dir).name, "model": Path(path).name,
@@ -61,10 +70,10 @@ def score(job):
 
 
 def models(run_dir: Path) -> list[Path]:
-    kept = [run_dir / "model.zip"]
-    if os.environ.get("ONLY_KEPT"):
-        return kept
-    return sorted(run_dir.glob("checkpoints/model_*_steps.zip"), key=lambda p: int(p.stem.split("_")[1])) + kept
+    """The run's checkpoints in step order, then model.zip (study.tools.checkpoint_passes'); model.zip alone with
+    ONLY_KEPT."""
+    found = checkpoints_then_kept(run_dir)
+    return found[-1:] if os.environ.get("ONLY_KEPT") else found
 
 
 def main(argv: list[str]) -> int:

@@ -3,12 +3,12 @@
 import re
 from pathlib import Path
 
+import pytest
+
 from study.config import load
 from study.learn.train import build_model
 from study.scoring.learned import ModelMismatchError, model_policy
 from study.stage import Stage, make_env
-
-import pytest
 
 ROOT = Path(__file__).resolve().parents[3]
 
@@ -32,8 +32,7 @@ def test_the_readme_snippet_drives_a_trained_residual_stage_to_its_target(tmp_pa
     assert 'Path("results/runs")' in snippet
     monkeypatch.chdir(ROOT)  # the snippet reads params.yaml from the checkout's root
     namespace: dict = {}
-    exec(compile(snippet.replace('Path("results/runs")', repr(str(tmp_path)).join(("Path(", ")"))),
-                 "README.md", "exec"), namespace)
+    exec(compile(snippet.replace('Path("results/runs")', f"Path({str(tmp_path)!r})"), "README.md", "exec"), namespace)
     assert namespace["info"]["is_success"] is True
     assert 0 < namespace["info"]["elapsed_ms"] < 30_000
     assert capsys.readouterr().out.split()[0] == namespace["algorithm"] == "ddpg+bc"
