@@ -43,16 +43,15 @@ def stage_config(approach: str):
     return resolve(yaml.safe_load(PARAMS.read_text()), "default").for_stage("zero", approach)
 
 
-def score(job):
-    run_dir, path = job
-    stage_keys = yaml.safe_load((Path(run_dir) / "config.yaml").read_text())["stage"]
-    stage = Stage(stage_keys["variant"], stage_keys["approach"], "zero", int(stage_keys["seed"]))
-    config = stage_config(stage.approach)
-    actor = NumpyActor.from_model(load_model(path))
+def stage_of(run_dir) -> Stage:
+    """The trained stage a run directory holds, from its config.yaml (at rest)."""
+    keys = yaml.safe_load((Path(run_dir) / "config.yaml").read_text())["stage"]
+    return Stage(keys["variant"], keys["approach"], "zero", int(keys["seed"]))
 
-    def policy(observation, env):
-        return actor(observation)
 
+def tuning_random_diagonal(config, stage: Stage, policy) -> dict:
+    """``policy`` timed on the route benchmark's tuning half (by kind), the random targets and the diagonal, through
+    the evaluation's perception: the figures of one row."""
     env = evaluation_env(config, stage, stage.variant, "zero", None)  # every run resets it with its own seed
     tuning = route_runs(config, env, policy, half="tuning")
     kinds = {}
@@ -61,12 +60,23 @@ def score(job):
     random = random_target_runs(config, env, policy)
     diagonal = {situation: [r["time_ms"] for r in runs if r["completed"]]
                 for situation, runs in diagonal_runs(config, env, policy).items()}
-    return {"run": Path(run_dir).name, "model": Path(path).name,
-            "tuning_routes_x_bound": mean_x_bound(tuning["runs"]), "tuning_routes_success": tuning["success_rate"],
+    return {"tuning_routes_x_bound": mean_x_bound(tuning["runs"]), "tuning_routes_success": tuning["success_rate"],
             "tuning_x_bound_by_kind": {kind: mean_x_bound(runs) for kind, runs in kinds.items()},
             "random_x_bound": mean_x_bound(random["runs"]), "random_success": random["success_rate"],
             "diagonal_mean_ms": {s: round(float(np.mean(t)), 1) if t else None for s, t in diagonal.items()},
             "diagonal_complete": {s: len(t) for s, t in diagonal.items()}}
+
+
+def score(job):
+    run_dir, path = job
+    stage = stage_of(run_dir)
+    actor = NumpyActor.from_model(load_model(path))
+
+    def policy(observation, env):
+        return actor(observation)
+
+    return {"run": Path(run_dir).name, "model": Path(path).name,
+            **tuning_random_diagonal(stage_config(stage.approach), stage, policy)}
 
 
 def models(run_dir: Path) -> list[Path]:

@@ -15,25 +15,15 @@ import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-import study.tools  # noqa: F401  first: pins the CPU code path as in every study process
+# first: study.tools (through checkpoint_routes) pins the CPU code path as in every study process
+from checkpoint_routes import stage_config, stage_of, tuning_random_diagonal  # results/bench, beside this script
 
 import numpy as np
 import torch
-import yaml
 
-from study.config import resolve
 from study.policy.algorithms import load_model
-from study.report.route_table import time_over_bound
-from study.scoring.evaluate import diagonal_runs, evaluation_env, random_target_runs, route_runs
-from study.stage import Stage
 
-PARAMS = Path(__file__).resolve().parents[2] / "params.yaml"
 MODES = ("plain", "gated")
-
-
-def mean_x_bound(runs):
-    ratios = [r for r in map(time_over_bound, runs) if r is not None]
-    return round(float(np.mean(ratios)), 4) if ratios else None
 
 
 def acting(model, gated: bool, counts: dict[str, int]):
@@ -60,22 +50,13 @@ def acting(model, gated: bool, counts: dict[str, int]):
 
 def score(job):
     run_dir, mode = job
-    keys = yaml.safe_load((Path(run_dir) / "config.yaml").read_text())["stage"]
-    stage = Stage(keys["variant"], keys["approach"], "zero", int(keys["seed"]))
-    config = resolve(yaml.safe_load(PARAMS.read_text()), "default").for_stage("zero", stage.approach)
+    stage = stage_of(run_dir)
     counts = {"pi": 0, "zero": 0}
     policy = acting(load_model(str(Path(run_dir) / "model.zip")), mode == "gated", counts)
-    env = evaluation_env(config, stage, stage.variant, "zero", None)  # every run resets it with its own seed
-    tuning = route_runs(config, env, policy, half="tuning")
-    kinds = {}
-    for run in tuning["runs"]:
-        kinds.setdefault(run["kind"], []).append(run)
-    random = random_target_runs(config, env, policy)
-    diagonal = {situation: round(float(np.mean([r["time_ms"] for r in runs if r["completed"]])), 1)
-                for situation, runs in diagonal_runs(config, env, policy).items()}
-    return {"run": Path(run_dir).name, "mode": mode, "routes": mean_x_bound(tuning["runs"]),
-            "success": tuning["success_rate"], "kinds": {kind: mean_x_bound(runs) for kind, runs in kinds.items()},
-            "random": mean_x_bound(random["runs"]), "random_success": random["success_rate"], "diag": diagonal,
+    row = tuning_random_diagonal(stage_config(stage.approach), stage, policy)
+    return {"run": Path(run_dir).name, "mode": mode, "routes": row["tuning_routes_x_bound"],
+            "success": row["tuning_routes_success"], "kinds": row["tuning_x_bound_by_kind"],
+            "random": row["random_x_bound"], "random_success": row["random_success"], "diag": row["diagonal_mean_ms"],
             "stats": counts}
 
 
